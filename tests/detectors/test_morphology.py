@@ -1,5 +1,9 @@
 import numpy as np
 import pytest
+import skimage.morphology
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from detectors.morphology import (
     close_minus_open,
@@ -50,3 +54,32 @@ def test_bad_element_is_refused_with_the_choices():
         structuring_element("disk", 3)
     with pytest.raises(ValueError, match=">= 1 px"):
         structuring_element("rect", (0, 3))
+
+
+# scikit-image's grayscale morphology is the independent reference: the OpenCV
+# filters airprox uses (several times faster on uint8 frames) must agree with it
+# exactly, for every element shape and odd size, border pixels included ("nearest"
+# is OpenCV's BORDER_REPLICATE).
+@settings(max_examples=60, deadline=None)
+@given(
+    image=arrays(np.uint8, st.tuples(st.integers(1, 24), st.integers(1, 24))),
+    shape=st.sampled_from(["rect", "ellipse", "cross"]),
+    width=st.sampled_from([1, 3, 5, 7]),
+    height=st.sampled_from([1, 3, 5, 7]),
+)
+def test_cmo_equals_scikit_image_closing_minus_opening(image, shape, width, height):
+    kernel = structuring_element(shape, (width, height))
+    closed = skimage.morphology.closing(image, kernel, mode="nearest")
+    opened = skimage.morphology.opening(image, kernel, mode="nearest")
+    np.testing.assert_array_equal(close_minus_open(image, kernel), closed - opened)
+
+
+@settings(max_examples=40, deadline=None)
+@given(image=arrays(np.uint8, st.tuples(st.integers(1, 24), st.integers(1, 24))))
+def test_line_cmo_equals_the_minimum_of_scikit_image_line_cmos(image):
+    def cmo(footprint):
+        closed = skimage.morphology.closing(image, footprint, mode="nearest")
+        return closed - skimage.morphology.opening(image, footprint, mode="nearest")
+
+    expected = np.minimum(cmo(np.ones((1, 5), np.uint8)), cmo(np.ones((5, 1), np.uint8)))
+    np.testing.assert_array_equal(close_minus_open_lines(image, length=5), expected)

@@ -1,6 +1,8 @@
 import math
 from dataclasses import replace
+from unittest import mock
 
+import filterpy.monte_carlo.resampling as filterpy_resampling
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -79,6 +81,27 @@ def test_systematic_resampling_known_answer():
     pointers = (u + np.arange(4)) / 4
     expected = [0 if p < 0.25 else 1 if p < 0.75 else 2 for p in pointers]
     np.testing.assert_array_equal(systematic_resample(weights, 4, rng), expected)
+
+
+@settings(max_examples=100, deadline=None)
+@given(counts=st.lists(st.integers(0, 16), min_size=1, max_size=40), seed=st.integers(0, 2**32 - 1))
+def test_systematic_resampling_agrees_with_filterpy(counts, seed):
+    # filterpy's systematic_resample is the reference (it is not used at run time:
+    # it draws its offset from numpy's global state). Fed the offset our Generator
+    # draws, it must pick the same particles. The weights are multiples of a power
+    # of two, so that both cumulative sums are exact and end at exactly 1 (filterpy
+    # would run off its array on a sum that rounds below 1).
+    counts = np.array([*counts, 0], dtype=np.float64)
+    if counts.sum() == 0:
+        counts[0] = 1
+    total = 2.0 ** math.ceil(math.log2(counts.sum()))
+    counts[-1] += total - counts.sum()
+    weights = counts / total
+    offset = np.random.default_rng(seed).random()
+    with mock.patch.object(filterpy_resampling, "random", lambda: offset):
+        expected = filterpy_resampling.systematic_resample(weights)
+    ours = systematic_resample(weights, len(weights), np.random.default_rng(seed))
+    np.testing.assert_array_equal(ours, expected)
 
 
 def test_systematic_resampling_does_not_touch_the_global_random_state():
