@@ -1,9 +1,11 @@
 """``bench runner``: wall time of a whole experiment with 1 and with 2 local workers.
 
-Runs ``python -m experiments run all --quick`` (the simulator's quick profile:
-the whole 36-sequence grid, small and short, every registered detector) cold into
-temporary directories, once with ``--jobs 1`` and once with ``--jobs 2``, and
-prints the wall time, the speed-up and the peak memory of the largest worker.
+Runs ``python -m experiments run all --quick --no-report`` (the simulator's quick
+profile: the whole 36-sequence grid, small and short, every registered detector)
+cold into temporary directories, once with ``--jobs 1`` and once with ``--jobs 2``,
+and prints the wall time, the speed-up and the peak memory of the largest worker.
+The report is left out: it is made once, in the parent process, after the jobs, so
+it takes the same time whatever ``--jobs`` is (``report DIR`` times it alone).
 With ``bench runner --quick`` the run is the tiny synthetic dataset instead (it
 checks the benchmark works; the figures mean nothing).
 """
@@ -55,7 +57,7 @@ def bench_runner(options: BenchOptions) -> list[Row]:
             config.write_text(TINY)
             base = ["run", "all", "--config", str(config), "--no-report"]
         else:
-            base = ["run", "all", "--quick"]
+            base = ["run", "all", "--quick", "--no-report"]
         single = None
         for jobs in (1, 2):
             seconds, peak_mb = _timed_run(
