@@ -189,8 +189,8 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
                 f"got {overrides!r}"
             )
     variants = {}
-    for name, table in _typed(detectors, "variants", Mapping, {}, source, "detectors").items():
-        where = f"[detectors.variants.{name}]"
+    for variant, table in _typed(detectors, "variants", Mapping, {}, source, "detectors").items():
+        where = f"[detectors.variants.{variant}]"
         if not isinstance(table, Mapping):
             raise ConfigError(f"{source}: {where} must be a table with base and params")
         _check_keys(table, {"base", "params"}, source, where)
@@ -199,7 +199,7 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
             raise ConfigError(f'{source}: {where} needs base = "<registered detector>"')
         if not isinstance(overrides, Mapping):
             raise ConfigError(f"{source}: {where} params must be a table, got {overrides!r}")
-        variants[name] = (base, dict(overrides))
+        variants[variant] = (base, dict(overrides))
     timeout = _typed(run, "job_timeout_s", (int, float), 3600.0, source, "run")
     if not timeout > 0:
         raise ConfigError(f"{source}: [run] job_timeout_s must be > 0, got {timeout!r}")

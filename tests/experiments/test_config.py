@@ -24,6 +24,9 @@ motions = ["diagonal"]
 names = ["frame-diff"]
 [detectors.params.frame-diff]
 threshold = 20.0
+[detectors.variants.frame-diff-strict]
+base = "frame-diff"
+params = { threshold = 40.0 }
 [metrics]
 rule = "aot"
 [run]
@@ -38,6 +41,7 @@ job_timeout_s = 60
         dataset_params={"motions": ["diagonal"]},
         detectors=("frame-diff",),
         detector_params={"frame-diff": {"threshold": 20.0}},
+        variants={"frame-diff-strict": ("frame-diff", {"threshold": 40.0})},
         metrics={"rule": "aot"},
         job_timeout_s=60.0,
         source=str(path),
