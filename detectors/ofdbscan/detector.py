@@ -9,8 +9,11 @@ interpretation of the paper. Per frame:
 2. `flow.DenseFlow`: flow from the previous CMO frame to this one (the first frame
    of a sequence, or one whose size changed, only primes the detector and yields
    no detections);
-3. `vectors.sample_vectors`: mean flow per grid cell, textured and moving cells;
-4. `foe.estimate_foe`: the FOE of those vectors (None without ego-motion);
+3. `vectors.cell_flow`, `vectors.textured_cells`, `vectors.select_vectors`: mean
+   flow per grid cell, textured and moving cells;
+4. `foe.estimate_foe`: the FOE of those vectors (None without ego-motion); the
+   ablation ``foe.smoothing_s > 0`` estimates it from the cells' flow averaged
+   over the last ``smoothing_s`` seconds instead (`temporal.FlowAverage`);
 5. `vectors.deviation_angles`: vectors at least ``min_candidate_magnitude`` long
    that deviate from the direction away from the FOE by more than
    ``max_deviation_deg`` are candidates — all of them when there is no FOE (a
@@ -37,14 +40,17 @@ from detectors.explain import Explanation
 from detectors.ofdbscan.clustering import ClusterParams, cluster_detections, cluster_labels
 from detectors.ofdbscan.cmo import CMOParams, cmo_image, cmo_kernel
 from detectors.ofdbscan.flow import DenseFlow, FarnebackParams, FlowParams
-from detectors.ofdbscan.foe import FocusOfExpansion, FOEParams, estimate_foe
+from detectors.ofdbscan.foe import FocusOfExpansion, FOEParams, estimate_foe, no_foe_reason
+from detectors.ofdbscan.temporal import FlowAverage, smoothing_weight
 from detectors.ofdbscan.vectors import (
     Grid,
     VectorParams,
+    cell_flow,
     deviation_angles,
     make_grid,
     residual_flow,
-    sample_vectors,
+    select_vectors,
+    textured_cells,
 )
 from detectors.registry import register
 
@@ -121,12 +127,19 @@ class OFDBSCANDetector:
         self.seed = seed
 
     def reset(self, camera: Camera) -> None:
-        """Start a sequence: forget the previous frame, reseed the generator."""
+        """Start a sequence: forget the previous frame and the flow average, reseed
+        the generator."""
         self._rng = np.random.default_rng(self.seed)
         self._flow = DenseFlow(self.params.flow)
         self._kernel = cmo_kernel(self.params.cmo)
         self._previous: np.ndarray | None = None
         self._grid: Grid | None = None
+        foe = self.params.foe
+        self._average = (
+            FlowAverage(smoothing_weight(foe.smoothing_s, camera.fps))
+            if foe.smoothing_s > 0
+            else None
+        )
 
     def process(self, frame: Frame) -> list[Detection]:
         """Detections in ``frame`` (none on the first frame of a sequence)."""
@@ -148,10 +161,12 @@ class OFDBSCANDetector:
         if self._grid is None or (self._grid.width, self._grid.height) != (width, height):
             self._grid = make_grid(width, height, p.vectors.grid_step)
         if previous is None or previous.shape != current.shape:
+            if self._average is not None:  # a new sequence or view: a new average
+                self._average.reset()
             return [], ({"cmo": cmo} if explain else None)
 
         flow = self._flow(previous, current)
-        result = analyse_flow(flow, cmo, self._grid, p, self._rng)
+        result = analyse_flow(flow, cmo, self._grid, p, self._rng, self._average)
         if not explain:
             return result.detections, None
         return result.detections, {"cmo": cmo, "flow": flow, "result": result}
@@ -194,6 +209,7 @@ def analyse_flow(
     grid: Grid,
     params: OFDBSCANParams,
     rng: np.random.Generator,
+    average: FlowAverage | None = None,
 ) -> FlowAnalysis:
     """From a dense flow field to detections: vectors, FOE, candidates, clusters.
 
@@ -210,14 +226,32 @@ def analyse_flow(
         The detector's parameters (``vectors``, ``foe``, ``cluster``).
     rng : numpy.random.Generator
         The detector's generator (the FOE's random pairs).
+    average : FlowAverage, optional
+        The temporal average of the cell flow (`detectors.ofdbscan.temporal`),
+        updated here with this frame's: the FOE is estimated from the averaged
+        vectors of the textured cells. None: from this frame's vectors alone.
+        Either way the still-camera test and the candidates use this frame's.
 
     Returns
     -------
     FlowAnalysis
     """
     width, height = grid.width, grid.height
-    vectors, n_textured = sample_vectors(flow, cmo, grid, params.vectors)
-    foe, reason = estimate_foe(vectors, width, height, params.foe, rng, n_textured)
+    textured = textured_cells(cmo, grid, params.vectors)
+    n_textured = int(np.count_nonzero(textured))
+    cells = cell_flow(flow, grid)
+    vectors = select_vectors(cells, textured, grid, params.vectors.min_magnitude)
+    n_moving = int(np.count_nonzero((vectors[:, 2] != 0) | (vectors[:, 3] != 0)))
+    reason = no_foe_reason(n_moving, n_textured, params.foe)
+    if average is not None:
+        background = average.update(cells)
+        voters = select_vectors(background, textured, grid, params.vectors.min_magnitude)
+    else:
+        voters = vectors
+    if reason is None:
+        foe, reason = estimate_foe(voters, width, height, params.foe, rng)
+    else:
+        foe = None
     foe_h = foe.array if foe is not None else None
     deviation = deviation_angles(vectors, foe_h)
     long_enough = np.hypot(vectors[:, 2], vectors[:, 3]) >= params.vectors.min_candidate_magnitude

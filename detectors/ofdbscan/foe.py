@@ -49,6 +49,7 @@ trust as a candidate.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -72,6 +73,15 @@ class FOEParams:
     method : {"quadrants", "lstsq", "ransac"}
         ``"quadrants"`` is the paper's (the module docstring); the others are
         ablations.
+    smoothing_s : float
+        Ablation, not the paper's: time constant, seconds, of an exponential
+        average of each grid cell's flow that the FOE is then estimated from
+        (`detectors.ofdbscan.temporal`; the candidates stay this frame's
+        vectors). Default 0: the FOE of each frame's own vectors, as in the
+        paper. 1 s divides the background's flow noise by about 5 and, on the
+        simulator's quick frames (seed 1), halves the median FOE error (14-15 px
+        to 6-7 px) but lowers the pooled F-score (README, "FOE temporal
+        average"). Must be finite and >= 0.
     max_vectors : int
         The FOE is estimated from at most this many vectors, a random subset of
         the moving ones (the still-camera test counts them all). 2000 is far more
@@ -112,6 +122,7 @@ class FOEParams:
     """
 
     method: FOEMethod = "quadrants"
+    smoothing_s: float = 0.0
     max_vectors: int = 2000
     pairs_per_quadrant_pair: int = 400
     lmeds_candidates: int = 32
@@ -141,6 +152,10 @@ class FOEParams:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"foe.{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.smoothing_s < math.inf:
+            raise ValueError(
+                f"foe.smoothing_s must be finite and >= 0 seconds, got {self.smoothing_s}"
+            )
         if self.min_vectors < 2:
             raise ValueError(f"foe.min_vectors must be >= 2, got {self.min_vectors}")
         if not self.outlier_factor > 0:

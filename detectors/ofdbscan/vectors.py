@@ -117,10 +117,70 @@ def make_grid(width: int, height: int, step: int) -> Grid:
     return Grid(width, height, nx, ny, gx.ravel(), gy.ravel())
 
 
+def cell_flow(flow: np.ndarray, grid: Grid) -> np.ndarray:
+    """Mean flow of every grid cell, in full-resolution pixels per frame.
+
+    Parameters
+    ----------
+    flow : (h, w, 2) ndarray of float32
+        Dense flow, possibly of a downscaled image (``w / grid.width`` is the scale).
+    grid : Grid
+        The full-resolution grid.
+
+    Returns
+    -------
+    (grid.ny * grid.nx, 2) ndarray of float64
+        ``dx, dy`` of each cell, row-major like ``grid.x`` and ``grid.y``.
+    """
+    mean_flow = cv2.resize(flow, (grid.nx, grid.ny), interpolation=cv2.INTER_AREA).reshape(-1, 2)
+    out = mean_flow.astype(np.float64)
+    out[:, 0] *= grid.width / flow.shape[1]
+    out[:, 1] *= grid.height / flow.shape[0]
+    return out
+
+
+def textured_cells(cmo: np.ndarray, grid: Grid, params: VectorParams) -> np.ndarray:
+    """Which cells carry texture: mean CMO level at least ``params.min_texture``.
+
+    Returns
+    -------
+    (grid.ny * grid.nx,) ndarray of bool
+    """
+    if params.min_texture <= 0:
+        return np.ones(grid.nx * grid.ny, dtype=bool)
+    texture = cv2.resize(cmo, (grid.nx, grid.ny), interpolation=cv2.INTER_AREA)
+    return texture.ravel() >= params.min_texture
+
+
+def select_vectors(
+    cells: np.ndarray, textured: np.ndarray, grid: Grid, min_magnitude: float
+) -> np.ndarray:
+    """The vectors ``x, y, dx, dy`` of the textured cells at least ``min_magnitude`` long.
+
+    Parameters
+    ----------
+    cells : (grid.ny * grid.nx, 2) ndarray
+        `cell_flow` (or an average of it over frames).
+    textured : (grid.ny * grid.nx,) ndarray of bool
+        `textured_cells`.
+    grid : Grid
+        The grid the cells belong to.
+    min_magnitude : float
+        px/frame.
+
+    Returns
+    -------
+    (N, 4) ndarray of float64
+    """
+    dx, dy = cells[:, 0], cells[:, 1]
+    keep = textured & (dx * dx + dy * dy >= min_magnitude**2)
+    return np.column_stack([grid.x[keep], grid.y[keep], dx[keep], dy[keep]])
+
+
 def sample_vectors(
     flow: np.ndarray, cmo: np.ndarray, grid: Grid, params: VectorParams
 ) -> tuple[np.ndarray, int]:
-    """Moving, textured vectors of the grid.
+    """Moving, textured vectors of the grid (`cell_flow`, `textured_cells`, `select_vectors`).
 
     Parameters
     ----------
@@ -142,20 +202,8 @@ def sample_vectors(
         Number of textured cells (moving or not): the denominator of the
         moving fraction.
     """
-    cells = (grid.nx, grid.ny)
-    texture = (
-        cv2.resize(cmo, cells, interpolation=cv2.INTER_AREA) if params.min_texture > 0 else None
-    )
-    mean_flow = cv2.resize(flow, cells, interpolation=cv2.INTER_AREA).reshape(-1, 2)
-    dx = mean_flow[:, 0].astype(np.float64) * (grid.width / flow.shape[1])
-    dy = mean_flow[:, 1].astype(np.float64) * (grid.height / flow.shape[0])
-    textured = (
-        texture.ravel() >= params.min_texture
-        if texture is not None
-        else np.ones(dx.shape, dtype=bool)
-    )
-    keep = textured & (dx * dx + dy * dy >= params.min_magnitude**2)
-    vectors = np.column_stack([grid.x[keep], grid.y[keep], dx[keep], dy[keep]])
+    textured = textured_cells(cmo, grid, params)
+    vectors = select_vectors(cell_flow(flow, grid), textured, grid, params.min_magnitude)
     return vectors, int(np.count_nonzero(textured))
 
 

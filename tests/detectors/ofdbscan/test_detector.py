@@ -18,7 +18,9 @@ from detectors.ofdbscan import (
 from detectors.ofdbscan import detector as detector_module
 from detectors.ofdbscan.detector import analyse_flow
 from detectors.ofdbscan.flow import FlowParams
-from detectors.ofdbscan.vectors import VectorParams, make_grid
+from detectors.ofdbscan.foe import FOEParams
+from detectors.ofdbscan.temporal import FlowAverage
+from detectors.ofdbscan.vectors import VectorParams, cell_flow, make_grid, sample_vectors
 from detectors.registry import registry
 from tests.detectors.ofdbscan.fields import expansion_flow, moving_scene, patch_box
 
@@ -80,6 +82,42 @@ def test_a_patch_moving_against_an_exact_expansion_field_is_the_only_cluster():
     (detection,) = result.detections
     assert (detection.x0, detection.y0, detection.x1, detection.y1) == patch
     assert detection.score == 18.0  # 6 x 3 cells
+
+
+def test_the_foe_is_estimated_from_the_averaged_flow_the_candidates_from_this_frame():
+    width, height = 320, 240
+    grid, cmo = make_grid(width, height, 8), np.full((height, width), 40, np.uint8)
+    params = OFDBSCANParams()
+    before = expansion_flow((140.0, 100.0), width, height, rate=0.01)
+    now = expansion_flow((180.0, 140.0), width, height, rate=0.01)
+    average = FlowAverage(weight=0.1)
+    average.update(cell_flow(before, grid))
+    rng = np.random.default_rng(0)
+    result = analyse_flow(now, cmo, grid, params, rng, average)
+    # The second frame weighs 1/2: the average is the expansion about the midpoint.
+    assert average.count == 2
+    np.testing.assert_allclose(result.foe.point, (160.0, 120.0), atol=1e-6)
+    np.testing.assert_array_equal(result.vectors, sample_vectors(now, cmo, grid, params.vectors)[0])
+    alone = analyse_flow(now, cmo, grid, params, np.random.default_rng(0))
+    np.testing.assert_allclose(alone.foe.point, (180.0, 140.0), atol=1e-6)
+
+
+@pytest.mark.parametrize("cls", DETECTORS)
+def test_the_averaged_foe_restarts_with_every_sequence(cls):
+    # With the ablation on, a detector reset for a new sequence (or seeing a frame
+    # of another size) gives exactly what a fresh one gives.
+    params = dataclasses.replace(cls.Params(), foe=FOEParams(smoothing_s=1.0))
+    first, second = moving_scene(n_frames=4, seed=1), moving_scene(n_frames=4, zoom=0.03)
+    fresh = _run(cls, second, params)
+    detector = cls(params)
+    detector.reset(first.camera)
+    for frame in first.frames():
+        detector.process(frame)
+    detector.reset(second.camera)
+    again = [detector.explain(frame) for frame in second.frames()]
+    assert [e.foe for e in again] == [e.foe for e in fresh]
+    assert [e.detections for e in again] == [e.detections for e in fresh]
+    assert np.hypot(*np.subtract(fresh[-1].foe, (160.0, 120.0))) < 8.0
 
 
 @pytest.mark.parametrize("cls", DETECTORS)
@@ -168,15 +206,17 @@ def test_a_downscaled_flow_is_explained_at_full_resolution():
     assert np.median(explanation.flow[40:-40, 40:-40, 0]) == pytest.approx(2.0, abs=0.2)
 
 
-def test_a_frame_of_another_size_restarts_the_flow():
+@pytest.mark.parametrize("smoothing_s", [0.0, 1.0])
+def test_a_frame_of_another_size_restarts_the_flow(smoothing_s):
+    params = OFDBSCANParams(foe=FOEParams(smoothing_s=smoothing_s))
     big = moving_scene(n_frames=3)
     small = moving_scene(
         width=160, height=120, n_frames=2, foe=(80.0, 60.0), patch_start=(100.0, 30.0)
     )
-    fresh = OFDBSCANDetector()
+    fresh = OFDBSCANDetector(params)
     fresh.reset(small.camera)
     expected = [fresh.process(frame) for frame in small.frames()]
-    detector = OFDBSCANDetector()
+    detector = OFDBSCANDetector(params)
     detector.reset(big.camera)
     frames = list(big.frames())
     detector.process(frames[0])

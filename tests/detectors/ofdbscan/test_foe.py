@@ -146,6 +146,9 @@ def test_focus_of_expansion_accessors():
         ("outlier_factor", 0.0, "foe.outlier_factor must be > 0"),
         ("ransac_threshold_deg", 90.0, "foe.ransac_threshold_deg must be in"),
         ("min_moving_fraction", 1.5, "foe.min_moving_fraction must be in"),
+        ("smoothing_s", -1.0, "foe.smoothing_s must be finite and >= 0"),
+        ("smoothing_s", float("nan"), "foe.smoothing_s must be finite and >= 0"),
+        ("smoothing_s", float("inf"), "foe.smoothing_s must be finite and >= 0"),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(field, value, match):
