@@ -80,7 +80,7 @@ class FOEParams:
         vectors). Default 0: the FOE of each frame's own vectors, as in the
         paper. 1 s divides the background's flow noise by about 5 and, on the
         simulator's quick frames (seed 1), halves the median FOE error (14-15 px
-        to 6-7 px) but lowers the pooled F-score (README, "FOE temporal
+        to 6-7 px without an intruder) but lowers the pooled F-score (README, "FOE temporal
         average"). Must be finite and >= 0.
     max_vectors : int
         The FOE is estimated from at most this many vectors, a random subset of

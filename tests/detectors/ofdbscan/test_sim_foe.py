@@ -12,8 +12,8 @@ Tolerances, from the errors measured on these frames:
   px (ocean) and 13.7 px (mountains), largest 28.4 and 29.8 px. Most of the
   background moves a fraction of a pixel per frame, where Farnebäck's direction
   noise on CMO frames is about 13 degrees; the estimate scatters around the truth.
-- the temporal-average ablation (``foe.smoothing_s = 1``): median 7.2 and 5.8 px,
-  largest 11.4 and 11.7 px (under 3 % of the 400 px diagonal). What remains is a
+- the temporal-average ablation (``foe.smoothing_s = 1``): median 7.3 and 6.0 px,
+  largest 11.4 and 11.3 px (under 3 % of the 400 px diagonal). What remains is a
   bias of the CMO flow near the horizon, which averaging does not remove.
 """
 
