@@ -126,11 +126,20 @@ class Candidates:
         ``(x0, y0, x1, y1)`` of each blob's changed pixels (pixel edges), px.
     strengths : (M,) ndarray of float64
         Mean absolute difference of the changed pixels, over 255 (0-1).
+    grown : (M,) ndarray of bool, optional
+        Whether the box is the object's silhouette in the current frame
+        (`detectors.pfsaa.extent`) rather than the box of its difference; all
+        False when omitted.
     """
 
     centres: np.ndarray
     boxes: np.ndarray
     strengths: np.ndarray
+    grown: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.grown is None:
+            object.__setattr__(self, "grown", np.zeros(len(self.strengths), bool))
 
     def __len__(self) -> int:
         return len(self.strengths)
@@ -138,6 +147,12 @@ class Candidates:
     @classmethod
     def empty(cls) -> Candidates:
         return cls(np.zeros((0, 2)), np.zeros((0, 4)), np.zeros(0))
+
+    def take(self, index: np.ndarray) -> Candidates:
+        """The candidates at ``index`` (an integer or boolean array), in that order."""
+        return Candidates(
+            self.centres[index], self.boxes[index], self.strengths[index], self.grown[index]
+        )
 
 
 def robust_threshold(diff: np.ndarray, params: CandidateParams) -> float:
@@ -195,7 +210,11 @@ def covered_mask(shape: tuple[int, int], homography: np.ndarray, inset_px: int) 
 
 
 def registered_difference(
-    previous: np.ndarray, current: np.ndarray, homography: np.ndarray, border_px: int = 3
+    previous: np.ndarray,
+    current: np.ndarray,
+    homography: np.ndarray,
+    border_px: int = 3,
+    warped: np.ndarray | None = None,
 ) -> np.ndarray:
     """``|current - warp(previous)|`` with the uncovered border set to 0.
 
@@ -207,16 +226,22 @@ def registered_difference(
         Previous-to-current homography in OpenCV pixel coordinates.
     border_px : int
         Inset of the covered region (see `covered_mask`).
+    warped : (H, W) ndarray of uint8, optional
+        ``warp_previous(previous, homography)`` when the caller already has it.
 
     Returns
     -------
     (H, W) ndarray of uint8
     """
-    diff = cv2.absdiff(warp_previous(previous, homography), current)
+    if warped is None:
+        warped = warp_previous(previous, homography)
+    diff = cv2.absdiff(warped, current)
     return cv2.bitwise_and(diff, covered_mask(current.shape, homography, border_px))
 
 
-def extract_candidates(diff: np.ndarray, params: CandidateParams = CandidateParams()) -> Candidates:
+def extract_candidates(
+    diff: np.ndarray, params: CandidateParams = CandidateParams(), limit: int | None = None
+) -> Candidates:
     """Compact blobs of a registered difference image.
 
     Parameters
@@ -225,6 +250,8 @@ def extract_candidates(diff: np.ndarray, params: CandidateParams = CandidatePara
         ``|current - registered previous|``.
     params : CandidateParams
         Threshold, merging and size limits.
+    limit : int, optional
+        Keep at most this many (default ``params.max_candidates``).
 
     Returns
     -------
@@ -281,7 +308,8 @@ def extract_candidates(diff: np.ndarray, params: CandidateParams = CandidatePara
     if len(keep) == 0:
         return Candidates.empty()
     strengths = mass[keep] / count[keep] / 255.0
-    order = np.lexsort((cx[keep], cy[keep], -strengths))[: params.max_candidates]
+    limit = params.max_candidates if limit is None else limit
+    order = np.lexsort((cx[keep], cy[keep], -strengths))[:limit]
     keep = keep[order]
     return Candidates(
         centres=np.column_stack([cx[keep], cy[keep]]),

@@ -7,7 +7,8 @@ paper's description, sentence by sentence):
    and the mask below it;
 2. `detectors.registration`: the previous-to-current background homography from
    corners below the previous frame's horizon (the whole frame as a fallback);
-3. `candidates`: blobs of the registered frame difference;
+3. `candidates`: blobs of the registered frame difference; `parallax`: those
+   that the local background motion explains are dropped;
 4. `particles`: the SMC-PHD particle filter (predict through the homography and a
    constant-velocity model, update with the candidates' proximity likelihood);
 5. `tracks`: extraction of objects, confirmation over ``k`` frames, stable ids;
@@ -30,8 +31,11 @@ from detectors.pfsaa.candidates import (
     Candidates,
     extract_candidates,
     registered_difference,
+    robust_threshold,
 )
+from detectors.pfsaa.extent import ExtentParams, grow_candidates
 from detectors.pfsaa.horizon import HorizonParams, below_horizon_mask, estimate_horizon
+from detectors.pfsaa.parallax import ParallaxParams, ParallaxResult, explained_by_parallax
 from detectors.pfsaa.particles import (
     FilterParams,
     ParticleSet,
@@ -44,7 +48,7 @@ from detectors.pfsaa.particles import (
     update,
 )
 from detectors.pfsaa.tracks import TrackManager, TrackParams, consolidate_labels, dominant_labels
-from detectors.registration import RegistrationParams, estimate_homography
+from detectors.registration import RegistrationParams, estimate_homography, warp_previous
 from detectors.registry import register
 
 #: OpenCV puts pixel centres at integer coordinates, the project at half-integers:
@@ -76,6 +80,12 @@ class PfSaaParams:
         one the frame gives no candidates).
     candidates : CandidateParams
         Frame difference and blob extraction (`detectors.pfsaa.candidates`).
+    parallax : ParallaxParams
+        Rejection of candidates explained by the local background motion
+        (`detectors.pfsaa.parallax`).
+    extent : ExtentParams
+        Growing candidates into their silhouettes in the current frame
+        (`detectors.pfsaa.extent`).
     filter : FilterParams
         The particle filter (`detectors.pfsaa.particles`).
     tracks : TrackParams
@@ -86,6 +96,8 @@ class PfSaaParams:
     registration: RegistrationParams = field(default_factory=RegistrationParams)
     registration_fallback: bool = True
     candidates: CandidateParams = field(default_factory=CandidateParams)
+    parallax: ParallaxParams = field(default_factory=ParallaxParams)
+    extent: ExtentParams = field(default_factory=ExtentParams)
     filter: FilterParams = field(default_factory=FilterParams)
     tracks: TrackParams = field(default_factory=TrackParams)
 
@@ -106,6 +118,12 @@ class FrameDiagnostics:
     used_fallback : bool
         Whether the corners came from the whole frame.
     candidates : Candidates
+        The candidates given to the particle filter.
+    rejected : Candidates
+        The candidates that the parallax test dropped.
+    parallax : ParallaxResult or None
+        The parallax test of the tested candidates (``rejected`` and the rest, in
+        order of strength), None when it did not run.
     n_particles : int
         Particles after resampling.
     total_weight : float
@@ -117,6 +135,8 @@ class FrameDiagnostics:
     n_inliers: int
     used_fallback: bool
     candidates: Candidates
+    rejected: Candidates
+    parallax: ParallaxResult | None
     n_particles: int
     total_weight: float
 
@@ -185,14 +205,12 @@ class PfSaaDetector:
             return []
 
         homography_cv, n_inliers, used_fallback = self._register(previous_raw, raw, previous_mask)
+        rejected, parallax = Candidates.empty(), None
         if homography_cv is None:
             candidates = Candidates.empty()
             homography = None
         else:
-            # The CMO's replicated border reaches half its element into the image.
-            inset = p.candidates.border_px + p.candidates.cmo_length // 2
-            diff = registered_difference(previous, filtered, homography_cv, inset)
-            candidates = extract_candidates(diff, p.candidates)
+            candidates, rejected, parallax = self._candidates(previous, filtered, homography_cv)
             homography = opencv_to_project(homography_cv)
         detections = self._filter_step(candidates, homography)
         self.diagnostics = FrameDiagnostics(
@@ -201,10 +219,32 @@ class PfSaaDetector:
             n_inliers,
             used_fallback,
             candidates,
+            rejected,
+            parallax,
             len(self._particles),
             self._particles.total_weight,
         )
         return detections
+
+    def _candidates(
+        self, previous: np.ndarray, current: np.ndarray, homography: np.ndarray
+    ) -> tuple[Candidates, Candidates, ParallaxResult | None]:
+        """Candidates of the registered difference, those explained by parallax
+        removed: ``(kept, rejected, test result)``."""
+        p = self.params
+        # The CMO's replicated border reaches half its element into the image.
+        inset = p.candidates.border_px + p.candidates.cmo_length // 2
+        warped = warp_previous(previous, homography)
+        diff = registered_difference(previous, current, homography, inset, warped)
+        if not p.parallax.parallax_test:
+            found = extract_candidates(diff, p.candidates)
+            return grow_candidates(current, found, p.extent), Candidates.empty(), None
+        limit = max(p.parallax.max_tested, p.candidates.max_candidates)
+        tested = extract_candidates(diff, p.candidates, limit)
+        threshold = robust_threshold(diff, p.candidates)
+        result = explained_by_parallax(warped, current, tested, threshold, p.parallax)
+        kept = tested.take(np.flatnonzero(~result.parallax)[: p.candidates.max_candidates])
+        return grow_candidates(current, kept, p.extent), tested.take(result.parallax), result
 
     def _register(
         self, previous: np.ndarray, current: np.ndarray, mask: np.ndarray

@@ -251,7 +251,8 @@ class TrackManager:
                 float(boxes[:, 2].max()),
                 float(boxes[:, 3].max()),
             )
-            if p.trim_motion and label in present:
+            # A silhouette is already where the object is now: nothing trails.
+            if p.trim_motion and label in present and not candidates.grown[mine].any():
                 box = trim_trailing(box, summary.velocity[present[label]])
             track = self._tracks.setdefault(label, _Track())
             track.hits += 1
