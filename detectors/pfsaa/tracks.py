@@ -58,12 +58,18 @@ class TrackParams:
         Cut the trailing part of the difference box (see the module docstring).
         True: the truth box is where the object is now; for a target moving by a
         sizeable part of its length per frame the untrimmed box is markedly larger.
+    max_overlap : float
+        A detection of which more than this fraction lies inside a larger
+        detection is dropped (`suppress_contained`). 0.5: a wing tip's track
+        inside the aircraft's silhouette is the same object, while two aircraft
+        side by side overlap far less.
     """
 
     confirm_frames: int = 3
     max_coast_frames: int = 5
     report_coast_frames: int = 2
     trim_motion: bool = True
+    max_overlap: float = 0.5
 
     def __post_init__(self) -> None:
         if self.confirm_frames < 1:
@@ -73,6 +79,10 @@ class TrackParams:
         if self.max_coast_frames < 0:
             raise ValueError(
                 f"TrackParams: field 'max_coast_frames' must be >= 0, got {self.max_coast_frames}"
+            )
+        if not 0 < self.max_overlap <= 1:
+            raise ValueError(
+                f"TrackParams: field 'max_overlap' must be in (0, 1], got {self.max_overlap}"
             )
         if not 0 <= self.report_coast_frames <= self.max_coast_frames:
             raise ValueError(
@@ -170,6 +180,40 @@ def trim_trailing(box: tuple[float, float, float, float], velocity: np.ndarray) 
         else:
             out[axis + 2] = hi + d
     return tuple(out)
+
+
+def suppress_contained(detections: list[Detection], max_overlap: float) -> list[Detection]:
+    """Drop every detection lying mostly inside a larger one.
+
+    Two tracks on one object (the silhouette of an aircraft and a fragment of its
+    difference that found no silhouette, a wing tip) are one report: a detection
+    of which more than ``max_overlap`` of the area lies inside a larger
+    detection's box is dropped (non-maximum suppression by containment, larger
+    boxes first).
+
+    Parameters
+    ----------
+    detections : list of Detection
+    max_overlap : float
+        In (0, 1]; 1 keeps all but exact duplicates inside larger boxes.
+
+    Returns
+    -------
+    list of Detection
+        The kept ones, in their order.
+    """
+    if len(detections) < 2:
+        return detections
+    boxes = np.array([(d.x0, d.y0, d.x1, d.y1) for d in detections])
+    area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    kept: list[int] = []
+    for i in np.argsort(-area, kind="stable"):
+        ix = np.minimum(boxes[kept, 2], boxes[i, 2]) - np.maximum(boxes[kept, 0], boxes[i, 0])
+        iy = np.minimum(boxes[kept, 3], boxes[i, 3]) - np.maximum(boxes[kept, 1], boxes[i, 1])
+        inside = np.clip(ix, 0, None) * np.clip(iy, 0, None)
+        if not kept or inside.max() <= max_overlap * area[i]:
+            kept.append(int(i))
+    return [detections[i] for i in sorted(kept)]
 
 
 def _clipped(cx: float, cy: float, w: float, h: float, width: int, height: int) -> tuple | None:
@@ -285,4 +329,4 @@ class TrackManager:
                     (track.track_id, Detection(*box, score=score, track=track.track_id))
                 )
         reported.sort(key=lambda item: item[0])
-        return [det for _, det in reported], expired
+        return suppress_contained([det for _, det in reported], p.max_overlap), expired
