@@ -3,7 +3,9 @@
 A sky (smooth vertical gradient) above a horizontal horizon and a textured ground
 below it; the camera pans (sky, horizon and ground shift by ``pan`` px per frame),
 and a small dark target flies across at its own image velocity. Optionally a
-textured cloud above the horizon that does *not* move with the ground (parallax).
+textured cloud above the horizon that does *not* move with the ground (an
+independently moving object), or soft cloud puffs in the sky that move with the
+camera plus a small parallax of their own (they lie off the registered plane).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ class Scene:
     target_until: int | None = None  # last frame with the target (None: all)
     cloud: bool = False
     cloud_velocity: tuple[float, float] = (-6.0, 0.0)
+    puffs: bool = False
+    puff_parallax: tuple[float, float] = (2.0, 0.5)  # px/frame on top of the pan
     noise_sigma: float = 1.5
     seed: int = 0
 
@@ -54,6 +58,19 @@ def _paste(img: np.ndarray, alpha: np.ndarray, tex: np.ndarray, ox: int, oy: int
     return out
 
 
+def _deck(shape: tuple[int, int], pad: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Texture and alpha of a broken cloud deck: gray, textured cells in rows 10-70
+    of the first frame. A generator of its own, so that the other scenes' frames
+    (their noise) do not depend on whether a scene has puffs."""
+    rng = np.random.default_rng([seed, 1])
+    texture = 150.0 + 0.5 * (_ground_texture(*shape, rng) - 120.0)
+    cells = cv2.GaussianBlur(rng.normal(0.0, 1.0, shape).astype(np.float32), (0, 0), 10.0)
+    rows = np.arange(shape[0])[:, None] - pad
+    band = ((rows >= 10) & (rows < 70)).astype(np.float32)
+    alpha = np.clip((cells / cells.std() + 0.3) * 1.5, 0.0, 1.0) * band
+    return texture, cv2.GaussianBlur(alpha, (0, 0), 3.0)
+
+
 def target_box(scene: Scene, k: int) -> tuple[float, float, float, float]:
     cx = scene.target_start[0] + scene.target_velocity[0] * k
     cy = scene.target_start[1] + scene.target_velocity[1] * k
@@ -71,6 +88,8 @@ def render(scene: Scene) -> tuple[Camera, list[np.ndarray]]:
     cv2.ellipse(cloud_alpha, (60, 16), (56, 13), 0, 0, 360, 1.0, -1)
     cloud_alpha = cv2.GaussianBlur(cloud_alpha, (0, 0), 1.5)
     cloud_tex = 200.0 + 0.5 * (_ground_texture(32, 120, rng) - 120.0)
+    if scene.puffs:
+        deck_texture, deck_alpha = _deck(big.shape, pad, scene.seed)
     images = []
     for k in range(scene.n_frames):
         # The ground shifts by pan * k: destination q shows texture point q - pan k.
@@ -86,6 +105,17 @@ def render(scene: Scene) -> tuple[Camera, list[np.ndarray]]:
         sky_rows = rows - scene.pan[1] * k
         sky = np.broadcast_to(215.0 - 40.0 * sky_rows / scene.height, ground.shape)
         img = np.where(sky_rows < scene.horizon_row, sky, ground).astype(np.float32)
+        if scene.puffs:
+            # A broken cloud deck (soft-edged, textured) across the sky, moving with
+            # the camera plus a parallax of its own: it lies off the registered plane.
+            dx = (scene.pan[0] + scene.puff_parallax[0]) * k
+            dy = (scene.pan[1] + scene.puff_parallax[1]) * k
+            m = np.array([[1.0, 0.0, pad - dx], [0.0, 1.0, pad - dy]])
+            size = (scene.width, scene.height)
+            flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+            deck = cv2.warpAffine(deck_texture, m, size, flags=flags, borderMode=cv2.BORDER_REFLECT)
+            alpha = cv2.warpAffine(deck_alpha, m, size, flags=flags, borderMode=cv2.BORDER_REFLECT)
+            img = img * (1 - alpha) + deck * alpha
         if scene.cloud:
             # A textured cloud (so that it offers corners) pasted at integer offsets:
             # it moves rigidly by cloud_velocity, not with the ground.

@@ -104,6 +104,23 @@ def test_two_moving_objects_keep_two_distinct_track_ids():
     assert ids_by_object["target"] != ids_by_object["cloud"]
 
 
+def test_cloud_residue_explained_by_its_own_parallax_is_not_reported():
+    # Soft cloud puffs in the sky drift by 2 px/frame against the registered
+    # ground (they are off its plane): their edges leave residue in the
+    # difference, frame after frame at a consistent place. The parallax test
+    # explains it by the puffs' local motion; the target, moving against a
+    # clear sky, stays the only report.
+    scene = Scene(puffs=True, target_start=(40.0, 80.0), target_velocity=(4.0, 0.5))
+    seq = sequence(scene)
+    without = run_detector(create("pf-saa", parallax={"parallax_test": False}), seq)
+    assert max(len(d) for d in without[FIRST_REPORT:]) >= 2  # the residue is tracked
+    detector = PfSaaDetector(seed=0)
+    per_frame = run_detector(detector, seq)
+    truth = [target_box(scene, k) for k in range(scene.n_frames)]
+    assert_tracked(per_frame, truth, min_iou=0.4)
+    assert len(detector.diagnostics.rejected) >= 1
+
+
 def test_no_candidates_means_no_detections_once_the_tracks_expire():
     scene = Scene(n_frames=30, target_until=10)
     params = PfSaaParams()

@@ -153,6 +153,7 @@ def test_no_candidates_and_bad_input():
         ("ring_px", 1),
         ("gap_px", -1),
         ("min_texture", 0.0),
+        ("min_shift_px", -0.1),
         ("max_shift_px", 0.5),
         ("explained_fraction", 1.0),
         ("iterations", 0),

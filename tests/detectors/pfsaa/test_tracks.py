@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from detectors.base import Detection
 from detectors.pfsaa.candidates import Candidates
 from detectors.pfsaa.particles import ParticleSet
 from detectors.pfsaa.tracks import (
@@ -8,6 +9,7 @@ from detectors.pfsaa.tracks import (
     TrackParams,
     consolidate_labels,
     dominant_labels,
+    suppress_contained,
     trim_trailing,
 )
 
@@ -158,3 +160,27 @@ def test_track_params_name_the_bad_field():
         TrackParams(max_coast_frames=2, report_coast_frames=3)
     with pytest.raises(ValueError, match="'confirm_frames'"):
         TrackParams(confirm_frames=0)
+    with pytest.raises(ValueError, match="'max_overlap'"):
+        TrackParams(max_overlap=0.0)
+
+
+def test_a_detection_mostly_inside_a_larger_one_is_dropped():
+    big = Detection(0.0, 0.0, 100.0, 20.0, score=0.9, track=1)
+    tip = Detection(90.0, 5.0, 96.0, 8.0, score=0.99, track=2)  # wholly inside
+    half = Detection(95.0, 0.0, 105.0, 10.0, score=0.5, track=3)  # exactly half inside
+    apart = Detection(200.0, 0.0, 210.0, 10.0, score=0.5, track=4)
+    kept = suppress_contained([big, tip, half, apart], 0.5)
+    assert kept == [big, half, apart]  # the order of the input is kept
+    assert suppress_contained([big, tip, half, apart], 0.49) == [big, apart]
+    assert suppress_contained([tip], 0.5) == [tip]
+
+
+def test_track_manager_reports_one_object_for_a_silhouette_and_a_fragment_track():
+    manager = TrackManager(TrackParams(confirm_frames=1))
+    particles = merge(cloud(1, (50, 10)), cloud(2, (93, 6)))
+    frame = candidates((0, 0, 100, 20), (90, 5, 96, 8))
+    detections, _ = manager.step(
+        particles, frame, np.array([0, 1]), np.array([1, 2]), np.array([0.9, 0.9]), SIZE
+    )
+    assert [d.track for d in detections] == [1]
+    assert (detections[0].x0, detections[0].x1) == (0.0, 100.0)
