@@ -299,3 +299,46 @@ def test_opencv_homography_in_project_coordinates():
     mapped_cv = mapped_cv[:2] / mapped_cv[2]
     mapped = opencv_to_project(h_cv) @ np.r_[p_cv[:2] + 0.5, 1.0]
     np.testing.assert_allclose(mapped[:2] / mapped[2], mapped_cv + 0.5)
+
+
+def test_residue_tested_beyond_the_filter_budget_does_not_crowd_out_the_target():
+    # Puffs drifting by 3 px/frame leave residue stronger than a faint target.
+    # With a filter budget of one candidate, testing only the strongest one lets
+    # residue take the slot (or leaves it empty once rejected); testing up to
+    # max_tested candidates gives the slot to the target in every frame.
+    scene = Scene(
+        puffs=True,
+        puff_parallax=(3.0, 1.0),
+        target_start=(40.0, 80.0),
+        target_velocity=(4.0, 0.5),
+        target_level=100.0,
+    )
+    seq = sequence(scene)
+
+    def frames_with_target_candidate(max_tested):
+        detector = create(
+            "pf-saa",
+            candidates={"max_candidates": 1},
+            parallax={"max_tested": max_tested},
+            extent={"grow_extent": False},
+        )
+        detector.reset(seq.camera)
+        found = []
+        for k, frame in enumerate(seq.frames()):
+            detector.process(frame)
+            diagnostics = detector.diagnostics
+            if diagnostics is None or diagnostics.parallax is None:
+                continue
+            assert len(diagnostics.parallax.parallax) <= max_tested
+            assert len(diagnostics.candidates) <= 1
+            x0, y0, x1, y1 = target_box(scene, k)
+            cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+            b = diagnostics.candidates.boxes
+            inside = (b[:, 0] <= cx) & (cx <= b[:, 2]) & (b[:, 1] <= cy) & (cy <= b[:, 3])
+            found.append(bool(inside.any()))
+        return found
+
+    wide = frames_with_target_candidate(40)
+    narrow = frames_with_target_candidate(1)
+    assert len(wide) == scene.n_frames - 1 and all(wide)
+    assert sum(narrow) <= len(narrow) - 3
