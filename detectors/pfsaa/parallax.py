@@ -44,8 +44,9 @@ class ParallaxParams:
     Attributes
     ----------
     parallax_test : bool
-        Apply the test. True: on the simulator's cloudy ocean, cloud residue made
-        19 in 20 of the false positives.
+        Apply the test. True: without it, cloud residue on the simulator's cloudy
+        ocean made 23,462 of the 24,053 false positives of the seed-1 grid
+        (README, "Measured").
     ring_px : int
         Width (px) of the ring around a candidate's box from which the local
         background motion is estimated. 12: wider than the Lucas-Kanade basin of
