@@ -40,6 +40,16 @@ def forget(previous: np.ndarray, increment: np.ndarray, forgetting: float) -> np
     return forgetting * previous + (1.0 - forgetting) * increment
 
 
+def _shifts(shifts: tuple[tuple[int, int], ...] | None, n: int) -> list[tuple[int, int]]:
+    """Per-filter translations, ``(0, 0)`` for all by default; one per patch."""
+    if shifts is None:
+        return [(0, 0)] * n
+    out = [(int(dx), int(dy)) for dx, dy in shifts]
+    if len(out) != n:
+        raise ValueError(f"got {len(out)} shifts for {n} patches: give one per filter")
+    return out
+
+
 class HmmFilterBank:
     """A bank of HMM filters over the pixel grid (see `hmm`).
 
@@ -53,6 +63,9 @@ class HmmFilterBank:
         Forgetting factor ``beta`` of the test statistic, in [0, 1).
     shape : (int, int)
         Image ``(height, width)``.
+    shifts : sequence of (int, int), optional
+        Per filter, the translation ``(dx, dy)`` applied before its patch (the
+        fast filters' velocities, `transitions.velocity_filters`); default none.
 
     Attributes
     ----------
@@ -70,8 +83,10 @@ class HmmFilterBank:
         jump: float,
         forgetting: float,
         shape: tuple[int, int],
+        shifts: tuple[tuple[int, int], ...] | None = None,
     ) -> None:
         self.kernels = [prediction_kernel(p) for p in patches]
+        self.shifts = _shifts(shifts, len(patches))
         self.jump = jump
         self.forgetting = forgetting
         self.shape = shape
@@ -82,8 +97,10 @@ class HmmFilterBank:
 
     def step(self, likelihood: np.ndarray) -> np.ndarray:
         """Filter one frame's likelihoods ``b``; return the new statistics."""
-        for m, kernel in enumerate(self.kernels):
-            self.maps[m], self.increment[m] = hmm_step(self.maps[m], likelihood, kernel, self.jump)
+        for m, (kernel, shift) in enumerate(zip(self.kernels, self.shifts)):
+            self.maps[m], self.increment[m] = hmm_step(
+                self.maps[m], likelihood, kernel, self.jump, shift
+            )
         self.statistic = forget(self.statistic, self.increment, self.forgetting)
         return self.statistic
 
@@ -121,7 +138,7 @@ class ViterbiFilterBank:
     """A bank of Viterbi (max-product) filters over the pixel grid (see `viterbi`).
 
     Parameters are those of `HmmFilterBank`, plus ``method``, the max-product
-    implementation (`viterbi.METHODS`).
+    implementation (`viterbi.METHODS`), before ``shifts``.
 
     Attributes
     ----------
@@ -139,8 +156,10 @@ class ViterbiFilterBank:
         forgetting: float,
         shape: tuple[int, int],
         method: Method = "grouped",
+        shifts: tuple[tuple[int, int], ...] | None = None,
     ) -> None:
         self.log_patches = [log_patch(p, jump) for p in patches]
+        self.shifts = _shifts(shifts, len(patches))
         self.masks = [grouped_masks(lt) for lt in self.log_patches]
         self.log_floor = float(np.log(jump / (shape[0] * shape[1])))
         self.method = method
@@ -152,9 +171,9 @@ class ViterbiFilterBank:
 
     def step(self, log_likelihood: np.ndarray) -> np.ndarray:
         """Filter one frame's log likelihoods ``log b``; return the new statistics."""
-        for m, (lt, masks) in enumerate(zip(self.log_patches, self.masks)):
+        for m, (lt, masks, shift) in enumerate(zip(self.log_patches, self.masks, self.shifts)):
             self.maps[m], self.increment[m] = viterbi_step(
-                self.maps[m], log_likelihood, lt, self.log_floor, self.method, masks
+                self.maps[m], log_likelihood, lt, self.log_floor, self.method, masks, shift
             )
         self.statistic = forget(self.statistic, self.increment, self.forgetting)
         return self.statistic

@@ -1,25 +1,33 @@
-"""Threshold calibration: the test statistic on pure noise and its tail.
+"""Threshold calibration: the test statistic on target-free footage and its tail.
 
 A track-before-detect threshold is set for a false alarm rate (Lai et al. 2011
 and the later system operating characteristic curves of Lai et al., DICTA 2011,
-trade detection range against false alarms per hour). Here the false alarm rate
-is the fraction of frames, after a burn-in, on which the largest statistic of
-the bank exceeds the threshold while the frames hold no target: flat gray
-frames with Gaussian sensor noise (the featureless sky the filters are meant
-for). `false_alarm_threshold` is the ``1 - rate`` quantile of the statistic
-pooled over such runs; ``python -m experiments bench tbd-calib`` prints the
-figures behind the detectors' default thresholds (see ``README.md``).
+which calibrate on "supporting non-target flight data" and trade detection
+range against false alarms per hour). Here the false alarm rate is the fraction
+of frames, after a burn-in, on which the largest statistic of the bank exceeds
+the threshold while the frames hold no target. `false_alarm_threshold` is the
+``1 - rate`` quantile of the statistic pooled over such runs. Two sources of
+target-free frames:
+
+- `noise_frames`: flat gray with Gaussian sensor noise, the featureless sky;
+  ``python -m experiments bench tbd-calib`` prints the thresholds for it
+  (`NOISE_THRESHOLDS`);
+- any target-free `Sequence` (`sequence_traces`), e.g. the flight simulator's
+  intruder-free ``none`` encounters over sea, mountains and cloud, which carry
+  the clutter (sun glint, terrain texture, ridges, cloud edges) the filters
+  meet in the airprox grid; ``python -m experiments bench tbd-calib-sim`` prints
+  the figures behind the detectors' default thresholds (see ``README.md``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 
 import cv2
 import numpy as np
 
-from datasets.model import Camera, Frame
+from datasets.model import Camera, Frame, Sequence
 
 
 def noise_frames(
@@ -66,6 +74,27 @@ def statistic_trace(detector: object, camera: Camera, frames: Iterable[Frame]) -
         detector.process(frame)
         out.append(detector.statistic)
     return np.asarray(out, dtype=np.float64)
+
+
+def sequence_traces(
+    make_detector: Callable[[], object], sequences: Iterable[Sequence]
+) -> list[np.ndarray]:
+    """`statistic_trace` of a fresh detector on each of ``sequences``.
+
+    Parameters
+    ----------
+    make_detector : callable
+        Returns a new `detectors.tbd` detector (give it a threshold it never
+        reaches if only the statistic is wanted: detections cost time).
+    sequences : iterable of Sequence
+        Target-free sequences (their truth is not read).
+
+    Returns
+    -------
+    list of (n,) ndarray
+        One trace per sequence, for `false_alarm_threshold` and `false_alarm_rate`.
+    """
+    return [statistic_trace(make_detector(), s.camera, s.frames()) for s in sequences]
 
 
 def false_alarm_threshold(

@@ -26,9 +26,9 @@ from detectors.base import Detection
 from detectors.registration import RegistrationParams, estimate_homography
 from detectors.registry import register
 from detectors.tbd.bank import HmmFilterBank, ViterbiFilterBank
-from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks
+from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
-from detectors.tbd.transitions import filter_bank_patches
+from detectors.tbd.transitions import filter_bank_patches, velocity_filters
 from detectors.tbd.viterbi import Method
 
 
@@ -58,6 +58,9 @@ class TbdParams:
         threshold misses).
     z_max : float
         ``"gaussian"``: clip of the standardised response (6).
+    z_norm : float
+        ``"gaussian"``: clip of the standardised response in the frame mean
+        that normalises the likelihood (6).
     n_filters : int
         Filters in the bank, one direction sector each; 4 as in the paper.
     patch_radius : int
@@ -71,6 +74,13 @@ class TbdParams:
         ring weights 1, 0.71, 0.25): favours the slow image motion of a target
         on a collision course while keeping 2 px/frame possible; 0 gives flat
         sectors.
+    fast_filters : int
+        Fast-motion filters added to the bank (`transitions.velocity_filters`),
+        one per velocity direction; 0 for none.
+    fast_speed : float
+        Image speed of the fast filters' velocities, px/frame.
+    fast_radius : int
+        Half-size of the fast filters' flat patch, px.
     jump : float
         Probability per frame that the target jumps to any pixel (1e-3): lets a
         target appear anywhere and a filter let go of noise.
@@ -96,13 +106,29 @@ class TbdParams:
     min_relative : float
         Further maxima need at least this fraction of the peak's probability
         (1e-3).
+    box : {"silhouette", "cmo"}
+        What the box covers: ``"silhouette"`` the object in the gray frame
+        (`extraction.silhouette_box`); ``"cmo"`` the CMO blob
+        (`extraction.blob_box`).
     min_box : float
         Least box side in pixels (8): a state is one pixel, a target a few.
     blob_fraction : float
-        The box covers the CMO blob where the response is at least this fraction
-        of its peak (0.5).
+        The box covers the blob (or silhouette) where the response (or the
+        departure from the background) is at least this fraction of its peak
+        (0.5).
     blob_radius : int
-        Largest blob half-size in pixels considered for the box (7).
+        Largest blob half-size in pixels considered for the ``"cmo"`` box (7).
+    silhouette_fraction : float
+        ``"silhouette"``: the box covers the pixels departing from the
+        background by at least this fraction of the seed's departure.
+    silhouette_gap : int
+        ``"silhouette"``: pieces up to ``2 silhouette_gap`` px apart are one object.
+    silhouette_radius : int
+        ``"silhouette"``: half-size in pixels of the window searched.
+    silhouette_sigmas : float
+        ``"silhouette"``: the silhouette's pixels also depart from the background
+        by at least this many noise standard deviations (3).
+
     track_gate : float
         Largest jump in pixels of a target between reports for it to keep its
         track id (10).
@@ -122,10 +148,14 @@ class TbdParams:
     epsilon: float = 1.0 / 255.0
     snr: float = 2.0
     z_max: float = 6.0
+    z_norm: float = 6.0
     n_filters: int = 4
     patch_radius: int = 2
     patch_floor: float = 0.05
     patch_spread: float = 1.2
+    fast_filters: int = 0
+    fast_speed: float = 6.0
+    fast_radius: int = 3
     jump: float = 1e-3
     forgetting: float = 0.9
     threshold: float = 0.15
@@ -133,9 +163,14 @@ class TbdParams:
     max_detections: int = 1
     min_separation: float = 10.0
     min_relative: float = 1e-3
+    box: Literal["silhouette", "cmo"] = "cmo"
     min_box: float = 8.0
     blob_fraction: float = 0.5
     blob_radius: int = 7
+    silhouette_fraction: float = 0.3
+    silhouette_gap: int = 2
+    silhouette_radius: int = 24
+    silhouette_sigmas: float = 3.0
     track_gate: float = 10.0
     track_memory: int = 5
     register: bool = False
@@ -150,14 +185,27 @@ class TbdParams:
                 f"{name}: field 'measurement' must be 'gaussian' or 'ratio', "
                 f"got {self.measurement!r}"
             )
+        if self.box not in ("silhouette", "cmo"):
+            raise ValueError(f"{name}: field 'box' must be 'silhouette' or 'cmo', got {self.box!r}")
         _check(name, "cmo_length", self.cmo_length, 2, None, integer=True)
         _check(name, "epsilon", self.epsilon, 0, None, open_low=True)
         _check(name, "snr", self.snr, 0, None, open_low=True)
         _check(name, "z_max", self.z_max, 0, None, open_low=True)
+        _check(name, "z_norm", self.z_norm, 0, None, open_low=True)
+        if self.snr * (self.z_max - self.z_norm) > 60:
+            # b reaches exp(snr (z_max - z_norm)) times the normaliser's scale: keep
+            # it, and its products with the state probabilities, finite in float32.
+            raise ValueError(
+                f"{name}: fields 'snr', 'z_max' and 'z_norm' must give snr * (z_max - "
+                f"z_norm) <= 60, got {self.snr * (self.z_max - self.z_norm):g}"
+            )
         _check(name, "n_filters", self.n_filters, 1, 16, integer=True)
         _check(name, "patch_radius", self.patch_radius, 1, 5, integer=True)
         _check(name, "patch_floor", self.patch_floor, 0, 1)
         _check(name, "patch_spread", self.patch_spread, 0, None)
+        _check(name, "fast_filters", self.fast_filters, 0, 16, integer=True)
+        _check(name, "fast_speed", self.fast_speed, 0, 50, open_low=True)
+        _check(name, "fast_radius", self.fast_radius, 0, 10, integer=True)
         _check(name, "jump", self.jump, 0, 1, open_low=True, open_high=True)
         _check(name, "forgetting", self.forgetting, 0, 1, open_high=True)
         _check(name, "threshold", self.threshold, None, None)
@@ -168,6 +216,10 @@ class TbdParams:
         _check(name, "min_box", self.min_box, 1, None)
         _check(name, "blob_fraction", self.blob_fraction, 0, 1, open_low=True)
         _check(name, "blob_radius", self.blob_radius, 1, None, integer=True)
+        _check(name, "silhouette_fraction", self.silhouette_fraction, 0, 1, open_low=True)
+        _check(name, "silhouette_gap", self.silhouette_gap, 0, 10, integer=True)
+        _check(name, "silhouette_radius", self.silhouette_radius, 1, None, integer=True)
+        _check(name, "silhouette_sigmas", self.silhouette_sigmas, 0, None)
         _check(name, "track_gate", self.track_gate, 0, None)
         _check(name, "track_memory", self.track_memory, 0, None, integer=True)
         if not isinstance(self.register, bool):
@@ -256,17 +308,25 @@ class _TbdDetector:
         p = self.params
         self.camera = camera
         self.shape = (camera.height, camera.width)
-        self.bank = self._make_bank(
-            filter_bank_patches(p.n_filters, p.patch_radius, p.patch_floor, p.patch_spread)
-        )
+        patches = filter_bank_patches(p.n_filters, p.patch_radius, p.patch_floor, p.patch_spread)
+        shifts = ((0, 0),) * len(patches)
+        if p.fast_filters:
+            fast = velocity_filters(p.fast_filters, p.fast_speed, p.fast_radius)
+            patches += tuple(patch for _, patch in fast)
+            shifts += tuple(shift for shift, _ in fast)
+        self.bank = self._make_bank(patches, shifts)
         self.tracks = TrackAssigner(p.track_gate, p.track_memory)
         self.previous_gray: np.ndarray | None = None
         #: Largest test statistic of the last frame (for threshold calibration).
         self.statistic = 0.0
+        #: The last increment ``log(1 / N_k)`` of the filter with that statistic.
+        self.increment = 0.0
         self.n_frames = 0
         self.n_registered = 0
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> HmmFilterBank | ViterbiFilterBank:
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> HmmFilterBank | ViterbiFilterBank:
         raise NotImplementedError
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
@@ -298,6 +358,7 @@ class _TbdDetector:
         statistics = self.bank.step(self._measure(response))
         winner = int(np.argmax(statistics))
         self.statistic = float(statistics[winner])
+        self.increment = float(self.bank.increment[winner])
         self.n_frames += 1
         if self.n_frames <= p.warmup or not self.statistic > p.threshold:
             return []
@@ -309,8 +370,19 @@ class _TbdDetector:
         )
         boxes, scores = [], []
         for row, col in peaks:
-            boxes.append(
-                blob_box(
+            if p.box == "silhouette":
+                box = silhouette_box(
+                    gray,
+                    row,
+                    col,
+                    min_size=p.min_box,
+                    fraction=p.silhouette_fraction,
+                    search_radius=p.silhouette_radius,
+                    gap=p.silhouette_gap,
+                    sigmas=p.silhouette_sigmas,
+                )
+            else:
+                box = blob_box(
                     response,
                     row,
                     col,
@@ -318,7 +390,7 @@ class _TbdDetector:
                     fraction=p.blob_fraction,
                     search_radius=p.blob_radius,
                 )
-            )
+            boxes.append(box)
             scores.append(self.statistic + self.bank.log_relative(winner, row, col))
         ids = self.tracks.assign([(c + 0.5, r + 0.5) for r, c in peaks], frame.index)
         return [
@@ -348,12 +420,17 @@ class CmoHmmDetector(_TbdDetector):
 
     Params = CmoHmmParams
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> HmmFilterBank:
-        return HmmFilterBank(patches, self.params.jump, self.params.forgetting, self.shape)
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> HmmFilterBank:
+        p = self.params
+        return HmmFilterBank(patches, p.jump, p.forgetting, self.shape, shifts)
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
         p = self.params
-        return likelihood(response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max)
+        return likelihood(
+            response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max, z_norm=p.z_norm
+        )
 
     def _min_peak_value(self, winner: int) -> float:
         return self.params.min_relative * float(self.bank.maps[winner].max())
@@ -380,14 +457,18 @@ class CmoViterbiDetector(_TbdDetector):
 
     Params = CmoViterbiParams
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> ViterbiFilterBank:
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> ViterbiFilterBank:
         p = self.params
         method: Method = p.method  # type: ignore[attr-defined]
-        return ViterbiFilterBank(patches, p.jump, p.forgetting, self.shape, method)
+        return ViterbiFilterBank(patches, p.jump, p.forgetting, self.shape, method, shifts)
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
         p = self.params
-        return log_likelihood(response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max)
+        return log_likelihood(
+            response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max, z_norm=p.z_norm
+        )
 
     def _min_peak_value(self, winner: int) -> float:
         return math.log(self.params.min_relative)

@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from detectors.tbd import reductions
+from detectors.tbd.transitions import translate
 
 
 def prediction_kernel(patch: np.ndarray) -> np.ndarray:
@@ -43,7 +44,9 @@ def prediction_kernel(patch: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(patch[::-1, ::-1], dtype=np.float32)
 
 
-def hmm_predict(prob: np.ndarray, kernel: np.ndarray, jump: float) -> np.ndarray:
+def hmm_predict(
+    prob: np.ndarray, kernel: np.ndarray, jump: float, shift: tuple[int, int] = (0, 0)
+) -> np.ndarray:
     """Predicted state probabilities ``(1 - jump) A prob + jump / N``.
 
     Parameters
@@ -54,6 +57,11 @@ def hmm_predict(prob: np.ndarray, kernel: np.ndarray, jump: float) -> np.ndarray
         `prediction_kernel` of the transition patch.
     jump : float
         Probability of a jump to a uniformly drawn pixel, in ``[0, 1)``.
+    shift : (int, int)
+        ``(dx, dy)``: the transition first moves the target by this many pixels
+        (a fast filter's velocity, `transitions.velocity_filters`), then by the
+        patch; probability whose intermediate position lies outside the image is
+        lost too.
 
     Returns
     -------
@@ -62,8 +70,18 @@ def hmm_predict(prob: np.ndarray, kernel: np.ndarray, jump: float) -> np.ndarray
         (the target left the field of view).
     """
     n = prob.size
+    source = translate(prob, shift[0], shift[1], 0.0)
+    if kernel.size > 1 and np.all(kernel == kernel.flat[0]):
+        # A flat patch (the fast filters'): the same sum, computed separably in
+        # O(1) per pixel instead of in proportion to the patch's area.
+        out = cv2.boxFilter(
+            source, cv2.CV_32F, kernel.shape[::-1], normalize=False, borderType=cv2.BORDER_CONSTANT
+        )
+        out *= np.float32(kernel.flat[0] * (1.0 - jump))
+        out += np.float32(jump / n)
+        return out
     return cv2.filter2D(
-        prob,
+        source,
         cv2.CV_32F,
         kernel * np.float32(1.0 - jump),
         delta=jump / n,
@@ -97,7 +115,11 @@ def hmm_update(predicted: np.ndarray, likelihood: np.ndarray) -> tuple[np.ndarra
 
 
 def hmm_step(
-    prob: np.ndarray, likelihood: np.ndarray, kernel: np.ndarray, jump: float
+    prob: np.ndarray,
+    likelihood: np.ndarray,
+    kernel: np.ndarray,
+    jump: float,
+    shift: tuple[int, int] = (0, 0),
 ) -> tuple[np.ndarray, float]:
     """One frame of the HMM filter: `hmm_predict` then `hmm_update`."""
-    return hmm_update(hmm_predict(prob, kernel, jump), likelihood)
+    return hmm_update(hmm_predict(prob, kernel, jump, shift), likelihood)

@@ -93,6 +93,7 @@ def likelihood(
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
     z_max: float = 6.0,
+    z_norm: float | None = None,
 ) -> np.ndarray:
     """Measurement likelihoods ``b`` of every pixel from the CMO response.
 
@@ -108,11 +109,16 @@ def likelihood(
         ``"gaussian"``: the target's assumed response in noise standard deviations.
     z_max : float
         ``"gaussian"``: largest standardised response used.
+    z_norm : float, optional
+        ``"gaussian"``: the normalising mean is taken with ``z`` clipped here
+        instead (at ``z_max`` by default), so that a bright target's own pixels
+        do not set the scale it is judged on (see the module docstring).
 
     Returns
     -------
     (H, W) ndarray of float32
-        ``b > 0``, mean 1 over the frame.
+        ``b > 0``; mean 1 over the frame when ``z_norm`` is ``z_max`` (or
+        above the largest ``z``), else mean 1 with every ``z`` clipped at ``z_norm``.
     """
     if model == "ratio":
         mean = reductions.mean(response)
@@ -121,7 +127,7 @@ def likelihood(
         out *= scale
         return out
     if model == "gaussian":
-        log_b = _gaussian_log_ratio(response, snr, z_max)
+        log_b = _gaussian_log_ratio(response, snr, z_max, z_norm)
         return cv2.exp(log_b)
     raise ValueError(f"measurement model {model!r} is not one of {', '.join(MODELS)}")
 
@@ -133,19 +139,33 @@ def log_likelihood(
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
     z_max: float = 6.0,
+    z_norm: float | None = None,
 ) -> np.ndarray:
     """``log b`` of `likelihood` (same arguments), computed directly for ``"gaussian"``."""
     if model == "gaussian":
-        return _gaussian_log_ratio(response, snr, z_max)
+        return _gaussian_log_ratio(response, snr, z_max, z_norm)
     return cv2.log(likelihood(response, model, epsilon=epsilon))
 
 
-def _gaussian_log_ratio(response: np.ndarray, snr: float, z_max: float) -> np.ndarray:
-    """``snr z - log(mean(exp(snr z)))`` with ``z`` the clipped standard score."""
+def _gaussian_log_ratio(
+    response: np.ndarray, snr: float, z_max: float, z_norm: float | None = None
+) -> np.ndarray:
+    """``snr z - log(mean(exp(snr min(z, z_norm))))`` with ``z`` the standard score
+    clipped at ``z_max`` (``z_norm`` defaults to ``z_max``)."""
     mean, std = reductions.mean_std(response)
     if std <= 0:  # a constant frame says nothing either way
         return np.zeros_like(response)
     z = (response - np.float32(mean)) * np.float32(snr / std)
     np.minimum(z, np.float32(snr * z_max), out=z)
-    z -= np.float32(np.log(reductions.mean(cv2.exp(z))))
+    # log mean exp(.), shifted by the maximum so that exp does not overflow float32
+    # (e^88) however bright a target is: after the shift every term is at most 1.
+    if z_norm is None or z_norm >= z_max:
+        top = float(z.max())
+        z -= np.float32(top)
+        z -= np.float32(np.log(reductions.mean(cv2.exp(z))))
+        return z
+    clipped = np.minimum(z, np.float32(snr * z_norm))
+    top = float(clipped.max())
+    clipped -= np.float32(top)
+    z -= np.float32(top + np.log(reductions.mean(cv2.exp(clipped))))
     return z

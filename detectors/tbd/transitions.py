@@ -123,3 +123,75 @@ def filter_bank_patches(
         sector_patch(radius, 2 * math.pi * m / n_filters, half_width, floor, spread)
         for m in range(n_filters)
     )
+
+
+def velocity_filters(
+    n_filters: int, speed: float, radius: int
+) -> tuple[tuple[tuple[int, int], np.ndarray], ...]:
+    """Transitions of the fast-motion filters: a shift by a velocity, then a flat patch.
+
+    The sector patches allow at most ``radius`` px of motion per frame, the slow
+    image motion of a target on a collision course. A target that crosses the
+    view moves faster (3 to 20 px/frame in the simulator's crossing encounter).
+    A patch large enough for that would cost in proportion to its area, so the
+    fast filters (*inferred*, an extension of the paper's bank of direction
+    filters to velocity hypotheses, as in velocity-matched track-before-detect)
+    split the transition in two: a translation by the filter's integer velocity
+    ``(round(speed cos theta_m), round(speed sin theta_m))``,
+    ``theta_m = 2 pi m / n_filters``, which costs one array copy, then a flat
+    ``(2 radius + 1)`` square patch for the uncertainty about it, which OpenCV
+    applies separably (`cv2.boxFilter`, and `cv2.dilate` with a rectangle).
+
+    Parameters
+    ----------
+    n_filters : int
+        Number of velocity directions, >= 1.
+    speed : float
+        Image speed of every filter's velocity, px/frame, > 0.
+    radius : int
+        Half-size of the flat patch, px, >= 0.
+
+    Returns
+    -------
+    tuple of ((dx, dy), patch)
+        The shift in pixels (``x`` right, ``y`` down) and the
+        ``(2 radius + 1)`` square patch (uniform, summing to 1) of each filter.
+
+    Examples
+    --------
+    >>> [shift for shift, _ in velocity_filters(4, 6.0, 2)]
+    [(6, 0), (0, 6), (-6, 0), (0, -6)]
+    """
+    if not isinstance(n_filters, int) or n_filters < 1:
+        raise ValueError(f"n_filters must be an integer >= 1, got {n_filters!r}")
+    if not speed > 0:
+        raise ValueError(f"speed must be > 0, got {speed!r}")
+    if not isinstance(radius, int) or radius < 0:
+        raise ValueError(f"radius must be an integer >= 0, got {radius!r}")
+    side = 2 * radius + 1
+    patch = np.full((side, side), 1.0 / side**2, np.float32)
+    out = []
+    for m in range(n_filters):
+        theta = 2 * math.pi * m / n_filters
+        shift = (round(speed * math.cos(theta)), round(speed * math.sin(theta)))
+        out.append((shift, patch.copy()))
+    return tuple(out)
+
+
+def translate(values: np.ndarray, dx: int, dy: int, fill: float) -> np.ndarray:
+    """``values`` moved by ``(dx, dy)`` pixels (``x`` right, ``y`` down).
+
+    ``out[y, x] = values[y - dy, x - dx]``; pixels with no source get ``fill``
+    (0 for probabilities: what moves out of the image is lost; ``-inf`` for log
+    scores). Returns ``values`` itself for a zero shift.
+    """
+    if dx == 0 and dy == 0:
+        return values
+    height, width = values.shape
+    out = np.full_like(values, fill)
+    if abs(dx) >= width or abs(dy) >= height:
+        return out
+    out[max(dy, 0) : height + min(dy, 0), max(dx, 0) : width + min(dx, 0)] = values[
+        max(-dy, 0) : height + min(-dy, 0), max(-dx, 0) : width + min(-dx, 0)
+    ]
+    return out

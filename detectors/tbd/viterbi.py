@@ -39,6 +39,8 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from detectors.tbd.transitions import translate
+
 Method = Literal["grouped", "shifts", "scipy"]
 METHODS: tuple[str, ...] = ("grouped", "shifts", "scipy")
 
@@ -77,8 +79,9 @@ def max_product_predict(
     log_t: np.ndarray,
     method: Method = "grouped",
     masks: tuple[tuple[np.ndarray, np.float32], ...] | None = None,
+    shift: tuple[int, int] = (0, 0),
 ) -> np.ndarray:
-    """``max_d (log_t(d) + log_delta(x - d))``: the non-flat grayscale dilation.
+    """``max_d (log_t(d) + log_delta(x - s - d))``: the non-flat grayscale dilation.
 
     Parameters
     ----------
@@ -90,12 +93,17 @@ def max_product_predict(
         How to compute it (same result; see the module docstring).
     masks : optional
         `grouped_masks` of ``log_t``, to avoid recomputing them every frame.
+    shift : (int, int)
+        ``s = (dx, dy)``: the transition first moves the target by this many
+        pixels (a fast filter's velocity, `transitions.velocity_filters`); 0 for
+        the sector filters.
 
     Returns
     -------
     (H, W) ndarray of float32
         Pixels outside the image take no part (they are ``-inf``).
     """
+    log_delta = translate(log_delta, shift[0], shift[1], -np.inf)
     k = log_t.shape[0]
     if log_t.shape != (k, k) or k % 2 != 1:
         raise ValueError(f"log_t must be square with an odd side, got shape {log_t.shape}")
@@ -104,8 +112,11 @@ def max_product_predict(
             masks = grouped_masks(log_t)
         out = None
         for mask, value in masks:
-            # The default border value of cv2.dilate leaves outside pixels out of the max.
-            shifted = cv2.dilate(log_delta, mask)
+            # A border of -inf leaves outside pixels out of the max (the default,
+            # -FLT_MAX, would also do but for a window of -inf only: a shifted map).
+            shifted = cv2.dilate(
+                log_delta, mask, borderType=cv2.BORDER_CONSTANT, borderValue=float("-inf")
+            )
             shifted += value
             out = shifted if out is None else np.maximum(out, shifted, out=out)
         if out is None:
@@ -174,7 +185,8 @@ def viterbi_step(
     log_floor: float,
     method: Method = "grouped",
     masks: tuple[tuple[np.ndarray, np.float32], ...] | None = None,
+    shift: tuple[int, int] = (0, 0),
 ) -> tuple[np.ndarray, float]:
     """One frame of the Viterbi filter: `max_product_predict` then `viterbi_update`."""
-    predicted = max_product_predict(log_delta, log_t, method, masks)
+    predicted = max_product_predict(log_delta, log_t, method, masks, shift)
     return viterbi_update(predicted, log_likelihood, log_floor)

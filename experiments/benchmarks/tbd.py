@@ -10,6 +10,14 @@ size and noise level, the mean, the 0.999 quantile and the maximum of the
 statistic on the frames after the warm-up (on which a detection could be
 declared), the pooled threshold for a false alarm rate of 1e-3 per frame, and
 the false alarm rate of the default threshold.
+
+``bench tbd-calib-sim``: the same on the flight simulator's intruder-free
+``none`` sequences (one per environment and sky, 640x480, 202 frames) of the
+seeds `SIM_CALIBRATION_SEEDS` (never seed 0, the grid the paper tables are
+scored on): per environment, the statistic's mean, quantiles and maximum after
+the warm-up, and pooled, the thresholds for false alarm rates of 1e-2 and 1e-3
+per frame and the false alarm rate of the default threshold. These are the
+figures behind the detectors' default thresholds.
 """
 
 from __future__ import annotations
@@ -19,7 +27,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from datasets.model import Camera
+from datasets.model import Camera, Sequence
+from datasets.sim.dataset import SimDataset
+from datasets.sim.params import SimParams
 from detectors.tbd.calibration import (
     false_alarm_rate,
     false_alarm_threshold,
@@ -34,6 +44,11 @@ from detectors.tbd.viterbi import METHODS, grouped_masks, log_patch, max_product
 from experiments.bench import BenchOptions, Row, benchmark
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
+
+#: Simulator seeds of ``tbd-calib-sim`` (seed 0 renders the scored grid: not used).
+SIM_CALIBRATION_SEEDS: tuple[int, ...] = (1, 2, 3, 4, 5)
+#: False alarm rates per frame reported by ``tbd-calib-sim``.
+SIM_CALIBRATION_RATES: tuple[float, ...] = (1e-2, 1e-3)
 
 #: Noise levels (gray levels RMS) of the calibration.
 CALIBRATION_SIGMAS: tuple[float, ...] = (2.0, 4.0, 8.0)
@@ -140,4 +155,64 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
                 "fa_rate_default": false_alarm_rate(traces, defaults.threshold, burn_in),
             }
         )
+    return rows
+
+
+def _none_sequences(seeds: tuple[int, ...], quick: bool) -> list[Sequence]:
+    """The simulator's intruder-free sequences of ``seeds`` (one per environment and sky)."""
+    params = SimParams(profile="quick" if quick else "paper", include_none=True)
+    out = []
+    for seed in seeds:
+        out += [
+            s for s in SimDataset(params, seed=seed).sequences() if s.meta["scenario"] == "none"
+        ]
+    return out
+
+
+@benchmark("tbd-calib-sim", "statistics of cmo-hmm / cmo-viterbi on intruder-free sim footage")
+def bench_tbd_calibration_sim(options: BenchOptions) -> list[Row]:
+    seeds = SIM_CALIBRATION_SEEDS[:1] if options.quick else SIM_CALIBRATION_SEEDS
+    sequences = _none_sequences(seeds, options.quick)
+    classes = (CmoHmmDetector, CmoViterbiDetector)
+    traces: dict[type, dict[str, list[np.ndarray]]] = {cls: {} for cls in classes}
+    for sequence in sequences:  # render each sequence once, for both detectors
+        detectors = [cls(cls.Params(threshold=1e9)) for cls in classes]
+        for detector in detectors:
+            detector.reset(sequence.camera)
+        values: list[list[float]] = [[] for _ in classes]
+        for frame in sequence.frames():
+            for detector, out in zip(detectors, values):
+                detector.process(frame)
+                out.append(detector.statistic)
+        place = f"{sequence.meta['environment']}-{sequence.meta['clouds']}"
+        for cls, out in zip(classes, values):
+            traces[cls].setdefault(place, []).append(np.asarray(out))
+    rows: list[Row] = []
+    for cls in classes:
+        defaults = cls.Params()
+        burn_in = defaults.warmup
+        pooled: list[np.ndarray] = []
+        for place, group in traces[cls].items():
+            pooled += group
+            tail = np.concatenate([t[burn_in:] for t in group])
+            rows.append(
+                {
+                    "detector": cls.__name__,
+                    "footage": place,
+                    "frames": int(tail.size),
+                    "mean": float(tail.mean()),
+                    "q0.99": float(np.quantile(tail, 0.99)),
+                    "max": float(tail.max()),
+                    "fa_rate_default": false_alarm_rate(group, defaults.threshold, burn_in),
+                }
+            )
+        n = sum(t[burn_in:].size for t in pooled)
+        row: Row = {"detector": cls.__name__, "footage": "pooled", "frames": int(n)}
+        for rate in SIM_CALIBRATION_RATES:
+            usable = max(rate, 1.0 / n)
+            row[f"threshold@{rate:g}"] = false_alarm_threshold(pooled, usable, burn_in)
+        row["max"] = float(max(t[burn_in:].max() for t in pooled))
+        row["default_threshold"] = defaults.threshold
+        row["fa_rate_default"] = false_alarm_rate(pooled, defaults.threshold, burn_in)
+        rows.append(row)
     return rows

@@ -1,11 +1,16 @@
 import math
 
 from experiments.bench import BenchOptions, benchmarks
-from experiments.benchmarks.tbd import bench_tbd, bench_tbd_calibration
+from experiments.benchmarks.tbd import (
+    SIM_CALIBRATION_SEEDS,
+    bench_tbd,
+    bench_tbd_calibration,
+    bench_tbd_calibration_sim,
+)
 
 
 def test_tbd_benchmarks_are_registered_and_run_quickly():
-    assert {"tbd", "tbd-calib"} <= set(benchmarks())
+    assert {"tbd", "tbd-calib", "tbd-calib-sim"} <= set(benchmarks())
     rows = bench_tbd(BenchOptions(quick=True))
     stages = {row["stage"] for row in rows}
     assert any(s.startswith("max-product predict, grouped, 5 dilations") for s in stages)
@@ -21,3 +26,16 @@ def test_calibration_rows_report_the_default_thresholds_false_alarm_rate():
         assert row["frames"] == 60  # 3 noise levels x 2 sequences x 10 frames after warm-up
         assert 0.0 <= row["fa_rate_default"] <= 1.0 and math.isfinite(row["threshold_at_rate"])
         assert row["default_threshold"] in (0.15, 0.2)
+
+
+def test_sim_calibration_runs_on_the_intruder_free_sequences_of_a_nonzero_seed():
+    rows = bench_tbd_calibration_sim(BenchOptions(quick=True))
+    pooled = [row for row in rows if row["footage"] == "pooled"]
+    assert [row["detector"] for row in pooled] == ["CmoHmmDetector", "CmoViterbiDetector"]
+    places = {row["footage"] for row in rows} - {"pooled"}
+    assert places == {"ocean-no", "ocean-yes", "mountains-no", "mountains-yes"}
+    for row in pooled:
+        assert row["frames"] == 4 * (50 - 15)  # 4 quick sequences of 50 frames after warm-up
+        assert row["threshold@0.01"] <= row["threshold@0.001"] <= row["max"]
+        assert 0.0 <= row["fa_rate_default"] <= 1.0
+    assert SIM_CALIBRATION_SEEDS[0] != 0 and 0 not in SIM_CALIBRATION_SEEDS

@@ -255,3 +255,30 @@ def test_the_gaussian_model_detects_more_than_the_papers_ratio_model_at_equal_fa
         detection[model] = float(np.mean(target > threshold))
     assert detection["gaussian"] >= 0.8
     assert detection["ratio"] <= detection["gaussian"] - 0.3, detection
+
+
+@pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
+def test_fast_filters_follow_a_target_crossing_faster_than_the_sector_patches_allow(cls):
+    """A 2 px target of 4 sigma moving 4 px/frame, twice the sector patches' reach:
+    at equal false alarm rates (1e-2 per frame on noise, each bank its own
+    threshold) the bank with fast filters declares it on most frames, the sector
+    filters alone, which must jump to follow it, on few."""
+    camera = Camera.from_fov(160, 120, 50.0, 15.0)
+    found = {}
+    for fast in (0, 8):
+        params = cls.Params(fast_filters=fast, threshold=1e9)
+        noise = [
+            statistic_trace(cls(params), camera, noise_frames(160, 120, 60, 4.0, seed=800 + i))
+            for i in range(4)
+        ]
+        threshold = false_alarm_threshold(noise, 1e-2, params.warmup)
+        hits = []
+        for seed in (1, 2):
+            sequence, centres = dim_target(
+                contrast=16.0, velocity=(4.0, 0.0), start=(5.0, 60.0), n_frames=36, seed=seed
+            )
+            detector = cls(cls.Params(fast_filters=fast, threshold=threshold))
+            hits += list(_on_target(run_detector(detector, sequence), centres, radius=6.0)[20:])
+        found[fast] = float(np.mean(hits))
+    assert found[8] >= 0.8, found
+    assert found[0] <= found[8] - 0.4, found

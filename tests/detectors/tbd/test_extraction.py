@@ -1,6 +1,6 @@
 import numpy as np
 
-from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks
+from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
 
 
 def test_peaks_are_separated_local_maxima_strongest_first():
@@ -64,3 +64,81 @@ def test_blob_threshold_is_relative_to_the_local_background():
     response[13, 13] = 0.21  # above it and touching the blob diagonally
     box = blob_box(response, 15, 15, min_size=1, fraction=0.5, search_radius=6)
     assert box == (13.0, 13.0, 17.0, 16.0)
+
+
+def _sky(seed=0, shape=(60, 80), level=200.0, sigma=2.0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(level, sigma, shape)
+
+
+def test_silhouette_box_covers_an_aircraft_wider_than_the_cmo_from_one_end():
+    """A dark 20 x 6 px fuselage on bright sky, the estimate on its tail (one end,
+    where the CMO responds): the box covers the whole silhouette."""
+    gray = _sky()
+    gray[30:36, 20:40] = 60.0  # the fuselage, 140 levels darker
+    gray[27:30, 38:40] = 60.0  # a fin on its right end, 3 px tall
+    gray = np.clip(np.rint(gray), 0, 255).astype(np.uint8)
+    box = silhouette_box(gray, 28, 39, min_size=8, fraction=0.5, search_radius=24)
+    assert box == (20.0, 27.0, 40.0, 36.0)
+    # The same with a bright aircraft on a dark background (the other polarity).
+    box = silhouette_box(255 - gray, 28, 39, min_size=8, fraction=0.5, search_radius=24)
+    assert box == (20.0, 27.0, 40.0, 36.0)
+
+
+def test_silhouette_box_of_a_flat_window_and_of_an_object_larger_than_the_window():
+    flat = np.full((40, 40), 120, np.uint8)
+    assert silhouette_box(flat, 20, 20, min_size=8, fraction=0.5, search_radius=6) == (
+        16.5,
+        16.5,
+        24.5,
+        24.5,
+    )
+    gray = np.full((100, 100), 200, np.uint8)
+    gray[47:53, 10:90] = 50  # 80 px wide, wider than the 2 * 6 + 1 px window
+    # The window's frame is mostly background; the silhouette is cut to the window
+    # (x 44 to 57) and its 6 rows grown to 8 about their centre.
+    box = silhouette_box(gray, 50, 50, min_size=8, fraction=0.5, search_radius=6)
+    assert box == (44.0, 46.0, 57.0, 54.0)
+    gray[40:60] = 50  # the window inside the object: no background to tell it by
+    box = silhouette_box(gray, 50, 50, min_size=8, fraction=0.5, search_radius=6)
+    assert box == (46.5, 46.5, 54.5, 54.5)
+
+
+def test_silhouette_seed_is_the_strongest_departure_next_to_the_estimate():
+    gray = np.full((30, 30), 100, np.uint8)
+    gray[10, 11] = 160  # one pixel right of the estimate, bright
+    gray[20:22, 20:22] = 20  # far away, stronger, not connected
+    box = silhouette_box(gray, 10, 10, min_size=1, fraction=0.5, search_radius=12)
+    assert box == (11.0, 10.0, 12.0, 11.0)
+
+
+def test_silhouette_parts_a_gap_apart_are_joined_without_growing_the_box():
+    """A fuselage and a wheel 2 px below it (the gear leg too faint to show): with
+    ``gap = 2`` the wheel, where the estimate is, brings in the fuselage."""
+    gray = np.full((40, 60), 200, np.uint8)
+    gray[10:16, 10:40] = 40  # fuselage
+    gray[18:20, 24:26] = 40  # wheel, rows 16 and 17 between them are sky
+    alone = silhouette_box(gray, 18, 24, min_size=1, fraction=0.5, search_radius=20)
+    assert alone == (24.0, 18.0, 26.0, 20.0)
+    joined = silhouette_box(gray, 18, 24, min_size=1, fraction=0.5, search_radius=20, gap=2)
+    assert joined == (10.0, 10.0, 40.0, 20.0)
+
+
+def test_a_dim_silhouette_stops_at_the_noise():
+    """A 2 px target 24 levels dark in noise of 4: at a tenth of its departure the
+    noise around it joins; at 3 sigma of the measured noise only the target does."""
+    gray = np.clip(np.rint(_sky(seed=3, shape=(61, 61), level=128.0, sigma=4.0)), 0, 255)
+    gray[30:32, 30:32] -= 24
+    gray = gray.astype(np.uint8)
+    loose = silhouette_box(gray, 30, 30, min_size=1, fraction=0.1, search_radius=24)
+    strict = silhouette_box(gray, 30, 30, min_size=1, fraction=0.1, search_radius=24, sigmas=3)
+    assert (loose[2] - loose[0]) * (loose[3] - loose[1]) > 20
+    assert strict[0] >= 29 and strict[1] >= 29 and strict[2] <= 33 and strict[3] <= 33
+    # A seed within the noise: the minimum box around the estimate.
+    flat = np.clip(np.rint(_sky(seed=4, shape=(61, 61), level=128.0)), 0, 255).astype(np.uint8)
+    assert silhouette_box(flat, 30, 30, min_size=4, fraction=0.3, search_radius=24, sigmas=3) == (
+        28.5,
+        28.5,
+        32.5,
+        32.5,
+    )

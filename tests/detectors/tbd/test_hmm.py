@@ -7,7 +7,7 @@ from hypothesis.extra.numpy import arrays
 
 from detectors.tbd.bank import HmmFilterBank, forget
 from detectors.tbd.hmm import hmm_predict, hmm_step, hmm_update, prediction_kernel
-from detectors.tbd.transitions import sector_patch
+from detectors.tbd.transitions import sector_patch, velocity_filters
 
 # A 3x3 patch: stay with probability 0.5, move one pixel right with 0.5.
 STAY_OR_RIGHT = np.array([[0, 0, 0], [0, 0.5, 0.5], [0, 0, 0]], np.float32)
@@ -86,3 +86,39 @@ def test_posterior_is_a_distribution_and_the_norm_is_the_predictive_likelihood(p
     assert abs(posterior.sum(dtype=np.float64) - 1.0) < 1e-5 and posterior.min() >= 0
     expected = math.log(float(np.sum(predicted.astype(np.float64) * b)))
     assert math.isclose(log_inv_n, expected, rel_tol=1e-5, abs_tol=1e-6)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    prob=arrays(np.float32, (9, 11), elements=st.floats(0.0, 1.0, width=32, allow_subnormal=False)),
+    dx=st.integers(-7, 7),
+    dy=st.integers(-7, 7),
+    radius=st.integers(0, 3),
+)
+def test_a_fast_filter_predicts_the_shift_then_the_flat_patch(prob, dx, dy, radius):
+    """The separable path (shift, then a box sum) equals the definition: every pixel's
+    mass moves by (dx, dy), then by a uniform offset within ``radius``; what leaves
+    the image on either move is lost."""
+    ((_, patch),) = velocity_filters(1, 1.0, radius)
+    jump = 0.01
+    got = hmm_predict(prob, prediction_kernel(patch), jump, (dx, dy))
+    height, width = prob.shape
+    expected = np.full(prob.shape, jump / prob.size)
+    for (y, x), value in np.ndenumerate(prob):
+        for oy in range(-radius, radius + 1):
+            for ox in range(-radius, radius + 1):
+                my, mx = y + dy, x + dx
+                ty, tx = my + oy, mx + ox
+                inside = 0 <= my < height and 0 <= mx < width
+                if inside and 0 <= ty < height and 0 <= tx < width:
+                    expected[ty, tx] += (1 - jump) * value / patch.size
+    assert got.dtype == np.float32
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-7)
+
+
+def test_a_shifted_sector_patch_equals_the_patch_applied_to_the_shifted_map():
+    prob = np.zeros((15, 15), np.float32)
+    prob[7, 7] = 1.0
+    kernel = prediction_kernel(sector_patch(2, 0.0, math.pi / 4, 0.1))
+    shifted = hmm_predict(prob, kernel, 0.0, (3, -2))
+    np.testing.assert_array_equal(shifted, hmm_predict(np.roll(prob, (-2, 3), (0, 1)), kernel, 0.0))

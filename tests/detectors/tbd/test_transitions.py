@@ -2,8 +2,16 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
-from detectors.tbd.transitions import filter_bank_patches, sector_patch
+from detectors.tbd.transitions import (
+    filter_bank_patches,
+    sector_patch,
+    translate,
+    velocity_filters,
+)
 
 
 def test_a_rightward_sector_without_floor_allows_only_rightward_moves_and_staying():
@@ -68,3 +76,43 @@ def test_bad_arguments_are_named(kwargs, fragment):
         sector_patch(**args)
     with pytest.raises(ValueError, match="n_filters"):
         filter_bank_patches(0, 2, 0.1)
+
+
+def test_velocity_filters_shift_by_the_rounded_velocity_and_spread_flat():
+    filters = velocity_filters(8, 6.0, 3)
+    shifts = [shift for shift, _ in filters]
+    # 6 px/frame in the 8 directions, x right and y down, rounded: 6 cos 45 = 4.24 -> 4.
+    assert shifts == [(6, 0), (4, 4), (0, 6), (-4, 4), (-6, 0), (-4, -4), (0, -6), (4, -4)]
+    for _, patch in filters:
+        assert patch.shape == (7, 7) and patch.dtype == np.float32
+        assert np.allclose(patch, 1 / 49)
+    ((shift, patch),) = velocity_filters(1, 2.4, 0)
+    assert shift == (2, 0) and patch.shape == (1, 1) and patch[0, 0] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [((0, 6.0, 3), "n_filters"), ((4, 0.0, 3), "speed"), ((4, 6.0, -1), "radius")],
+)
+def test_velocity_filters_refuse_bad_arguments(args, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        velocity_filters(*args)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    values=arrays(
+        np.float32,
+        st.tuples(st.integers(1, 7), st.integers(1, 7)),
+        elements=st.floats(0, 1, width=32),
+    ),
+    dx=st.integers(-8, 8),
+    dy=st.integers(-8, 8),
+)
+def test_translate_moves_every_pixel_and_fills_the_rest(values, dx, dy):
+    out = translate(values, dx, dy, -1.0)
+    height, width = values.shape
+    for (y, x), value in np.ndenumerate(out):  # the definition, pixel by pixel
+        sy, sx = y - dy, x - dx
+        expected = values[sy, sx] if 0 <= sy < height and 0 <= sx < width else -1.0
+        assert value == expected

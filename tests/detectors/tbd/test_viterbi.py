@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from detectors.tbd.bank import ViterbiFilterBank
-from detectors.tbd.transitions import sector_patch
+from detectors.tbd.transitions import sector_patch, velocity_filters
 from detectors.tbd.viterbi import (
     METHODS,
     grouped_masks,
@@ -51,6 +51,35 @@ def test_every_method_equals_the_definition_including_the_borders(log_delta, pat
         got = max_product_predict(log_delta, log_t, method)
         assert got.dtype == np.float32
         np.testing.assert_array_equal(got, expected, err_msg=method)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    log_delta=arrays(np.float32, st.tuples(st.integers(1, 9), st.integers(1, 9)), elements=finite),
+    patch=arrays(np.float32, (3, 3), elements=st.sampled_from([0.0, 0.05, 1.0])),
+    dx=st.integers(-6, 6),
+    dy=st.integers(-6, 6),
+)
+def test_a_shift_before_the_patch_equals_the_definition_for_every_method(log_delta, patch, dx, dy):
+    """``max_d (log T(d) + L(x - s - d))``: the brute force on the shifted map, with
+    nothing entering from outside the image."""
+    patch[1, 1] = 1.0
+    log_t = log_patch(patch / patch.sum())
+    height, width = log_delta.shape
+    shifted = np.full((height, width), -np.inf, np.float32)
+    for (y, x), _ in np.ndenumerate(shifted):
+        if 0 <= y - dy < height and 0 <= x - dx < width:
+            shifted[y, x] = log_delta[y - dy, x - dx]
+    expected = _brute_force(shifted, log_t)
+    for method in METHODS:
+        got = max_product_predict(log_delta, log_t, method, shift=(dx, dy))
+        np.testing.assert_array_equal(got, expected, err_msg=method)
+
+
+def test_a_flat_velocity_patch_is_one_rectangular_dilation():
+    ((shift, patch),) = velocity_filters(1, 6.0, 3)
+    masks = grouped_masks(log_patch(patch, 1e-3))
+    assert shift == (6, 0) and len(masks) == 1 and masks[0][0].all()
 
 
 def test_grouped_masks_split_a_two_valued_patch_into_two_flat_dilations():
