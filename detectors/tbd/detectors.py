@@ -5,9 +5,12 @@ Per frame: gray conversion; the CMO pre-filter and the measurement likelihood
 (`measurement`); optionally the registration of the filters' state maps into
 the current frame (`bank.HmmFilterBank.warp`); one step of a bank of HMM
 (`hmm`) or Viterbi (`viterbi`) filters with direction-sector transition patches
-(`transitions`); the test statistic with forgetting factor (`bank.forget`); and,
-when the largest statistic exceeds the threshold, boxes at the winning filter's
-arg-max and further local maxima with track ids (`extraction`). See
+plus fast-motion filters (a shift by a velocity, then a flat patch;
+`transitions`); the test statistic with forgetting factor (`bank.forget`); and,
+when the largest statistic exceeds the threshold, boxes (the object's
+silhouette in the gray frame, or the CMO blob) at the winning filter's arg-max
+and further local maxima with track ids (`extraction`). The defaults were tuned
+on the simulator's grid of seed 1 (``README.md``: commands and figures). See
 ``detectors/tbd/README.md`` for the equations, their source and what was
 inferred.
 """
@@ -57,10 +60,20 @@ class TbdParams:
         (2: the dim targets track-before-detect is for, which a single-frame
         threshold misses).
     z_max : float
-        ``"gaussian"``: clip of the standardised response (6).
+        ``"gaussian"``: clip of the standardised response (20). The paper's
+        dim targets are a few sigma, but the grid's aircraft reach tens of
+        sigma: clipped at 6 they score no higher than the sun glint, ridges and
+        cloud edges of intruder-free footage (seed 1: no detection at all at a
+        threshold with no false alarm there, see ``README.md``), clipped at 20
+        they stand out (with ``z_norm``).
     z_norm : float
         ``"gaussian"``: clip of the standardised response in the frame mean
-        that normalises the likelihood (6).
+        that normalises the likelihood (`measurement`), at most ``z_max`` to
+        matter; ``snr (z_max - z_norm) <= 60`` keeps ``b`` finite in float32.
+        6 (the former ``z_max``): the normaliser is that of the noise and
+        clutter, not of the bright target's own pixels, which would otherwise
+        divide its likelihood down as ``z_max`` grows. Equal to ``z_max`` it
+        is the plain mean-1 normalisation.
     n_filters : int
         Filters in the bank, one direction sector each; 4 as in the paper.
     patch_radius : int
@@ -76,11 +89,18 @@ class TbdParams:
         sectors.
     fast_filters : int
         Fast-motion filters added to the bank (`transitions.velocity_filters`),
-        one per velocity direction; 0 for none.
+        one per velocity direction, in [0, 16]; 0 for none (the paper's bank).
+        The sector patches reach 2 px/frame; a crossing aircraft moves 3 to
+        20 px/frame in the simulator's grid.
     fast_speed : float
-        Image speed of the fast filters' velocities, px/frame.
+        Image speed of the fast filters' velocities, px/frame, in (0, 50] (6:
+        with ``fast_radius`` 3 a filter covers 3 to 9 px/frame along its
+        direction, and 8 directions 45 degrees apart leave no gap at 6 px/frame,
+        6 * 2 sin(22.5 deg) = 4.6 px < 2 * 3 + 1).
     fast_radius : int
-        Half-size of the fast filters' flat patch, px.
+        Half-size of the fast filters' flat patch, px, in [0, 10] (3: the
+        uncertainty about the velocity; the flat patch costs the same at any
+        size, `hmm.hmm_predict`).
     jump : float
         Probability per frame that the target jumps to any pixel (1e-3): lets a
         target appear anywhere and a filter let go of noise.
@@ -89,7 +109,10 @@ class TbdParams:
         ten frames, the few frames track-before-detect integrates).
     threshold : float
         A target is declared when the largest statistic exceeds it. The default
-        is calibrated on pure noise (see the subclasses and ``README.md``).
+        is calibrated on the simulator's intruder-free footage (see the
+        subclasses and ``README.md``); on featureless noisy sky far lower
+        thresholds give the same false alarm rate
+        (`calibration.NOISE_THRESHOLDS`).
     warmup : int
         No target is declared on the first ``warmup`` frames after `reset`
         (15, 1.5 times the statistic's memory ``1 / (1 - beta)``): the statistic
@@ -107,28 +130,37 @@ class TbdParams:
         Further maxima need at least this fraction of the peak's probability
         (1e-3).
     box : {"silhouette", "cmo"}
-        What the box covers: ``"silhouette"`` the object in the gray frame
-        (`extraction.silhouette_box`); ``"cmo"`` the CMO blob
-        (`extraction.blob_box`).
+        What the box covers: ``"silhouette"`` (default) the object in the gray
+        frame (`extraction.silhouette_box`): the CMO responds to a part of an
+        aircraft wider than its element only (a wing tip, the fin), and a box
+        on that part fails the matching against the aircraft's box; ``"cmo"``
+        the CMO blob (`extraction.blob_box`), the few-pixel target's box.
     min_box : float
         Least box side in pixels (8): a state is one pixel, a target a few.
     blob_fraction : float
-        The box covers the blob (or silhouette) where the response (or the
-        departure from the background) is at least this fraction of its peak
-        (0.5).
+        ``"cmo"``: the box covers the CMO blob where the response is at least
+        this fraction of its peak, in (0, 1] (0.5, the half-maximum extent).
     blob_radius : int
-        Largest blob half-size in pixels considered for the ``"cmo"`` box (7).
+        ``"cmo"``: largest blob half-size in pixels considered, >= 1 (7: the
+        CMO passes nothing wider than its element, 5 px, anyway).
     silhouette_fraction : float
         ``"silhouette"``: the box covers the pixels departing from the
-        background by at least this fraction of the seed's departure.
+        background by at least this fraction of the seed's departure, in
+        (0, 1] (0.3, below ``blob_fraction``: the lit and shaded parts of one
+        aircraft differ in contrast and must stay one silhouette;
+        ``silhouette_sigmas`` keeps the noise out).
     silhouette_gap : int
-        ``"silhouette"``: pieces up to ``2 silhouette_gap`` px apart are one object.
+        ``"silhouette"``: pieces up to ``2 silhouette_gap`` px apart are one
+        object, in [0, 10] (2: wheels and fin joined to the fuselage by
+        structure too thin or faint to show).
     silhouette_radius : int
-        ``"silhouette"``: half-size in pixels of the window searched.
+        ``"silhouette"``: half-size in pixels of the window searched, >= 1 (24:
+        boxes up to 49 px, the close and crossing aircraft of the 640 x 480
+        grid; the window's outer frame must still be background).
     silhouette_sigmas : float
         ``"silhouette"``: the silhouette's pixels also depart from the background
-        by at least this many noise standard deviations (3).
-
+        by at least this many noise standard deviations, >= 0 (3: a dim
+        target's silhouette must not run into the noise around it).
     track_gate : float
         Largest jump in pixels of a target between reports for it to keep its
         track id (10).
@@ -147,23 +179,23 @@ class TbdParams:
     measurement: Literal["gaussian", "ratio"] = "gaussian"
     epsilon: float = 1.0 / 255.0
     snr: float = 2.0
-    z_max: float = 6.0
+    z_max: float = 20.0
     z_norm: float = 6.0
     n_filters: int = 4
     patch_radius: int = 2
     patch_floor: float = 0.05
     patch_spread: float = 1.2
-    fast_filters: int = 0
+    fast_filters: int = 8
     fast_speed: float = 6.0
     fast_radius: int = 3
     jump: float = 1e-3
     forgetting: float = 0.9
-    threshold: float = 0.15
+    threshold: float = 18.0
     warmup: int = 15
     max_detections: int = 1
     min_separation: float = 10.0
     min_relative: float = 1e-3
-    box: Literal["silhouette", "cmo"] = "cmo"
+    box: Literal["silhouette", "cmo"] = "silhouette"
     min_box: float = 8.0
     blob_fraction: float = 0.5
     blob_radius: int = 7
@@ -257,13 +289,18 @@ def _check(
 class CmoHmmParams(TbdParams):
     """Parameters of `CmoHmmDetector` (all of `TbdParams`).
 
-    The default ``threshold`` (0.15) is the 1 - 1e-3 quantile of the statistic
-    on target-free noise frames (2 to 8 gray levels RMS, 640x480 and 1280x720,
-    after the warm-up), rounded up: a false alarm rate of 1e-3 per frame (see
-    ``README.md`` and ``python -m experiments bench tbd-calib``).
+    The default ``threshold`` (18) is tuned on the simulator's grid of seed 1:
+    the pooled F-score has a plateau from 16 to 20 and 18 is its top for both
+    detectors. It trades false alarms for range: on seed 1's intruder-free
+    sequences (748 frames after the warm-up) the statistic exceeds it on 23 %
+    of the frames (the noise-calibrated 0.15 of the paper's bank: on all of
+    them). For a stated false alarm rate calibrate on target-free footage
+    (`calibration.false_alarm_threshold`; ``python -m experiments bench
+    tbd-calib-sim``): 30.5 (HMM) and 30.1 (Viterbi) give none on those frames,
+    at a lower recall. See ``README.md``.
     """
 
-    threshold: float = 0.15
+    threshold: float = 18.0
 
 
 @dataclass(frozen=True)
@@ -277,12 +314,11 @@ class CmoViterbiParams(TbdParams):
         flat dilations (default, the fastest), shifted copies, or
         ``scipy.ndimage.grey_dilation``.
 
-    The default ``threshold`` (0.2) is calibrated like `CmoHmmParams`'s, for the
-    same false alarm rate of 1e-3 per frame; the Viterbi statistic follows the
-    best of many noise paths, so its tail on noise is a little longer.
+    The default ``threshold`` (18) is tuned like `CmoHmmParams`'s, on the same
+    plateau; the same 23 % of seed 1's intruder-free frames exceed it.
     """
 
-    threshold: float = 0.2
+    threshold: float = 18.0
     method: Literal["grouped", "shifts", "scipy"] = "grouped"
 
     def __post_init__(self) -> None:

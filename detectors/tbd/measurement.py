@@ -22,7 +22,15 @@ normalised to mean 1 over the frame:
     Gaussian constant ``exp(-snr^2 / 2)`` the ratio is divided by its frame
     mean, ``b = exp(snr z) / mean(exp(snr z))``, with ``z`` clipped at ``z_max``
     against outliers. Per-frame standardisation makes the filter independent of
-    the noise level and the scene's contrast.
+    the noise level and the scene's contrast. *Inferred* (tuned on the
+    simulator, see ``README.md``): the mean may be taken with ``z`` clipped at a
+    lower ``z_norm``, ``b = exp(snr z) / mean(exp(snr min(z, z_norm)))``. An
+    aircraft of tens of sigma needs a high ``z_max`` (20 in the detectors) to
+    score above clutter that reaches 6 sigma too; the plain mean would then be
+    dominated by the aircraft's own pixels and divide its likelihood down, the
+    clipped one is the scale of the noise and clutter. On featureless noise
+    ``z`` rarely exceeds 6 and both are the same. The log-mean-exp is computed
+    shifted by its maximum, so ``exp`` cannot overflow float32.
 
 ``"ratio"``
     ``b^i = (y^i + epsilon) / (mean(y) + epsilon)``: the CMO response itself,
@@ -32,7 +40,7 @@ normalised to mean 1 over the frame:
     target out for good. It is the weaker model: noise pixels often reach 3 to
     4 times the mean response, so a dim target barely stands out per frame.
 
-The normalisation to mean 1 is *inferred* (the paper does not state one): with
+The normalisation by a frame mean is *inferred* (the paper does not state one): with
 it ``log(1 / N_k)`` is about 0 on a diffuse prediction and negative on noise
 whatever the noise level, so one threshold carries over between cameras and
 scenes (a constant-false-alarm-rate normalisation).

@@ -5,15 +5,17 @@ including the three implementations of the Viterbi filter's non-flat dilation
 (grouped flat dilations, shifted copies, ``scipy.ndimage.grey_dilation``).
 
 ``bench tbd-calib``: the test statistics of ``cmo-hmm`` and ``cmo-viterbi``
-on target-free noise frames, the figures behind their default thresholds: per
-size and noise level, the mean, the 0.999 quantile and the maximum of the
-statistic on the frames after the warm-up (on which a detection could be
-declared), the pooled threshold for a false alarm rate of 1e-3 per frame, and
-the false alarm rate of the default threshold.
+on target-free noise frames (featureless sky), the figures behind
+`calibration.NOISE_THRESHOLDS`: per size and noise level, the mean, the 0.999
+quantile and the maximum of the statistic on the frames after the warm-up (on
+which a detection could be declared) and the false alarm rate of the
+featureless-sky threshold; pooled, the threshold for a false alarm rate of
+1e-3 per frame and the false alarm rates of the featureless-sky and of the
+default threshold.
 
 ``bench tbd-calib-sim``: the same on the flight simulator's intruder-free
 ``none`` sequences (one per environment and sky, 640x480, 202 frames) of the
-seeds `SIM_CALIBRATION_SEEDS` (never seed 0, the grid the paper tables are
+seeds `SIM_CALIBRATION_SEEDS` (seed 1; never seed 0, the grid the paper tables are
 scored on): per environment, the statistic's mean, quantiles and maximum after
 the warm-up, and pooled, the thresholds for false alarm rates of 1e-2 and 1e-3
 per frame and the false alarm rate of the default threshold. These are the
@@ -31,6 +33,7 @@ from datasets.model import Camera, Sequence
 from datasets.sim.dataset import SimDataset
 from datasets.sim.params import SimParams
 from detectors.tbd.calibration import (
+    NOISE_THRESHOLDS,
     false_alarm_rate,
     false_alarm_threshold,
     noise_frames,
@@ -46,7 +49,9 @@ from experiments.bench import BenchOptions, Row, benchmark
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 
 #: Simulator seeds of ``tbd-calib-sim`` (seed 0 renders the scored grid: not used).
-SIM_CALIBRATION_SEEDS: tuple[int, ...] = (1, 2, 3, 4, 5)
+#: Seed 1, the tuning seed, gave the default thresholds (748 frames after the
+#: warm-up); more seeds would refine the tail, at some 20 s of rendering each sequence.
+SIM_CALIBRATION_SEEDS: tuple[int, ...] = (1,)
 #: False alarm rates per frame reported by ``tbd-calib-sim``.
 SIM_CALIBRATION_RATES: tuple[float, ...] = (1e-2, 1e-3)
 
@@ -109,8 +114,9 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
     n_sequences, n_frames = CALIBRATION_RUNS
     sizes = ((160, 120),) if options.quick else SIZES
     rows: list[Row] = []
-    for cls in (CmoHmmDetector, CmoViterbiDetector):
+    for cls, name in ((CmoHmmDetector, "cmo-hmm"), (CmoViterbiDetector, "cmo-viterbi")):
         defaults = cls.Params()
+        sky = NOISE_THRESHOLDS[name]
         burn_in = defaults.warmup
         if options.quick:  # two short sequences per noise level: checks that it runs
             n_sequences, n_frames = 2, burn_in + 10
@@ -138,7 +144,7 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
                         "mean": float(tail.mean()),
                         "q0.999": float(np.quantile(tail, 0.999)),
                         "max": float(tail.max()),
-                        "fa_rate_default": false_alarm_rate(group, defaults.threshold, burn_in),
+                        "fa_rate_sky": false_alarm_rate(group, sky, burn_in),
                     }
                 )
         pooled = sum(t[burn_in:].size for t in traces)
@@ -151,6 +157,8 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
                 "threshold_at_rate": false_alarm_threshold(traces, rate, burn_in),
                 "rate": rate,
                 "max": float(max(t[burn_in:].max() for t in traces)),
+                "sky_threshold": sky,
+                "fa_rate_sky": false_alarm_rate(traces, sky, burn_in),
                 "default_threshold": defaults.threshold,
                 "fa_rate_default": false_alarm_rate(traces, defaults.threshold, burn_in),
             }

@@ -1,5 +1,7 @@
 import math
 
+from detectors.tbd import CmoHmmParams, CmoViterbiParams
+from detectors.tbd.calibration import NOISE_THRESHOLDS
 from experiments.bench import BenchOptions, benchmarks
 from experiments.benchmarks.tbd import (
     SIM_CALIBRATION_SEEDS,
@@ -25,7 +27,15 @@ def test_calibration_rows_report_the_default_thresholds_false_alarm_rate():
     for row in pooled:
         assert row["frames"] == 60  # 3 noise levels x 2 sequences x 10 frames after warm-up
         assert 0.0 <= row["fa_rate_default"] <= 1.0 and math.isfinite(row["threshold_at_rate"])
-        assert row["default_threshold"] in (0.15, 0.2)
+        assert 0.0 <= row["fa_rate_sky"] <= 1.0
+    assert [row["sky_threshold"] for row in pooled] == [
+        NOISE_THRESHOLDS["cmo-hmm"],
+        NOISE_THRESHOLDS["cmo-viterbi"],
+    ]
+    assert [row["default_threshold"] for row in pooled] == [
+        CmoHmmParams().threshold,
+        CmoViterbiParams().threshold,
+    ]
 
 
 def test_sim_calibration_runs_on_the_intruder_free_sequences_of_a_nonzero_seed():

@@ -1,11 +1,13 @@
 import numpy as np
 import pytest
 
+from datasets.memory import InMemorySequence
 from datasets.model import Camera
 from detectors.tbd.calibration import (
     false_alarm_rate,
     false_alarm_threshold,
     noise_frames,
+    sequence_traces,
     statistic_trace,
 )
 from detectors.tbd.detectors import CmoHmmDetector
@@ -46,3 +48,16 @@ def test_statistic_trace_records_every_frame():
     # From the uniform prior b (mean 1) gives log(1 / N_1) = 0, but for the little
     # probability the prediction moves out of the image: about 0 and negative.
     assert -0.01 < trace[0] < 0
+
+
+def test_sequence_traces_runs_a_fresh_detector_on_each_sequence():
+    camera = Camera.from_fov(64, 48, 50.0, 15.0)
+    sequences = [
+        InMemorySequence(f"n{i}", camera, [f.image for f in noise_frames(64, 48, 8, 4.0, seed=i)])
+        for i in (1, 2)
+    ]
+    traces = sequence_traces(CmoHmmDetector, sequences)
+    assert len(traces) == 2
+    for trace, i in zip(traces, (1, 2)):
+        expected = statistic_trace(CmoHmmDetector(), camera, noise_frames(64, 48, 8, 4.0, seed=i))
+        assert np.array_equal(trace, expected)

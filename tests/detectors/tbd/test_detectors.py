@@ -10,6 +10,7 @@ from datasets.params import ParamError
 from detectors.registry import create, registry
 from detectors.tbd import CmoHmmDetector, CmoHmmParams, CmoViterbiDetector, CmoViterbiParams
 from detectors.tbd.calibration import (
+    NOISE_THRESHOLDS,
     false_alarm_rate,
     false_alarm_threshold,
     noise_frames,
@@ -20,6 +21,14 @@ from detectors.testing import check_detector, run_detector
 from tests.detectors.tbd.scenes import dim_target
 
 DETECTORS = (CmoHmmDetector, CmoViterbiDetector)
+NAMES = {CmoHmmDetector: "cmo-hmm", CmoViterbiDetector: "cmo-viterbi"}
+
+
+def _sky(cls, **overrides):
+    """``cls`` with the threshold of featureless noisy sky (`NOISE_THRESHOLDS`):
+    the default is calibrated on cluttered simulator footage, far above the
+    statistic of the dim targets these scenes hold."""
+    return cls(cls.Params(threshold=NOISE_THRESHOLDS[NAMES[cls]], **overrides))
 
 
 def _on_target(detections, centres, radius=4.0):
@@ -70,7 +79,10 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
             float(cmo_response(cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY)).max()) for f in noise
         )
         single += list(_single_frame_hits(sequence, centres, single_threshold))
-        detections = run_detector(cls(), sequence)
+        # The CMO box: its centre is the filter's estimate. The default silhouette
+        # box of a 2.5 sigma target takes in noise pixels next to it on some frames
+        # (4 to 5 of these 60), which moves its centre off by more than 4 px.
+        detections = run_detector(_sky(cls, box="cmo"), sequence)
         hits = _on_target(detections, centres)
         first.append(int(np.argmax(hits)) if hits.any() else None)
         on_target += list(hits[20:])
@@ -84,10 +96,12 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
 def test_pure_noise_stays_below_the_threshold_at_the_stated_false_alarm_rate(cls):
     """1000 target-free frames after the warm-up, noise of 2, 4 and 8 levels: the
-    default threshold's false alarm rate is 0 <= 1e-3 per frame (its calibration,
-    on other seeds and larger frames, is in README.md)."""
+    featureless-sky threshold's false alarm rate is 0 <= 1e-3 per frame (its
+    calibration, on other seeds and larger frames, is in README.md), and the
+    default threshold, calibrated on cluttered footage, is far above it."""
     camera = Camera.from_fov(160, 120, 50.0, 15.0)
-    params = cls.Params()
+    params = cls.Params(threshold=NOISE_THRESHOLDS[NAMES[cls]])
+    assert cls.Params().threshold > 10 * params.threshold
     traces = [
         statistic_trace(cls(), camera, noise_frames(160, 120, 115, sigma, seed=500 + i))
         for i, sigma in enumerate([2.0, 4.0, 8.0] * 3 + [4.0])
@@ -97,7 +111,7 @@ def test_pure_noise_stays_below_the_threshold_at_the_stated_false_alarm_rate(cls
     sequence = InMemorySequence(
         "noise", camera, [f.image for f in noise_frames(160, 120, 60, 4.0, seed=9)]
     )
-    assert run_detector(cls(), sequence) == [[]] * 60
+    assert run_detector(_sky(cls), sequence) == [[]] * 60
 
 
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
@@ -105,12 +119,12 @@ def test_a_long_horizontal_line_is_suppressed_by_the_1d_cmo_but_not_by_the_squar
     background = np.full((120, 160), 128.0)
     background[30, :] += 20.0  # a 1 px bright line across the image: a horizon, a contrail
     sequence, _ = dim_target(background=background, contrast=0.0)
-    square = run_detector(cls(cls.Params(cmo="square")), sequence)
+    square = run_detector(_sky(cls, cmo="square"), sequence)
     rows = [d.center[1] for dets in square for d in dets]
     assert len(rows) >= 25 and all(abs(r - 30.5) <= 3 for r in rows)
-    assert run_detector(cls(), sequence) == [[]] * sequence.n_frames
+    assert run_detector(_sky(cls), sequence) == [[]] * sequence.n_frames
     with_target, centres = dim_target(background=background, contrast=10.0, seed=1)
-    on_target = _on_target(run_detector(cls(), with_target), centres)
+    on_target = _on_target(run_detector(_sky(cls), with_target), centres)
     assert on_target[20:].mean() >= 0.8
 
 
@@ -126,18 +140,23 @@ def test_registration_follows_a_target_moved_by_a_panning_camera(cls):
     sequence, centres = dim_target(
         background=texture, pan=(-3.0, 0.0), start=(120.0, 40.0), contrast=10.0
     )
-    plain = cls()
+    plain = _sky(cls)
     assert not _on_target(run_detector(plain, sequence), centres)[15:].any()
-    registered = cls(cls.Params(register=True))
+    registered = _sky(cls, register=True)
     on_target = _on_target(run_detector(registered, sequence), centres)
     assert registered.n_registered == sequence.n_frames - 1
     assert on_target[15:].mean() >= 0.8
 
 
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
-def test_box_score_and_track_of_a_detection(cls):
+@pytest.mark.parametrize("box", ["cmo", "silhouette"])
+def test_box_score_and_track_of_a_detection(cls, box):
+    """A 2 px target of 3 sigma: the CMO blob box is ``min_box`` (8) to 10 px; the
+    silhouette box (default) may take in noise pixels next to the target (those
+    departing from the sky by 3 sigma, joined across the 4 px gap): up to 20 px,
+    far from the 49 px window."""
     sequence, centres = dim_target(size=2, contrast=12.0, seed=3)
-    detector = cls()
+    detector = _sky(cls, box=box)
     detector.reset(sequence.camera)
     tracks = set()
     for frame, centre in zip(sequence.frames(), centres):
@@ -146,7 +165,8 @@ def test_box_score_and_track_of_a_detection(cls):
             continue
         (det,) = detections
         assert det.score == detector.statistic > detector.params.threshold
-        assert 8.0 <= det.width <= 10.0 and 8.0 <= det.height <= 10.0  # the blob, >= min_box
+        top = 10.0 if box == "cmo" else 20.0
+        assert 8.0 <= det.width <= top and 8.0 <= det.height <= top
         assert det.x0 <= centre[0] <= det.x1 and det.y0 <= centre[1] <= det.y1
         tracks.add(det.track)
     assert len(tracks) == 1
@@ -165,7 +185,12 @@ def test_two_equal_targets_are_both_reported_as_further_maxima(cls):
         cv2.add(a.image, cv2.subtract(b.image, f.image))
         for a, b, f in zip(one.frames(), other.frames(), flat.frames())
     ]
-    params = cls.Params(max_detections=3, min_relative=1e-12)
+    params = cls.Params(
+        max_detections=3,
+        min_relative=1e-12,
+        threshold=NOISE_THRESHOLDS[NAMES[cls]],
+        box="cmo",  # centred on the estimates (the silhouette may take in noise)
+    )
     out = run_detector(cls(params), InMemorySequence("two", one.camera, images))
     both = []
     for dets, a, b in list(zip(out, centres_a, centres_b))[20:]:
@@ -177,13 +202,20 @@ def test_two_equal_targets_are_both_reported_as_further_maxima(cls):
         scores = [d.score for d in dets]
         assert scores == sorted(scores, reverse=True) and scores[1] < scores[0]
     assert np.mean(both) >= 0.9
-    assert len({d.track for dets in out[20:] for d in dets[:2]}) == 2
+    # Each target keeps one track id (a noise maximum among the three may get its own).
+    near = {
+        d.track
+        for dets, a, b in list(zip(out, centres_a, centres_b))[20:]
+        for d in dets
+        if min(np.hypot(*(np.array(d.center) - a)), np.hypot(*(np.array(d.center) - b))) < 4
+    }
+    assert len(near) == 2
 
 
 def test_viterbi_methods_give_identical_detections():
     sequence, _ = dim_target(contrast=12.0, n_frames=25)
     outs = [
-        run_detector(CmoViterbiDetector(CmoViterbiParams(method=m)), sequence)
+        run_detector(_sky(CmoViterbiDetector, method=m), sequence)
         for m in ("grouped", "shifts", "scipy")
     ]
     assert outs[0] == outs[1] == outs[2] and any(outs[0])
@@ -211,6 +243,19 @@ def test_frames_must_match_the_camera_and_reset_comes_first():
         ({"patch_radius": 2.5}, "expected an integer"),
         ({"treshold": 1.0}, "unknown parameter 'treshold'; valid names: .*threshold"),
         ({"registration": {"min_inliers": "many"}}, "min_inliers.*expected an integer"),
+        ({"z_norm": 0.0}, "field 'z_norm' must be a number in \\(0, inf\\]"),
+        ({"z_max": 40.0}, "fields 'snr', 'z_max' and 'z_norm' must give snr \\* \\(z_max"),
+        ({"fast_filters": 17}, "field 'fast_filters' must be an integer in \\[0, 16\\]"),
+        ({"fast_speed": 0.0}, "field 'fast_speed' must be a number in \\(0, 50\\]"),
+        ({"fast_radius": 11}, "field 'fast_radius' must be an integer in \\[0, 10\\]"),
+        ({"box": "circle"}, "'circle' is not one of 'silhouette', 'cmo'"),
+        (
+            {"silhouette_fraction": 0.0},
+            "field 'silhouette_fraction' must be a number in \\(0, 1\\]",
+        ),
+        ({"silhouette_gap": -1}, "field 'silhouette_gap' must be an integer in \\[0, 10\\]"),
+        ({"silhouette_radius": 0}, "field 'silhouette_radius' must be an integer in \\[1, inf\\]"),
+        ({"silhouette_sigmas": -1.0}, "field 'silhouette_sigmas' must be a number in \\[0, inf\\]"),
     ],
 )
 def test_bad_parameters_are_refused_with_the_field_named(overrides, fragment):
@@ -223,6 +268,8 @@ def test_params_range_errors_without_the_registry():
         CmoViterbiParams(method="fft")
     with pytest.raises(ValueError, match="CmoHmmParams: field 'min_relative'"):
         CmoHmmParams(min_relative=0.0)
+    with pytest.raises(ValueError, match="CmoHmmParams: field 'box' must be 'silhouette' or 'cmo'"):
+        CmoHmmParams(box="circle")
 
 
 def test_overrides_reach_the_detector():

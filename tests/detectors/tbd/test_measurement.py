@@ -69,3 +69,34 @@ def test_unknown_choices_are_named():
         cmo_response(_noise(), "disc")
     with pytest.raises(ValueError, match="measurement model 'poisson' is not one of"):
         likelihood(np.zeros((2, 2), np.float32), "poisson")
+
+
+def test_z_norm_clips_the_normaliser_only():
+    """A 10 x 10 frame with one bright pixel (z = 9.95, the others -0.1005), snr 1,
+    z_max 20: ``log b = z - log(mean(exp(min(z, z_norm))))``, so with z_norm = 3 the
+    bright pixel keeps its z and the normaliser is that of the dark pixels plus
+    e^3; with z_norm = z_max (the default) it is the plain mean-1 model."""
+    response = np.zeros((10, 10), np.float32)
+    response[0, 0] = 1.0
+    z1, z0 = 0.99 / 0.0995, -0.01 / 0.0995
+    log_b = log_likelihood(response, "gaussian", snr=1.0, z_max=20.0, z_norm=3.0)
+    norm = np.log((99 * np.exp(z0) + np.exp(3.0)) / 100)
+    assert np.isclose(log_b[0, 0], z1 - norm, atol=1e-3)
+    assert np.isclose(log_b[1, 1], z0 - norm, atol=1e-3)
+    plain = log_likelihood(response, "gaussian", snr=1.0, z_max=20.0)
+    assert np.isclose(plain[0, 0], z1 - np.log((99 * np.exp(z0) + np.exp(z1)) / 100), atol=1e-3)
+    assert log_b[0, 0] > plain[0, 0] + 4.0  # the bright pixel no longer sets its own scale
+    b = likelihood(response, "gaussian", snr=1.0, z_max=20.0, z_norm=3.0)
+    assert np.allclose(np.log(b), log_b, atol=1e-4)
+    same = log_likelihood(response, "gaussian", snr=1.0, z_max=20.0, z_norm=20.0)
+    assert np.allclose(same, plain)
+
+
+def test_a_very_bright_target_stays_finite():
+    """snr z = 100 would overflow exp in float32 (e^88): the log-mean-exp is shifted."""
+    response = np.zeros((20, 20), np.float32)
+    response[3, 4] = 1.0  # z = 19.97
+    for z_norm in (None, 6.0):
+        log_b = log_likelihood(response, "gaussian", snr=5.0, z_max=20.0, z_norm=z_norm)
+        b = likelihood(response, "gaussian", snr=5.0, z_max=20.0, z_norm=z_norm)
+        assert np.all(np.isfinite(log_b)) and np.all(np.isfinite(b[log_b < 80]))
