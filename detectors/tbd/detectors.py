@@ -5,9 +5,12 @@ Per frame: gray conversion; the CMO pre-filter and the measurement likelihood
 (`measurement`); optionally the registration of the filters' state maps into
 the current frame (`bank.HmmFilterBank.warp`); one step of a bank of HMM
 (`hmm`) or Viterbi (`viterbi`) filters with direction-sector transition patches
-(`transitions`); the test statistic with forgetting factor (`bank.forget`); and,
-when the largest statistic exceeds the threshold, boxes at the winning filter's
-arg-max and further local maxima with track ids (`extraction`). See
+plus fast-motion filters (a shift by a velocity, then a flat patch;
+`transitions`); the test statistic with forgetting factor (`bank.forget`); and,
+when the largest statistic exceeds the threshold, boxes (the object's
+silhouette in the gray frame, or the CMO blob) at the winning filter's arg-max
+and further local maxima with track ids (`extraction`). The defaults were tuned
+on the simulator's grid of seed 1 (``README.md``: commands and figures). See
 ``detectors/tbd/README.md`` for the equations, their source and what was
 inferred.
 """
@@ -26,9 +29,9 @@ from detectors.base import Detection
 from detectors.registration import RegistrationParams, estimate_homography
 from detectors.registry import register
 from detectors.tbd.bank import HmmFilterBank, ViterbiFilterBank
-from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks
+from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
-from detectors.tbd.transitions import filter_bank_patches
+from detectors.tbd.transitions import filter_bank_patches, velocity_filters
 from detectors.tbd.viterbi import Method
 
 
@@ -57,7 +60,20 @@ class TbdParams:
         (2: the dim targets track-before-detect is for, which a single-frame
         threshold misses).
     z_max : float
-        ``"gaussian"``: clip of the standardised response (6).
+        ``"gaussian"``: clip of the standardised response (20). The paper's
+        dim targets are a few sigma, but the grid's aircraft reach tens of
+        sigma: clipped at 6 they score no higher than the sun glint, ridges and
+        cloud edges of intruder-free footage (seed 1: no detection at all at a
+        threshold with no false alarm there, see ``README.md``), clipped at 20
+        they stand out (with ``z_norm``).
+    z_norm : float
+        ``"gaussian"``: clip of the standardised response in the frame mean
+        that normalises the likelihood (`measurement`), at most ``z_max`` to
+        matter; ``snr (z_max - z_norm) <= 60`` keeps ``b`` finite in float32.
+        6 (the former ``z_max``): the normaliser is that of the noise and
+        clutter, not of the bright target's own pixels, which would otherwise
+        divide its likelihood down as ``z_max`` grows. Equal to ``z_max`` it
+        is the plain mean-1 normalisation.
     n_filters : int
         Filters in the bank, one direction sector each; 4 as in the paper.
     patch_radius : int
@@ -71,6 +87,20 @@ class TbdParams:
         ring weights 1, 0.71, 0.25): favours the slow image motion of a target
         on a collision course while keeping 2 px/frame possible; 0 gives flat
         sectors.
+    fast_filters : int
+        Fast-motion filters added to the bank (`transitions.velocity_filters`),
+        one per velocity direction, in [0, 16]; 0 for none (the paper's bank).
+        The sector patches reach 2 px/frame; a crossing aircraft moves 3 to
+        20 px/frame in the simulator's grid.
+    fast_speed : float
+        Image speed of the fast filters' velocities, px/frame, in (0, 50] (6:
+        with ``fast_radius`` 3 a filter covers 3 to 9 px/frame along its
+        direction, and 8 directions 45 degrees apart leave no gap at 6 px/frame,
+        6 * 2 sin(22.5 deg) = 4.6 px < 2 * 3 + 1).
+    fast_radius : int
+        Half-size of the fast filters' flat patch, px, in [0, 10] (3: the
+        uncertainty about the velocity; the flat patch costs the same at any
+        size, `hmm.hmm_predict`).
     jump : float
         Probability per frame that the target jumps to any pixel (1e-3): lets a
         target appear anywhere and a filter let go of noise.
@@ -79,7 +109,10 @@ class TbdParams:
         ten frames, the few frames track-before-detect integrates).
     threshold : float
         A target is declared when the largest statistic exceeds it. The default
-        is calibrated on pure noise (see the subclasses and ``README.md``).
+        is calibrated on the simulator's intruder-free footage (see the
+        subclasses and ``README.md``); on featureless noisy sky far lower
+        thresholds give the same false alarm rate
+        (`calibration.NOISE_THRESHOLDS`).
     warmup : int
         No target is declared on the first ``warmup`` frames after `reset`
         (15, 1.5 times the statistic's memory ``1 / (1 - beta)``): the statistic
@@ -96,13 +129,38 @@ class TbdParams:
     min_relative : float
         Further maxima need at least this fraction of the peak's probability
         (1e-3).
+    box : {"silhouette", "cmo"}
+        What the box covers: ``"silhouette"`` (default) the object in the gray
+        frame (`extraction.silhouette_box`): the CMO responds to a part of an
+        aircraft wider than its element only (a wing tip, the fin), and a box
+        on that part fails the matching against the aircraft's box; ``"cmo"``
+        the CMO blob (`extraction.blob_box`), the few-pixel target's box.
     min_box : float
         Least box side in pixels (8): a state is one pixel, a target a few.
     blob_fraction : float
-        The box covers the CMO blob where the response is at least this fraction
-        of its peak (0.5).
+        ``"cmo"``: the box covers the CMO blob where the response is at least
+        this fraction of its peak, in (0, 1] (0.5, the half-maximum extent).
     blob_radius : int
-        Largest blob half-size in pixels considered for the box (7).
+        ``"cmo"``: largest blob half-size in pixels considered, >= 1 (7: the
+        CMO passes nothing wider than its element, 5 px, anyway).
+    silhouette_fraction : float
+        ``"silhouette"``: the box covers the pixels departing from the
+        background by at least this fraction of the seed's departure, in
+        (0, 1] (0.3, below ``blob_fraction``: the lit and shaded parts of one
+        aircraft differ in contrast and must stay one silhouette;
+        ``silhouette_sigmas`` keeps the noise out).
+    silhouette_gap : int
+        ``"silhouette"``: pieces up to ``2 silhouette_gap`` px apart are one
+        object, in [0, 10] (2: wheels and fin joined to the fuselage by
+        structure too thin or faint to show).
+    silhouette_radius : int
+        ``"silhouette"``: half-size in pixels of the window searched, >= 1 (24:
+        boxes up to 49 px, the close and crossing aircraft of the 640 x 480
+        grid; the window's outer frame must still be background).
+    silhouette_sigmas : float
+        ``"silhouette"``: the silhouette's pixels also depart from the background
+        by at least this many noise standard deviations, >= 0 (3: a dim
+        target's silhouette must not run into the noise around it).
     track_gate : float
         Largest jump in pixels of a target between reports for it to keep its
         track id (10).
@@ -121,21 +179,30 @@ class TbdParams:
     measurement: Literal["gaussian", "ratio"] = "gaussian"
     epsilon: float = 1.0 / 255.0
     snr: float = 2.0
-    z_max: float = 6.0
+    z_max: float = 20.0
+    z_norm: float = 6.0
     n_filters: int = 4
     patch_radius: int = 2
     patch_floor: float = 0.05
     patch_spread: float = 1.2
+    fast_filters: int = 8
+    fast_speed: float = 6.0
+    fast_radius: int = 3
     jump: float = 1e-3
     forgetting: float = 0.9
-    threshold: float = 0.15
+    threshold: float = 18.0
     warmup: int = 15
     max_detections: int = 1
     min_separation: float = 10.0
     min_relative: float = 1e-3
+    box: Literal["silhouette", "cmo"] = "silhouette"
     min_box: float = 8.0
     blob_fraction: float = 0.5
     blob_radius: int = 7
+    silhouette_fraction: float = 0.3
+    silhouette_gap: int = 2
+    silhouette_radius: int = 24
+    silhouette_sigmas: float = 3.0
     track_gate: float = 10.0
     track_memory: int = 5
     register: bool = False
@@ -150,14 +217,27 @@ class TbdParams:
                 f"{name}: field 'measurement' must be 'gaussian' or 'ratio', "
                 f"got {self.measurement!r}"
             )
+        if self.box not in ("silhouette", "cmo"):
+            raise ValueError(f"{name}: field 'box' must be 'silhouette' or 'cmo', got {self.box!r}")
         _check(name, "cmo_length", self.cmo_length, 2, None, integer=True)
         _check(name, "epsilon", self.epsilon, 0, None, open_low=True)
         _check(name, "snr", self.snr, 0, None, open_low=True)
         _check(name, "z_max", self.z_max, 0, None, open_low=True)
+        _check(name, "z_norm", self.z_norm, 0, None, open_low=True)
+        if self.snr * (self.z_max - self.z_norm) > 60:
+            # b reaches exp(snr (z_max - z_norm)) times the normaliser's scale: keep
+            # it, and its products with the state probabilities, finite in float32.
+            raise ValueError(
+                f"{name}: fields 'snr', 'z_max' and 'z_norm' must give snr * (z_max - "
+                f"z_norm) <= 60, got {self.snr * (self.z_max - self.z_norm):g}"
+            )
         _check(name, "n_filters", self.n_filters, 1, 16, integer=True)
         _check(name, "patch_radius", self.patch_radius, 1, 5, integer=True)
         _check(name, "patch_floor", self.patch_floor, 0, 1)
         _check(name, "patch_spread", self.patch_spread, 0, None)
+        _check(name, "fast_filters", self.fast_filters, 0, 16, integer=True)
+        _check(name, "fast_speed", self.fast_speed, 0, 50, open_low=True)
+        _check(name, "fast_radius", self.fast_radius, 0, 10, integer=True)
         _check(name, "jump", self.jump, 0, 1, open_low=True, open_high=True)
         _check(name, "forgetting", self.forgetting, 0, 1, open_high=True)
         _check(name, "threshold", self.threshold, None, None)
@@ -168,6 +248,10 @@ class TbdParams:
         _check(name, "min_box", self.min_box, 1, None)
         _check(name, "blob_fraction", self.blob_fraction, 0, 1, open_low=True)
         _check(name, "blob_radius", self.blob_radius, 1, None, integer=True)
+        _check(name, "silhouette_fraction", self.silhouette_fraction, 0, 1, open_low=True)
+        _check(name, "silhouette_gap", self.silhouette_gap, 0, 10, integer=True)
+        _check(name, "silhouette_radius", self.silhouette_radius, 1, None, integer=True)
+        _check(name, "silhouette_sigmas", self.silhouette_sigmas, 0, None)
         _check(name, "track_gate", self.track_gate, 0, None)
         _check(name, "track_memory", self.track_memory, 0, None, integer=True)
         if not isinstance(self.register, bool):
@@ -205,13 +289,18 @@ def _check(
 class CmoHmmParams(TbdParams):
     """Parameters of `CmoHmmDetector` (all of `TbdParams`).
 
-    The default ``threshold`` (0.15) is the 1 - 1e-3 quantile of the statistic
-    on target-free noise frames (2 to 8 gray levels RMS, 640x480 and 1280x720,
-    after the warm-up), rounded up: a false alarm rate of 1e-3 per frame (see
-    ``README.md`` and ``python -m experiments bench tbd-calib``).
+    The default ``threshold`` (18) is tuned on the simulator's grid of seed 1:
+    the pooled F-score has a plateau from 16 to 20 and 18 is its top for both
+    detectors. It trades false alarms for range: on seed 1's intruder-free
+    sequences (748 frames after the warm-up) the statistic exceeds it on 23 %
+    of the frames (the noise-calibrated 0.15 of the paper's bank: on all of
+    them). For a stated false alarm rate calibrate on target-free footage
+    (`calibration.false_alarm_threshold`; ``python -m experiments bench
+    tbd-calib-sim``): 30.5 (HMM) and 30.1 (Viterbi) give none on those frames,
+    at a lower recall. See ``README.md``.
     """
 
-    threshold: float = 0.15
+    threshold: float = 18.0
 
 
 @dataclass(frozen=True)
@@ -225,12 +314,11 @@ class CmoViterbiParams(TbdParams):
         flat dilations (default, the fastest), shifted copies, or
         ``scipy.ndimage.grey_dilation``.
 
-    The default ``threshold`` (0.2) is calibrated like `CmoHmmParams`'s, for the
-    same false alarm rate of 1e-3 per frame; the Viterbi statistic follows the
-    best of many noise paths, so its tail on noise is a little longer.
+    The default ``threshold`` (18) is tuned like `CmoHmmParams`'s, on the same
+    plateau; the same 23 % of seed 1's intruder-free frames exceed it.
     """
 
-    threshold: float = 0.2
+    threshold: float = 18.0
     method: Literal["grouped", "shifts", "scipy"] = "grouped"
 
     def __post_init__(self) -> None:
@@ -256,17 +344,25 @@ class _TbdDetector:
         p = self.params
         self.camera = camera
         self.shape = (camera.height, camera.width)
-        self.bank = self._make_bank(
-            filter_bank_patches(p.n_filters, p.patch_radius, p.patch_floor, p.patch_spread)
-        )
+        patches = filter_bank_patches(p.n_filters, p.patch_radius, p.patch_floor, p.patch_spread)
+        shifts = ((0, 0),) * len(patches)
+        if p.fast_filters:
+            fast = velocity_filters(p.fast_filters, p.fast_speed, p.fast_radius)
+            patches += tuple(patch for _, patch in fast)
+            shifts += tuple(shift for shift, _ in fast)
+        self.bank = self._make_bank(patches, shifts)
         self.tracks = TrackAssigner(p.track_gate, p.track_memory)
         self.previous_gray: np.ndarray | None = None
         #: Largest test statistic of the last frame (for threshold calibration).
         self.statistic = 0.0
+        #: The last increment ``log(1 / N_k)`` of the filter with that statistic.
+        self.increment = 0.0
         self.n_frames = 0
         self.n_registered = 0
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> HmmFilterBank | ViterbiFilterBank:
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> HmmFilterBank | ViterbiFilterBank:
         raise NotImplementedError
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
@@ -298,6 +394,7 @@ class _TbdDetector:
         statistics = self.bank.step(self._measure(response))
         winner = int(np.argmax(statistics))
         self.statistic = float(statistics[winner])
+        self.increment = float(self.bank.increment[winner])
         self.n_frames += 1
         if self.n_frames <= p.warmup or not self.statistic > p.threshold:
             return []
@@ -309,8 +406,19 @@ class _TbdDetector:
         )
         boxes, scores = [], []
         for row, col in peaks:
-            boxes.append(
-                blob_box(
+            if p.box == "silhouette":
+                box = silhouette_box(
+                    gray,
+                    row,
+                    col,
+                    min_size=p.min_box,
+                    fraction=p.silhouette_fraction,
+                    search_radius=p.silhouette_radius,
+                    gap=p.silhouette_gap,
+                    sigmas=p.silhouette_sigmas,
+                )
+            else:
+                box = blob_box(
                     response,
                     row,
                     col,
@@ -318,7 +426,7 @@ class _TbdDetector:
                     fraction=p.blob_fraction,
                     search_radius=p.blob_radius,
                 )
-            )
+            boxes.append(box)
             scores.append(self.statistic + self.bank.log_relative(winner, row, col))
         ids = self.tracks.assign([(c + 0.5, r + 0.5) for r, c in peaks], frame.index)
         return [
@@ -348,12 +456,17 @@ class CmoHmmDetector(_TbdDetector):
 
     Params = CmoHmmParams
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> HmmFilterBank:
-        return HmmFilterBank(patches, self.params.jump, self.params.forgetting, self.shape)
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> HmmFilterBank:
+        p = self.params
+        return HmmFilterBank(patches, p.jump, p.forgetting, self.shape, shifts)
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
         p = self.params
-        return likelihood(response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max)
+        return likelihood(
+            response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max, z_norm=p.z_norm
+        )
 
     def _min_peak_value(self, winner: int) -> float:
         return self.params.min_relative * float(self.bank.maps[winner].max())
@@ -380,14 +493,18 @@ class CmoViterbiDetector(_TbdDetector):
 
     Params = CmoViterbiParams
 
-    def _make_bank(self, patches: tuple[np.ndarray, ...]) -> ViterbiFilterBank:
+    def _make_bank(
+        self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
+    ) -> ViterbiFilterBank:
         p = self.params
         method: Method = p.method  # type: ignore[attr-defined]
-        return ViterbiFilterBank(patches, p.jump, p.forgetting, self.shape, method)
+        return ViterbiFilterBank(patches, p.jump, p.forgetting, self.shape, method, shifts)
 
     def _measure(self, response: np.ndarray) -> np.ndarray:
         p = self.params
-        return log_likelihood(response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max)
+        return log_likelihood(
+            response, p.measurement, epsilon=p.epsilon, snr=p.snr, z_max=p.z_max, z_norm=p.z_norm
+        )
 
     def _min_peak_value(self, winner: int) -> float:
         return math.log(self.params.min_relative)

@@ -22,7 +22,15 @@ normalised to mean 1 over the frame:
     Gaussian constant ``exp(-snr^2 / 2)`` the ratio is divided by its frame
     mean, ``b = exp(snr z) / mean(exp(snr z))``, with ``z`` clipped at ``z_max``
     against outliers. Per-frame standardisation makes the filter independent of
-    the noise level and the scene's contrast.
+    the noise level and the scene's contrast. *Inferred* (tuned on the
+    simulator, see ``README.md``): the mean may be taken with ``z`` clipped at a
+    lower ``z_norm``, ``b = exp(snr z) / mean(exp(snr min(z, z_norm)))``. An
+    aircraft of tens of sigma needs a high ``z_max`` (20 in the detectors) to
+    score above clutter that reaches 6 sigma too; the plain mean would then be
+    dominated by the aircraft's own pixels and divide its likelihood down, the
+    clipped one is the scale of the noise and clutter. On featureless noise
+    ``z`` rarely exceeds 6 and both are the same. The log-mean-exp is computed
+    shifted by its maximum, so ``exp`` cannot overflow float32.
 
 ``"ratio"``
     ``b^i = (y^i + epsilon) / (mean(y) + epsilon)``: the CMO response itself,
@@ -32,7 +40,7 @@ normalised to mean 1 over the frame:
     target out for good. It is the weaker model: noise pixels often reach 3 to
     4 times the mean response, so a dim target barely stands out per frame.
 
-The normalisation to mean 1 is *inferred* (the paper does not state one): with
+The normalisation by a frame mean is *inferred* (the paper does not state one): with
 it ``log(1 / N_k)`` is about 0 on a diffuse prediction and negative on noise
 whatever the noise level, so one threshold carries over between cameras and
 scenes (a constant-false-alarm-rate normalisation).
@@ -93,6 +101,7 @@ def likelihood(
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
     z_max: float = 6.0,
+    z_norm: float | None = None,
 ) -> np.ndarray:
     """Measurement likelihoods ``b`` of every pixel from the CMO response.
 
@@ -108,11 +117,16 @@ def likelihood(
         ``"gaussian"``: the target's assumed response in noise standard deviations.
     z_max : float
         ``"gaussian"``: largest standardised response used.
+    z_norm : float, optional
+        ``"gaussian"``: the normalising mean is taken with ``z`` clipped here
+        instead (at ``z_max`` by default), so that a bright target's own pixels
+        do not set the scale it is judged on (see the module docstring).
 
     Returns
     -------
     (H, W) ndarray of float32
-        ``b > 0``, mean 1 over the frame.
+        ``b > 0``; mean 1 over the frame when ``z_norm`` is ``z_max`` (or
+        above the largest ``z``), else mean 1 with every ``z`` clipped at ``z_norm``.
     """
     if model == "ratio":
         mean = reductions.mean(response)
@@ -121,7 +135,7 @@ def likelihood(
         out *= scale
         return out
     if model == "gaussian":
-        log_b = _gaussian_log_ratio(response, snr, z_max)
+        log_b = _gaussian_log_ratio(response, snr, z_max, z_norm)
         return cv2.exp(log_b)
     raise ValueError(f"measurement model {model!r} is not one of {', '.join(MODELS)}")
 
@@ -133,19 +147,33 @@ def log_likelihood(
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
     z_max: float = 6.0,
+    z_norm: float | None = None,
 ) -> np.ndarray:
     """``log b`` of `likelihood` (same arguments), computed directly for ``"gaussian"``."""
     if model == "gaussian":
-        return _gaussian_log_ratio(response, snr, z_max)
+        return _gaussian_log_ratio(response, snr, z_max, z_norm)
     return cv2.log(likelihood(response, model, epsilon=epsilon))
 
 
-def _gaussian_log_ratio(response: np.ndarray, snr: float, z_max: float) -> np.ndarray:
-    """``snr z - log(mean(exp(snr z)))`` with ``z`` the clipped standard score."""
+def _gaussian_log_ratio(
+    response: np.ndarray, snr: float, z_max: float, z_norm: float | None = None
+) -> np.ndarray:
+    """``snr z - log(mean(exp(snr min(z, z_norm))))`` with ``z`` the standard score
+    clipped at ``z_max`` (``z_norm`` defaults to ``z_max``)."""
     mean, std = reductions.mean_std(response)
     if std <= 0:  # a constant frame says nothing either way
         return np.zeros_like(response)
     z = (response - np.float32(mean)) * np.float32(snr / std)
     np.minimum(z, np.float32(snr * z_max), out=z)
-    z -= np.float32(np.log(reductions.mean(cv2.exp(z))))
+    # log mean exp(.), shifted by the maximum so that exp does not overflow float32
+    # (e^88) however bright a target is: after the shift every term is at most 1.
+    if z_norm is None or z_norm >= z_max:
+        top = float(z.max())
+        z -= np.float32(top)
+        z -= np.float32(np.log(reductions.mean(cv2.exp(z))))
+        return z
+    clipped = np.minimum(z, np.float32(snr * z_norm))
+    top = float(clipped.max())
+    clipped -= np.float32(top)
+    z -= np.float32(top + np.log(reductions.mean(cv2.exp(clipped))))
     return z
