@@ -62,6 +62,24 @@ def test_bench_detectors_json_rows_are_flat_objects():
     assert flow["ratio_to_flow"] == 1.0
 
 
+def test_bench_runner_times_both_worker_counts_and_each_runs_own_peak():
+    result = subprocess.run(
+        [sys.executable, "-m", "experiments", "bench", "runner", "--quick", "--json"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(result.stdout)
+    assert [r["jobs"] for r in rows] == [1, 2]
+    for row in rows:
+        # The jobs are part of the command; the peak is a real process's (MB).
+        assert 0 <= row["job_seconds"] < row["seconds"]
+        assert 50 < row["peak_rss_mb"] < 4096
+    assert rows[0]["speedup"] == 1 and rows[0]["job_speedup"] == 1
+    assert rows[1]["speedup"] == pytest.approx(rows[0]["seconds"] / rows[1]["seconds"])
+
+
 def test_list_params_shows_nested_tables_with_dotted_names(capsys):
     assert main(["list", "--params"]) == 0
     out = capsys.readouterr().out
