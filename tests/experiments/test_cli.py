@@ -44,16 +44,20 @@ def test_bench_without_name_lists_benchmarks(capsys):
     assert "detectors" in capsys.readouterr().out
 
 
-def test_bench_detectors_json_rows_are_flat_objects():
+def _bench_rows(name: str) -> list[dict]:
+    """The rows of ``bench NAME --quick --json``, run as a user would (a subprocess)."""
     result = subprocess.run(
-        [sys.executable, "-m", "experiments", "bench", "detectors", "--quick", "--json"],
+        [sys.executable, "-m", "experiments", "bench", name, "--quick", "--json"],
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert result.returncode == 0, result.stderr
-    rows = json.loads(result.stdout)
+    return json.loads(result.stdout)
+
+
+def test_bench_detectors_json_rows_are_flat_objects():
+    rows = _bench_rows("detectors")
     assert {"detector", "size", "ms_per_frame", "ratio_to_flow"} <= set(rows[0])
     assert all(not isinstance(v, dict | list) for row in rows for v in row.values())
     names = {(r["detector"], r["size"]) for r in rows}
@@ -63,14 +67,7 @@ def test_bench_detectors_json_rows_are_flat_objects():
 
 
 def test_bench_runner_times_both_worker_counts_and_each_runs_own_peak():
-    result = subprocess.run(
-        [sys.executable, "-m", "experiments", "bench", "runner", "--quick", "--json"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-    )
-    assert result.returncode == 0, result.stderr
-    rows = json.loads(result.stdout)
+    rows = _bench_rows("runner")
     assert [r["jobs"] for r in rows] == [1, 2]
     for row in rows:
         # The jobs are part of the command; the peak is a real process's (MB).
