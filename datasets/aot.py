@@ -54,7 +54,14 @@ import numpy as np
 import pandas as pd
 
 from datasets.decoding import read_images
-from datasets.model import Camera, DataWarning, Frame, Sequence, validate_sequence_id
+from datasets.model import (
+    MAX_FRAME,
+    Camera,
+    DataWarning,
+    Frame,
+    Sequence,
+    validate_sequence_id,
+)
 from datasets.registry import register
 from datasets.tables import truth_frame
 
@@ -210,16 +217,29 @@ def parse_flight(
         at = f"{here} entity {i}"
         blob = _field(entity, "blob", dict, at)
         frame = _field(blob, "frame", (int, float), f"{at} blob")
-        if frame < 0 or frame != int(frame):
+        # isfinite first: int() of NaN or inf raises without the file's name.
+        if not math.isfinite(frame) or frame < 0 or frame != int(frame):
             raise ValueError(f"{at} blob: field 'frame' must be a whole number >= 0, got {frame}")
+        if frame > MAX_FRAME:
+            raise ValueError(
+                f"{at} blob: field 'frame' is {frame}, beyond the largest accepted frame "
+                f"number {MAX_FRAME}"
+            )
         frame = int(frame)
         name = _field(entity, "img_name", str, at)
+        if not name or name in (".", "..") or "/" in name or "\\" in name:
+            raise ValueError(
+                f"{at}: field 'img_name' must be a file name inside the flight's folder, "
+                f"got {name!r}"
+            )
         if frame_names.setdefault(frame, name) != name:
             raise ValueError(
                 f"{at}: frame {frame} has two image names, {frame_names[frame]!r} and {name!r}"
             )
         time = entity.get("time") if isinstance(entity, dict) else None
-        if time is not None and not isinstance(time, int | float):
+        if time is not None and (
+            not isinstance(time, int | float) or isinstance(time, bool) or not math.isfinite(time)
+        ):
             raise ValueError(f"{at}: field 'time' must be a number (ns), got {time!r}")
         frame_times.setdefault(frame, time)
         if "id" not in entity:
@@ -307,6 +327,11 @@ def load_groundtruth(root: str | Path) -> dict[str, Any]:
         ) from exc
     except UnicodeDecodeError as exc:
         raise ValueError(f"AOT ground truth {str(path)!r} is not UTF-8 text: {exc}") from exc
+    except RecursionError:
+        raise ValueError(
+            f"AOT ground truth {str(path)!r} is nested too deeply to parse (the layout is "
+            "samples -> flight -> entities -> entity -> blob)"
+        ) from None
     samples = _field(data, "samples", dict, f"AOT ground truth {str(path)!r}")
     return samples
 

@@ -42,7 +42,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from datasets.model import DataWarning
+from datasets.model import MAX_FRAME, DataWarning
 
 #: Image file extensions read as frames (all decoded by ``cv2.imread``).
 IMAGE_EXTENSIONS: tuple[str, ...] = (
@@ -145,6 +145,11 @@ def _ranges(indices: list[int]) -> str:
     if start is not None:
         parts.append(f"{start}" if start == prev else f"{start}-{prev}")
     return ", ".join(parts)
+
+
+def _span(start: int, stop: int) -> str:
+    """``(3, 6)`` -> ``"3-5"``: the frames ``start <= i < stop``, in constant memory."""
+    return f"{start}" if stop - start == 1 else f"{start}-{stop - 1}"
 
 
 def read_video(
@@ -271,6 +276,12 @@ def list_image_files(
                     f"image folder {str(folder)!r}: file {p.name!r} has number {value}, below "
                     f"start_number {base}"
                 )
+            if value - base > MAX_FRAME:
+                raise ValueError(
+                    f"image folder {str(folder)!r}: file {p.name!r} has number {value}, "
+                    f"{value - base} frames after the first ({base}); at most {MAX_FRAME} "
+                    "are accepted (rename the files, or set start_number)"
+                )
             if value in seen:
                 raise ValueError(
                     f"image folder {str(folder)!r}: files {seen[value].name!r} and {p.name!r} "
@@ -331,7 +342,7 @@ def read_images(
     for index, path in files:
         if index > expected:
             warnings.warn(
-                f"{where}: no image file for frames {_ranges(list(range(expected, index)))}; "
+                f"{where}: no image file for frames {_span(expected, index)}; "
                 "those frames are skipped",
                 DataWarning,
                 stacklevel=2,
@@ -359,8 +370,7 @@ def read_images(
         yield index, image
     if expected < end:
         warnings.warn(
-            f"{where}: no image file for frames {_ranges(list(range(expected, end)))}; "
-            "those frames are skipped",
+            f"{where}: no image file for frames {_span(expected, end)}; those frames are skipped",
             DataWarning,
             stacklevel=2,
         )

@@ -43,7 +43,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from datasets.model import Camera, DataWarning
+from datasets.model import MAX_FRAME, Camera, DataWarning
 from datasets.tables import truth_frame
 
 LABEL_COLUMNS: tuple[str, ...] = ("frame", "target", "x0", "y0", "x1", "y1", "visible", "label")
@@ -111,6 +111,14 @@ def _check_frames_and_sizes(
             f"label file {str(path)!r}, line {rows[i][0]}: frame must be a whole number >= 0 "
             f"(counted from 0; MOTChallenge files count from 1), got {rows[i][1][0]!r}"
         )
+    # Checked before the cast to int64, which would wrap a value like 1e20.
+    bad = frame > MAX_FRAME
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"label file {str(path)!r}, line {rows[i][0]}: frame {rows[i][1][0]!r} is beyond "
+            f"the largest accepted frame number {MAX_FRAME}"
+        )
     bad = (w <= 0) | (h <= 0)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
@@ -165,9 +173,15 @@ def read_simple_csv(path: str | Path) -> pd.DataFrame:
     header_line, header = rows[0]
     names = tuple(h.lower() for h in header)
     if names not in (SIMPLE_HEADER, (*SIMPLE_HEADER, "label")):
+        hint = (
+            ' (that is the Halmstad form: labels_format = "halmstad" reads it)'
+            if names == HALMSTAD_HEADER
+            else ""
+        )
         raise ValueError(
             f"label file {str(path)!r}, line {header_line}: header must be "
-            f"'{','.join(SIMPLE_HEADER)}' with an optional ',label', got {','.join(header)!r}"
+            f"'{','.join(SIMPLE_HEADER)}' with an optional ',label', got "
+            f"{','.join(header)!r}{hint}"
         )
     rows = rows[1:]
     if not rows:

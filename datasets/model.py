@@ -226,13 +226,23 @@ class Sequence(abc.ABC):
         return f"{type(self).__name__}(id={self.id!r}, meta={dict(self.meta)!r})"
 
 
+#: Largest frame index a reader accepts: 10**7 frames is 93 hours at 30 fps. A
+#: larger number in a label file, AOT ground truth or image name is a typo or a
+#: corrupted file, and taken at face value it would size arrays and ranges by it.
+MAX_FRAME = 10_000_000
+
+
 def validate_sequence_id(sequence_id: str) -> str:
     """Check that a sequence id is safe as a file name component."""
     import re
 
-    if not isinstance(sequence_id, str) or not re.fullmatch(r"[A-Za-z0-9._-]+", sequence_id):
+    # A leading '.' or '-' would allow '.' and '..' (paths outside the output
+    # folder) and names a shell reads as options.
+    if not isinstance(sequence_id, str) or not re.fullmatch(
+        r"[A-Za-z0-9_][A-Za-z0-9._-]*", sequence_id
+    ):
         raise ValueError(
             f"sequence id {sequence_id!r} must be a non-empty string of letters, digits, "
-            "'.', '_' or '-' (it names result files)"
+            "'.', '_' or '-', not starting with '.' or '-' (it names result files)"
         )
     return sequence_id

@@ -38,6 +38,7 @@ paper grid), every registered detector, named ``paper`` (``paper-quick`` with
 
 from __future__ import annotations
 
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -49,16 +50,20 @@ DEFAULT_NAME = "paper"
 
 #: Valid keys of each table; the values say what the key holds.
 SCHEMA: dict[str, dict[str, str]] = {
-    "experiment": {"name": "string", "seed": "integer"},
-    "dataset": {"name": "string", "params": "table"},
+    "experiment": {"name": "a string", "seed": "an integer"},
+    "dataset": {"name": "a string", "params": "a table"},
     "detectors": {
         "names": '"all" or a list of strings',
-        "params": "table of tables",
-        "variants": "table of tables",
+        "params": "a table of tables",
+        "variants": "a table of tables",
     },
     "metrics": {},  # checked against the metrics options by name (see experiments.scoring)
-    "run": {"job_timeout_s": "number"},
+    "run": {"job_timeout_s": "a number"},
 }
+
+#: What a name that becomes a file or directory name may hold: no separators, no
+#: ``..``, nothing a shell or another OS would treat specially.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
 class ConfigError(ValueError):
@@ -165,8 +170,7 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
     run = data.get("run", {})
 
     name = _typed(experiment, "name", str, DEFAULT_NAME, source, "experiment")
-    if not name or "/" in name or name.startswith("."):
-        raise ConfigError(f"{source}: [experiment] name {name!r} must be a plain directory name")
+    check_name(name, f"{source}: [experiment] name")
     seed = _typed(experiment, "seed", int, 0, source, "experiment")
     dataset_name = _typed(dataset, "name", str, DEFAULT_DATASET, source, "dataset")
     dataset_params = dict(_typed(dataset, "params", Mapping, {}, source, "dataset"))
@@ -191,6 +195,7 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
     variants = {}
     for variant, table in _typed(detectors, "variants", Mapping, {}, source, "detectors").items():
         where = f"[detectors.variants.{variant}]"
+        check_name(variant, f"{source}: {where}: variant name")
         if not isinstance(table, Mapping):
             raise ConfigError(f"{source}: {where} must be a table with base and params")
         _check_keys(table, {"base", "params"}, source, where)
@@ -217,6 +222,25 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
     )
 
 
+def check_name(name: str, what: str) -> str:
+    """Check that ``name`` is safe as one file or directory name; return it.
+
+    Experiment, variant, detector and sequence names become paths under the
+    output directory, so none may hold a separator or be ``.`` / ``..``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``what`` and the allowed characters.
+    """
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        raise ConfigError(
+            f"{what} {name!r} must be a plain file name: letters, digits, '.', '_' or '-', "
+            "not starting with '.' or '-' (it names a directory of results)"
+        )
+    return name
+
+
 def _check_keys(table: Mapping[str, Any], valid: set[str], source: str, where: str) -> None:
     unknown = sorted(set(table) - valid)
     if unknown:
@@ -235,6 +259,6 @@ def _typed(
     if (isinstance(value, bool) and kind is not bool) or not isinstance(value, kind):
         expected = SCHEMA[where][key]
         raise ConfigError(
-            f"{source}: [{where}] {key} must be a {expected}, got {type(value).__name__} {value!r}"
+            f"{source}: [{where}] {key} must be {expected}, got {type(value).__name__} {value!r}"
         )
     return value

@@ -108,8 +108,14 @@ class JobResult:
     seconds: float = 0.0
 
 
-class DetectorTimeout(Exception):
-    """A detector ran over its time limit."""
+class DetectorTimeout(BaseException):
+    """A detector ran over its time limit.
+
+    A `BaseException`, like `KeyboardInterrupt`, so that a plugin's ``except
+    Exception`` around its work does not swallow it. A plugin that swallows even
+    this is stopped by the executor, which kills the worker process at the job's
+    hard deadline (`hard_deadline_s`).
+    """
 
 
 def derived_seed(seed: int, *parts: str) -> int:
@@ -153,6 +159,7 @@ def run_job(job: Job) -> JobResult:
             result.frames = pd.DataFrame(frame_rows, columns=list(FRAME_COLUMNS)).astype(
                 FRAME_COLUMNS
             )
+            result.truth = _truth_of_decoded(result.truth, result.frames, sequence.id)
             result.outcomes = [runner.outcome() for runner in runners]
         except Exception as exc:
             result.error = f"dataset error in sequence {sequence.id!r}: {type(exc).__name__}: {exc}"
@@ -187,13 +194,22 @@ class _DetectorRunner:
         self.error = self.trace = ""
         self.rows: list[tuple] = []
         self.timings: list[tuple] = []
-        self.elapsed = 0.0
+        start = time.perf_counter()
         try:
             cls = registry.get(spec.base)
-            self.detector = cls(spec.params, seed=derived_seed(job.seed, sequence.id, spec.name))
-            self.detector.reset(sequence.camera)
+            # Creating and resetting count against the time limit like the frames.
+            with _alarm(self.timeout_s):
+                self.detector = cls(
+                    spec.params, seed=derived_seed(job.seed, sequence.id, spec.name)
+                )
+                self.detector.reset(sequence.camera)
+        except DetectorTimeout:
+            self._fail(TIMEOUT, f"exceeded the time limit of {self.timeout_s:g} s in reset()")
         except Exception as exc:
             self._fail(FAILED, f"could not create or reset: {type(exc).__name__}: {exc}")
+        self.elapsed = time.perf_counter() - start
+        if self.status == OK and self.elapsed > self.timeout_s:
+            self._fail(TIMEOUT, f"exceeded the time limit of {self.timeout_s:g} s in reset()")
 
     def _fail(self, status: str, message: str) -> None:
         self.status = status
@@ -269,8 +285,17 @@ def _malformed(detections: Any, frame: Frame) -> str:
     for d in detections:
         if not isinstance(d, Detection):
             return f"expected Detection objects, got {type(d).__name__} {d!r}"
+        # Read back rather than trusted from the constructor: a plugin can set
+        # fields after construction (object.__setattr__) or subclass Detection.
+        box = (d.x0, d.y0, d.x1, d.y1, d.score)
+        if not all(isinstance(v, int | float | np.number) and np.isfinite(v) for v in box):
+            return f"box {d} has a field that is not a finite number"
+        if not (d.x1 > d.x0 and d.y1 > d.y0):
+            return f"box {d} is empty or inverted (needs x1 > x0 and y1 > y0)"
         if d.x0 < 0 or d.y0 < 0 or d.x1 > width or d.y1 > height:
             return f"box {d} lies outside the {width}x{height} image"
+        if d.track is not None and not isinstance(d.track, int | np.integer):
+            return f"box {d} has a track id that is not an integer"
     return ""
 
 
@@ -298,6 +323,27 @@ class _alarm:
     @staticmethod
     def _raise(signum: int, frame: object) -> None:
         raise DetectorTimeout
+
+
+def _truth_of_decoded(truth: pd.DataFrame, frames: pd.DataFrame, sequence: str) -> pd.DataFrame:
+    """``truth`` without the rows of frames that were never decoded (a video that
+    stops early, a missing or damaged image), with a `DataWarning` saying so.
+
+    Truth of a frame no detector saw would count as misses it could not avoid; the
+    metrics refuse truth without its frame.
+    """
+    lost = ~truth["frame"].isin(frames["frame"])
+    if not lost.any():
+        return truth
+    frames_lost = np.unique(truth.loc[lost, "frame"].to_numpy())
+    warnings.warn(
+        f"sequence {sequence!r}: {int(lost.sum())} truth rows are for {len(frames_lost)} frames "
+        f"that were not decoded (first {int(frames_lost[0])}, last {int(frames_lost[-1])}); "
+        "they are dropped",
+        DataWarning,
+        stacklevel=2,
+    )
+    return truth.loc[~lost].reset_index(drop=True)
 
 
 def _example_frame_index(truth: pd.DataFrame, n_frames: int | None) -> int:

@@ -112,15 +112,38 @@ def run_command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
+    # The failures first: a report that cannot be built must not hide why.
+    _print_summary(experiment, summary)
     start = time.perf_counter()
-    outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
-    _print_summary(experiment, summary, outputs, time.perf_counter() - start)
-    return 0 if summary.ok else 1
+    if summary.computed or summary.cached:
+        outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
+        print(
+            f"tables and report in {time.perf_counter() - start:.1f} s; "
+            + _outputs_line(experiment.out, outputs),
+            file=sys.stderr,
+        )
+    else:
+        print(
+            f"no detector finished on any sequence: no tables or report written "
+            f"(manifest {experiment.out}/manifest.json)",
+            file=sys.stderr,
+        )
+    return exit_code(summary)
 
 
-def _print_summary(experiment, summary, outputs, report_seconds: float) -> None:
+def exit_code(summary) -> int:
+    """0 when everything ran, 2 when an input (a sequence's video, images or labels)
+    could not be read, else 1 when a detector failed or did not load."""
+    if summary.ok:
+        return 0
+    if any(entry.startswith("dataset/") for entry in summary.failures):
+        return 2
+    return 1
+
+
+def _print_summary(experiment, summary) -> None:
     lines = [
-        f"done in {summary.seconds:.1f} s (+ {report_seconds:.1f} s tables and report): "
+        f"done in {summary.seconds:.1f} s: "
         f"{len(summary.computed)} detector runs computed, "
         f"{len(summary.cached)} taken from the cache",
     ]
@@ -133,7 +156,6 @@ def _print_summary(experiment, summary, outputs, report_seconds: float) -> None:
         lines.append(
             f"{len(summary.failures)} failed (tracebacks in {experiment.out}/manifest.json)"
         )
-    lines.append(_outputs_line(experiment.out, outputs))
     print("\n".join(lines), file=sys.stderr)
 
 

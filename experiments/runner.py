@@ -28,7 +28,7 @@ from tqdm import tqdm
 from datasets.model import DataWarning, Sequence, validate_sequence_id
 from datasets.params import ParamError, make_params, params_hash, params_to_dict
 from datasets.plugins import PluginError, UnknownPluginError
-from experiments.config import ConfigError, ExperimentConfig
+from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
 from experiments.store import ResultStore, write_json, write_table
 
@@ -127,7 +127,10 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     except (ParamError, ValueError, OSError) as exc:
         raise ConfigError(str(exc)) from exc
     dataset_warnings = [str(w.message) for w in caught if issubclass(w.category, DataWarning)]
-    ids = [validate_sequence_id(s.id) for s in sequences]
+    try:
+        ids = [validate_sequence_id(s.id) for s in sequences]
+    except ValueError as exc:
+        raise ConfigError(f"{where}: dataset {config.dataset!r}: {exc}") from exc
     if len(set(ids)) != len(ids):
         raise ConfigError(f"dataset {config.dataset!r} has duplicate sequence ids")
     if not sequences:
@@ -155,6 +158,7 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         if name not in available and name not in config.variants:
             valid = ", ".join([*sorted(available), *sorted(config.variants)]) or "(none)"
             raise ConfigError(f"{where}: unknown detector {name!r}; available: {valid}")
+        check_name(name, f"{where}: detector name")
     for name in config.detector_params:
         if name not in names:
             raise ConfigError(

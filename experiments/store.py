@@ -21,6 +21,7 @@ run leaves either the complete old file or the complete new one.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,9 @@ from reports.atomic import atomic_path, write_bytes, write_json, write_text
 __all__ = ["ResultStore", "atomic_path", "write_bytes", "write_json", "write_table", "write_text"]
 
 KEY_FIELD = b"airprox.key"
+
+#: One path component the store creates from a name (see `experiments.config.NAME_PATTERN`).
+_PLAIN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 DETECTION_COLUMNS: dict[str, str] = {
     "detector": "str",
@@ -91,14 +95,35 @@ class ResultStore:
     def manifest_path(self) -> Path:
         return self.root / "manifest.json"
 
+    def inside(self, *parts: str) -> Path:
+        """``root / parts...``, refused unless every part is one plain name and the
+        resolved path stays inside the root (a name never writes elsewhere).
+
+        Raises
+        ------
+        ValueError
+            Naming the part and the root.
+        """
+        for part in parts:
+            if not isinstance(part, str) or not _PLAIN.fullmatch(part):
+                raise ValueError(
+                    f"{part!r} is not a plain file name (letters, digits, '.', '_', '-', not "
+                    f"starting with '.' or '-'); it would name a path outside {self.root}"
+                )
+        path = self.root.joinpath(*parts)
+        root = self.root.resolve()
+        if not path.resolve().is_relative_to(root):
+            raise ValueError(f"{path} resolves outside the output directory {root}")
+        return path
+
     def truth_path(self, sequence: str) -> Path:
-        return self.root / "sequences" / sequence / "truth.parquet"
+        return self.inside("sequences", sequence, "truth.parquet")
 
     def frames_path(self, sequence: str) -> Path:
-        return self.root / "sequences" / sequence / "frames.parquet"
+        return self.inside("sequences", sequence, "frames.parquet")
 
     def example_path(self, sequence: str, frame: int) -> Path:
-        return self.root / "sequences" / sequence / f"example-{frame:06d}.jpg"
+        return self.inside("sequences", sequence, f"example-{frame:06d}.jpg")
 
     def write_example(self, sequence: str, frame: int, jpeg: bytes) -> None:
         """Store the example frame of ``sequence`` (replacing any other frame's)."""
@@ -134,10 +159,10 @@ class ResultStore:
         }
 
     def detections_path(self, detector: str, sequence: str) -> Path:
-        return self.root / "detections" / detector / f"{sequence}.parquet"
+        return self.inside("detections", detector, f"{sequence}.parquet")
 
     def timings_path(self, detector: str, sequence: str) -> Path:
-        return self.root / "timings" / detector / f"{sequence}.parquet"
+        return self.inside("timings", detector, f"{sequence}.parquet")
 
     @property
     def tables_dir(self) -> Path:

@@ -61,9 +61,9 @@ def test_defaults_are_the_paper_experiment():
     [
         ("[experimnt]\nname='x'", "unknown key 'experimnt' in top level; valid keys: dataset"),
         ("[dataset]\nnmae='sim'", "unknown key 'nmae' in [dataset]; valid keys: name, params"),
-        ("[experiment]\nseed='one'", "[experiment] seed must be a integer, got str 'one'"),
-        ("[experiment]\nseed=true", "[experiment] seed must be a integer, got bool"),
-        ("[experiment]\nname='../up'", "must be a plain directory name"),
+        ("[experiment]\nseed='one'", "[experiment] seed must be an integer, got str 'one'"),
+        ("[experiment]\nseed=true", "[experiment] seed must be an integer, got bool"),
+        ("[experiment]\nname='../up'", "must be a plain file name"),
         ("[detectors]\nnames='some'", 'names must be "all" or a non-empty list'),
         ("[detectors]\nnames=[]", 'names must be "all" or a non-empty list'),
         ("[detectors.params]\nframe-diff=3", "[detectors.params.frame-diff] must be a table"),
