@@ -106,6 +106,9 @@ class JobResult:
     error: str = ""
     traceback: str = ""
     seconds: float = 0.0
+    #: False when the job's worker was lost before the sequence was decoded: its
+    #: (empty) truth and frames must not be stored.
+    decoded: bool = True
 
 
 class DetectorTimeout(BaseException):
@@ -197,7 +200,9 @@ class _DetectorRunner:
         start = time.perf_counter()
         try:
             cls = registry.get(spec.base)
-            # Creating and resetting count against the time limit like the frames.
+            # Creating and resetting count against the time limit like the frames
+            # (importing the plugin does not: that is the worker's start-up).
+            start = time.perf_counter()
             with _alarm(self.timeout_s):
                 self.detector = cls(
                     spec.params, seed=derived_seed(job.seed, sequence.id, spec.name)

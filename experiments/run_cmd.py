@@ -86,6 +86,13 @@ def run_command(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UsageError(str(exc)) from exc
 
+    store, config = experiment.store, experiment.config
+    try:
+        store.claim(config.name, config.dataset, config.source, force=args.force)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    for path in store.remove_stale_temporaries():
+        print(f"removed {path}, left by a run that was stopped", file=sys.stderr)
     jobs = runner.plan(experiment, force=args.force)
     if args.scheduler:
         executor = partial(run_dask, address=args.scheduler)

@@ -300,7 +300,7 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
     manifest). Detector files are written timings first, detections last."""
     store = experiment.store
     sequence = result.sequence
-    if not result.error:
+    if not result.error and result.decoded:
         if result.example_jpg is not None:
             store.write_example(sequence, result.example_frame, result.example_jpg)
         write_table(store.frames_path(sequence), result.frames, experiment.dataset_key)

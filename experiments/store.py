@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +30,22 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from reports.atomic import atomic_path, write_bytes, write_json, write_text
+from reports.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
 
 __all__ = ["ResultStore", "atomic_path", "write_bytes", "write_json", "write_table", "write_text"]
 
 KEY_FIELD = b"airprox.key"
+
+#: What a store writes under its root, so all that `ResultStore.claim` removes.
+OWNED = (
+    "manifest.json",
+    "sequences",
+    "detections",
+    "timings",
+    "tables",
+    "figures",
+    "report.pdf",
+)
 
 #: One path component the store creates from a name (see `experiments.config.NAME_PATTERN`).
 _PLAIN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
@@ -182,6 +194,68 @@ class ResultStore:
         self.root.mkdir(parents=True, exist_ok=True)
         write_bytes(self.root / ".write-test", b"ok")
         (self.root / ".write-test").unlink()
+
+    def remove_stale_temporaries(self) -> list[Path]:
+        """Delete the temporaries a killed run left (`reports.atomic.TEMPORARY_NAME`:
+        only files of that naming, anywhere under the root); return them.
+
+        Call it before a run starts writing: a temporary of a run still going into
+        the same directory would be taken too (one run per directory at a time).
+        """
+        removed = []
+        if not self.root.is_dir():
+            return removed
+        for path in sorted(self.root.rglob("*.tmp")):
+            if path.is_file() and not path.is_symlink() and TEMPORARY_NAME.fullmatch(path.name):
+                path.unlink()
+                removed.append(path)
+        return removed
+
+    def owner(self) -> dict[str, Any] | None:
+        """The experiment whose manifest this directory holds (its ``experiment``
+        entry, plus ``dataset``), or None if it holds none or an unreadable one."""
+        try:
+            manifest = self.read_manifest()
+        except (OSError, ValueError):
+            return None
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("experiment"), dict):
+            return None
+        dataset = manifest.get("dataset")
+        return {
+            **manifest["experiment"],
+            "dataset": dataset.get("name") if isinstance(dataset, dict) else None,
+        }
+
+    def claim(self, name: str, dataset: str, source: str, force: bool = False) -> None:
+        """Make this directory the store of experiment ``name`` on ``dataset``.
+
+        A directory that holds another experiment's results (another name or
+        dataset) is refused, naming that experiment; with ``force`` its results
+        are removed first (only what a store writes: `OWNED`), so no stale
+        detection files stay beside the new tables.
+
+        Raises
+        ------
+        ValueError
+            The directory belongs to another experiment and ``force`` is False.
+        """
+        owner = self.owner()
+        if owner is None or (owner.get("name"), owner.get("dataset")) == (name, dataset):
+            return
+        if not force:
+            raise ValueError(
+                f"output directory {self.root} holds the results of experiment "
+                f"{owner.get('name')!r} (dataset {owner.get('dataset')!r}, config "
+                f"{owner.get('config')}); refusing to mix experiment {name!r} (dataset "
+                f"{dataset!r}, config {source}) into it: give another --out, or --force to "
+                "replace its results"
+            )
+        for entry in OWNED:
+            path = self.root / entry
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            elif path.exists() or path.is_symlink():
+                path.unlink()
 
     def sequence_done(self, sequence: str, key: str) -> bool:
         """Truth and frames of ``sequence`` are stored under ``key``."""

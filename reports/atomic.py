@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+#: The names `atomic_path` gives its temporaries: ``.<target name>.<8 random
+#: characters from mkstemp>.tmp``. What a killed run leaves behind; nothing else.
+TEMPORARY_NAME = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
 
 
 @contextmanager

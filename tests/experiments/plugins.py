@@ -50,6 +50,61 @@ class Hangs(_Base):
     def process(self, frame):
         time.sleep(30)
         return []
+
+
+class HangsInReset(_Base):
+    def reset(self, camera):
+        time.sleep(30)
+
+    def process(self, frame):
+        return []
+
+
+class SwallowsException(_Base):
+    # Catches Exception around its work, as careless plugins do.
+
+    def process(self, frame):
+        try:
+            time.sleep(30)
+        except Exception:
+            pass
+        return []
+
+
+class SwallowsEverything(_Base):
+    # Ignores every interrupt: only killing its process stops it.
+
+    def process(self, frame):
+        while True:
+            try:
+                time.sleep(30)
+            except BaseException:
+                pass
+
+
+class Exits(_Base):
+    # Stands in for a native crash: the process ends at once.
+
+    def process(self, frame):
+        if frame.index >= self.params.fail_at:
+            import os
+
+            os._exit(3)
+        return []
+
+
+class NaNAfterConstruction(_Base):
+    def process(self, frame):
+        d = Detection(0, 0, 4, 4)
+        object.__setattr__(d, "x1", float("nan"))
+        return [d]
+
+
+class InvertedAfterConstruction(_Base):
+    def process(self, frame):
+        d = Detection(0, 0, 4, 4)
+        object.__setattr__(d, "x0", 10.0)
+        return [d]
 """
 
 BROKEN_ENTRY_POINTS = {
@@ -59,6 +114,12 @@ BROKEN_ENTRY_POINTS = {
         "out-of-image": "broken_detectors:OutOfImage",
         "slow": "broken_detectors:Slow",
         "hangs": "broken_detectors:Hangs",
+        "hangs-in-reset": "broken_detectors:HangsInReset",
+        "swallows-exception": "broken_detectors:SwallowsException",
+        "swallows-everything": "broken_detectors:SwallowsEverything",
+        "exits": "broken_detectors:Exits",
+        "nan-box": "broken_detectors:NaNAfterConstruction",
+        "inverted-box": "broken_detectors:InvertedAfterConstruction",
     }
 }
 
