@@ -45,8 +45,8 @@ from experiments.store import DETECTION_COLUMNS, TIMING_COLUMNS
 #: Seconds a job's worker gets on top of its detectors' time limits: slack for a
 #: loaded machine.
 GRACE_S = 60.0
-#: Seconds a new child interpreter has to start (import airprox and the plugins)
-#: before its first job's deadline starts.
+#: Seconds a child has to start a job (import airprox and the job's plugins)
+#: before the job's deadline starts.
 STARTUP_S = 120.0
 
 _HEADER = struct.Struct("<Q")  # length of the pickle that follows, bytes
@@ -73,11 +73,21 @@ def serve(stdin: BinaryIO, stdout: BinaryIO) -> None:
         job = _read(stdin)
         if job is None:
             return
+        _import_detectors(job)
         # An empty message: the job starts now, so the parent's deadline does not
-        # count this interpreter's start-up.
+        # count this interpreter's start-up or the plugins' imports.
         stdout.write(_HEADER.pack(0))
         stdout.flush()
         _write(stdout, run_job(job))
+
+
+def _import_detectors(job: Job) -> None:
+    """Import the job's detector classes (discovering plugins on the first job)."""
+    from detectors.registry import registry
+
+    for spec in job.detectors:
+        with contextlib.suppress(Exception):  # run_job reports a plugin that fails to load
+            registry.get(spec.base)
 
 
 #: What `_read` returns for the child's "job started" message.
@@ -85,26 +95,44 @@ STARTED = object()
 
 
 def _read(stream: BinaryIO) -> object | None:
-    header = stream.read(_HEADER.size)
-    if len(header) < _HEADER.size:
+    """The next message on ``stream``: an object, `STARTED`, or None at EOF."""
+    header = _read_exactly(stream, _HEADER.size)
+    if header is None:
         return None
     (size,) = _HEADER.unpack(header)
     if size == 0:
         return STARTED
-    payload = stream.read(size)
-    if len(payload) < size:
-        return None
-    return pickle.loads(payload)
+    payload = _read_exactly(stream, size)
+    return None if payload is None else pickle.loads(payload)
+
+
+def _read_exactly(stream: BinaryIO, size: int) -> bytes | None:
+    # The parent's end is unbuffered (a buffer could hold a whole message that
+    # `wait` on the descriptor would then never see), so a read may be short.
+    chunks, missing = [], size
+    while missing:
+        chunk = stream.read(missing)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        missing -= len(chunk)
+    return b"".join(chunks)
 
 
 def _write(stream: BinaryIO, obj: object) -> None:
     payload = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(_HEADER.pack(len(payload)) + payload)
+    data = memoryview(_HEADER.pack(len(payload)) + payload)
+    while data:  # an unbuffered stream may take part of it
+        written = stream.write(data)
+        data = data[written if written is not None else len(data) :]
     stream.flush()
 
 
 _CHILD = """
 import os, sys, json
+if sys.platform == "linux":  # die with the parent, even if it is killed with -9
+    import ctypes, signal
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 sys.path[:] = json.loads(sys.argv[1])
 # Results go to a private copy of stdout; a plugin's print() goes to stderr.
 results = os.fdopen(os.dup(1), "wb")
@@ -122,6 +150,7 @@ class WorkerProcess:
             [sys.executable, "-c", _CHILD, json.dumps([p for p in sys.path if p])],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
+            bufsize=0,
             # Its own process group: a Ctrl-C in the terminal reaches the parent,
             # which stops the run; the child must not die first and look lost.
             start_new_session=True,

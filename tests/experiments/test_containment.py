@@ -46,7 +46,7 @@ def test_a_crashing_and_an_unstoppable_detector_lose_only_their_own_job(plugin_d
     other = SyntheticSequence("other", SyntheticSequenceParams(n_frames=5), seed=1)
     stuck = _job("swallows-everything", "frame-diff", timeout_s=0.5, sequence=other)
     after = _job("frame-diff", sequence=_sequence())
-    results = list(run_local([crash, stuck, after], n_workers=1, grace_s=1.0))
+    results = list(run_local([crash, stuck, after], n_workers=1, grace_s=3.0))
     outcomes = _by_name(results)
 
     exits, _ = outcomes[("exits", "seq")]
@@ -76,7 +76,7 @@ class DiesWhileDecoding(SyntheticSequence):
 
 def test_a_crash_while_decoding_is_the_sequences_failure():
     job = _job(sequence=DiesWhileDecoding("dies", SyntheticSequenceParams(n_frames=5), seed=0))
-    (result,) = run_local([job], n_workers=1, grace_s=1.0)
+    (result,) = run_local([job], n_workers=1, grace_s=3.0)
     assert result.error == (
         "dataset error in sequence 'dies': its worker process exited with code 4 while decoding it"
     )

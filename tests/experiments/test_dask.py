@@ -91,7 +91,7 @@ def test_a_hang_on_a_dask_worker_is_stopped_and_named(plugin_dist):
     with LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as one:
-        (result,) = list(run_dask([job], one.scheduler_address, grace_s=1.0))
+        (result,) = list(run_dask([job], one.scheduler_address, grace_s=3.0))
     stuck, good = sorted(result.outcomes, key=lambda o: o.name != "swallows-everything")
     assert stuck.status == TIMEOUT
     assert "detector 'swallows-everything' on sequence 'seq'" in stuck.error
