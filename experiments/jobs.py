@@ -6,9 +6,11 @@ results to the caller, who writes them to the store: workers need no access to
 the results directory, and the only writer is the client.
 
 Failure isolation: a detector that raises, returns malformed detections or runs
-over its time limit is stopped for the rest of the sequence and reported with its
-error and traceback; the other detectors of the job go on. A dataset that fails
-to decode the sequence fails the whole job.
+over its time limit (its reset and every frame) is stopped for the rest of the
+sequence and reported with its error and traceback; the other detectors of the
+job go on. A dataset that fails to decode the sequence fails the whole job.
+What this process cannot stop itself — a detector that ignores the interrupt or
+kills its process — the executor contains (`experiments.worker`).
 """
 
 from __future__ import annotations
@@ -305,9 +307,12 @@ def _malformed(detections: Any, frame: Frame) -> str:
 
 
 class _alarm:
-    """Interrupt a call that runs past ``seconds`` (main thread only; elsewhere —
-    e.g. in a Dask worker thread — the cumulative time is still checked between
-    frames)."""
+    """Interrupt a call that runs past ``seconds`` with `DetectorTimeout`.
+
+    Signals reach the main thread only. Jobs run in the main thread of a worker
+    process (`experiments.worker`), locally and on Dask; elsewhere (a thread of a
+    caller's own) the cumulative time is still checked between frames.
+    """
 
     def __init__(self, seconds: float) -> None:
         self.seconds = max(seconds, 1e-3)
