@@ -236,11 +236,13 @@ def read_mot(path: str | Path, *, ignore_zero_conf: bool = True) -> pd.DataFrame
             )
         visible[has_vis] = vis
     ids = v["id"]
-    if (ids != np.round(ids)).any():
-        i = int(np.flatnonzero(ids != np.round(ids))[0])
+    # 2**53: every whole number up to it is exact in a float and fits an int64.
+    bad = (ids != np.round(ids)) | (np.abs(ids) > 2**53)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
         raise ValueError(
-            f"label file {str(path)!r}, line {rows[i][0]}: id must be a whole number, got "
-            f"{rows[i][1][1]!r}"
+            f"label file {str(path)!r}, line {rows[i][0]}: id must be a whole number of at "
+            f"most 2**53 in size, got {rows[i][1][1]!r}"
         )
     keep = conf != 0 if ignore_zero_conf else np.ones(len(rows), dtype=bool)
     dup = pd.DataFrame({"frame": frame, "id": ids})[keep].duplicated()

@@ -43,7 +43,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead"
     )
     run.add_argument("--seed", type=int, help="override the experiment seed")
-    run.add_argument("--force", action="store_true", help="redo every job, ignoring the cache")
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="redo every job, ignoring the cache; replace another experiment's results in --out",
+    )
     run.add_argument(
         "--no-report", action="store_true", help="store results and tables but skip report.pdf"
     )

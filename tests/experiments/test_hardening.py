@@ -14,7 +14,7 @@ import pytest
 
 from datasets.aot import load_groundtruth, parse_flight
 from datasets.decoding import list_image_files
-from datasets.labels import read_simple_csv
+from datasets.labels import read_mot, read_simple_csv
 from experiments.cli import main
 from experiments.config import ConfigError, check_name
 from experiments.store import ResultStore
@@ -240,6 +240,13 @@ def test_a_label_frame_beyond_the_limit_is_an_error_not_a_wrapped_integer(tmp_pa
     labels.write_text("frame,x,y,width,height\n0,1,1,4,4\n1e20,1,1,4,4\n")
     with pytest.raises(ValueError, match=r"line 3: frame '1e20' is beyond the largest accepted"):
         read_simple_csv(labels)
+    mot = tmp_path / "gt.txt"
+    mot.write_text("1,1,5,5,3,3,1\n1e20,1,5,5,3,3,1\n")
+    with pytest.raises(ValueError, match=r"line 2: frame '1e20' is beyond the largest accepted"):
+        read_mot(mot)
+    mot.write_text("1,1e20,5,5,3,3,1\n")
+    with pytest.raises(ValueError, match=r"line 1: id must be a whole number of at most 2\*\*53"):
+        read_mot(mot)
 
 
 @pytest.mark.parametrize(
