@@ -11,7 +11,6 @@ import time
 from collections import deque
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
-from uuid import uuid4
 
 from experiments.jobs import FAILED, TIMEOUT, Job, JobResult
 from experiments.worker import (
@@ -133,10 +132,7 @@ def run_dask(
             ) from None
         jobs = list(jobs)
         # pure=False: a job's result depends on files, not only on its arguments.
-        futures = [
-            client.submit(run_contained, job, grace_s, pure=False, key=f"airprox-{i}-{uuid4()}")
-            for i, job in enumerate(jobs)
-        ]
+        futures = [client.submit(run_contained, job, grace_s, pure=False) for job in jobs]
         for future in as_completed(futures):
             yield future.result()
             future.release()

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import pickle
 import signal
 import struct
@@ -147,7 +148,7 @@ class WorkerProcess:
 
     def __init__(self) -> None:
         self.process = subprocess.Popen(
-            [sys.executable, "-c", _CHILD, json.dumps([p for p in sys.path if p])],
+            [sys.executable, "-c", _CHILD, json.dumps([p or os.getcwd() for p in sys.path])],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             bufsize=0,

@@ -3,6 +3,10 @@ boxes corrupted after construction, hangs in ``reset()``, plugins that swallow t
 interrupt, and a process that dies in ``process()``."""
 
 import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -12,6 +16,7 @@ from experiments.jobs import FAILED, OK, TIMEOUT, run_job
 from experiments.worker import hard_deadline_s, merge
 from tests.experiments.plugins import install_broken
 from tests.experiments.test_jobs import _job, _sequence
+from tests.experiments.test_run import REPO
 
 
 @pytest.mark.parametrize(
@@ -93,3 +98,42 @@ def test_merge_keeps_the_decoded_sequence_and_every_outcome():
     merged = merge([a, b])
     assert [o.name for o in merged.outcomes] == ["frame-diff", "second"]
     assert merged.frames.equals(a.frames) and merged.seconds == a.seconds + b.seconds
+
+
+class HangsWhileDecoding(SyntheticSequence):
+    def frames(self):
+        time.sleep(600)
+        yield
+
+
+def test_a_busy_worker_dies_with_its_parent_even_on_kill_9():
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import time; from experiments.worker import WorkerProcess; "
+            "from tests.experiments.test_containment import HangsWhileDecoding, _job; "
+            "from datasets.synthetic import SyntheticSequenceParams as P; "
+            "w = WorkerProcess(); w.send(_job(sequence=HangsWhileDecoding('h', P(), seed=0))); "
+            "assert w.read() is None; print(w.process.pid, flush=True); time.sleep(600)",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    child = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 120  # a bound for the loop, not a timing assert
+    while _alive(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(child), "the orphaned worker should have been killed (PR_SET_PDEATHSIG)"
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie waiting for its new parent to reap it."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split(") ")[1][0] != "Z"
+    except FileNotFoundError:
+        return False
