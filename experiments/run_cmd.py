@@ -189,6 +189,17 @@ def report_command(args: argparse.Namespace) -> int:
             f"{args.directory} holds no experiment results (no manifest.json); "
             "run `python -m experiments run ...` first"
         )
+    from experiments.store import ResultStore
+
+    try:
+        jobs = ResultStore(args.directory).read_manifest().get("jobs", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise UsageError(f"{args.directory}/manifest.json cannot be read: {exc}") from exc
+    if not any(isinstance(j, dict) and j.get("status") == "ok" for j in jobs.values()):
+        raise CommandFailed(
+            f"{args.directory}: no detector finished on any sequence, so there is nothing "
+            f"to report (the failures are in {args.directory}/manifest.json)"
+        )
     start = time.perf_counter()
     outputs = scoring.write_outputs(args.directory, pdf=True)
     print(f"report regenerated in {time.perf_counter() - start:.1f} s", file=sys.stderr)

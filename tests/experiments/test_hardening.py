@@ -127,6 +127,9 @@ def test_malformed_labels_are_reported_with_file_and_line_and_exit_2(
     assert fragment in err
     assert "no detector finished on any sequence: no tables or report written" in err
     assert "counts table" not in err
+    if not text:
+        assert main(["report", str(tmp_path / "out")]) == 1
+        assert "no detector finished on any sequence" in capsys.readouterr().err
 
 
 TWO_SEQUENCES = """
