@@ -43,7 +43,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead"
     )
     run.add_argument("--seed", type=int, help="override the experiment seed")
-    run.add_argument("--force", action="store_true", help="redo every job, ignoring the cache")
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="redo every job, ignoring the cache; replace another experiment's results in --out",
+    )
     run.add_argument(
         "--no-report", action="store_true", help="store results and tables but skip report.pdf"
     )
@@ -86,6 +90,13 @@ def run_command(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         raise UsageError(str(exc)) from exc
 
+    store, config = experiment.store, experiment.config
+    try:
+        store.claim(config.name, config.dataset, config.source, force=args.force)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    for path in store.remove_stale_temporaries():
+        print(f"removed {path}, left by a run that was stopped", file=sys.stderr)
     jobs = runner.plan(experiment, force=args.force)
     if args.scheduler:
         executor = partial(run_dask, address=args.scheduler)
@@ -112,15 +123,38 @@ def run_command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
+    # The failures first: a report that cannot be built must not hide why.
+    _print_summary(experiment, summary)
     start = time.perf_counter()
-    outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
-    _print_summary(experiment, summary, outputs, time.perf_counter() - start)
-    return 0 if summary.ok else 1
+    if summary.computed or summary.cached:
+        outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
+        print(
+            f"tables and report in {time.perf_counter() - start:.1f} s; "
+            + _outputs_line(experiment.out, outputs),
+            file=sys.stderr,
+        )
+    else:
+        print(
+            f"no detector finished on any sequence: no tables or report written "
+            f"(manifest {experiment.out}/manifest.json)",
+            file=sys.stderr,
+        )
+    return exit_code(summary)
 
 
-def _print_summary(experiment, summary, outputs, report_seconds: float) -> None:
+def exit_code(summary) -> int:
+    """0 when everything ran, 2 when an input (a sequence's video, images or labels)
+    could not be read, else 1 when a detector failed or did not load."""
+    if summary.ok:
+        return 0
+    if any(entry.startswith("dataset/") for entry in summary.failures):
+        return 2
+    return 1
+
+
+def _print_summary(experiment, summary) -> None:
     lines = [
-        f"done in {summary.seconds:.1f} s (+ {report_seconds:.1f} s tables and report): "
+        f"done in {summary.seconds:.1f} s: "
         f"{len(summary.computed)} detector runs computed, "
         f"{len(summary.cached)} taken from the cache",
     ]
@@ -133,7 +167,6 @@ def _print_summary(experiment, summary, outputs, report_seconds: float) -> None:
         lines.append(
             f"{len(summary.failures)} failed (tracebacks in {experiment.out}/manifest.json)"
         )
-    lines.append(_outputs_line(experiment.out, outputs))
     print("\n".join(lines), file=sys.stderr)
 
 
@@ -155,6 +188,17 @@ def report_command(args: argparse.Namespace) -> int:
         raise UsageError(
             f"{args.directory} holds no experiment results (no manifest.json); "
             "run `python -m experiments run ...` first"
+        )
+    from experiments.store import ResultStore
+
+    try:
+        jobs = ResultStore(args.directory).read_manifest().get("jobs", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise UsageError(f"{args.directory}/manifest.json cannot be read: {exc}") from exc
+    if not any(isinstance(j, dict) and j.get("status") == "ok" for j in jobs.values()):
+        raise CommandFailed(
+            f"{args.directory}: no detector finished on any sequence, so there is nothing "
+            f"to report (the failures are in {args.directory}/manifest.json)"
         )
     start = time.perf_counter()
     outputs = scoring.write_outputs(args.directory, pdf=True)
