@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import hashlib
+import sys
 import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -23,13 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from datasets.model import DataWarning, Sequence, validate_sequence_id
 from datasets.params import ParamError, make_params, params_hash, params_to_dict
 from datasets.plugins import PluginError, UnknownPluginError
 from experiments.config import ConfigError, ExperimentConfig
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
+from experiments.progress import is_terminal
+from experiments.progress import progress as make_progress
 from experiments.store import ResultStore, write_json, write_table
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
@@ -346,18 +347,26 @@ def execute(
     for name, error in experiment.load_errors.items():
         summary.failures[f"{name} (failed to load)"] = error
     total_frames = sum(job.sequence.n_frames or 0 for job in jobs)
-    bar = tqdm(
-        total=total_frames or None,
-        unit="frame",
-        desc="frames",
-        disable=not progress or None,
-        dynamic_ncols=True,
+    # A terminal gets tqdm's bar over frames; a log a line per finished job.
+    terminal = is_terminal(sys.stderr)
+    bar = make_progress(
+        total_frames if terminal else len(jobs),
+        "frames" if terminal else "run",
+        "frame" if terminal else "jobs",
+        per_item=True,
+        enabled=progress,
     )
+    frames_done = 0
     try:
         for done, result in enumerate(executor(jobs), start=1):
             store_result(experiment, result, record)
-            bar.update(len(result.frames))
-            bar.set_postfix_str(f"jobs {done}/{len(jobs)}")
+            frames_done += len(result.frames)
+            if terminal:
+                bar.set_postfix_str(f"jobs {done}/{len(jobs)}")
+                bar.update(len(result.frames))
+            else:
+                bar.set_postfix_str(f"frames {frames_done}/{total_frames}, {result.sequence}")
+                bar.update(1)
             if result.error:
                 summary.failures[f"dataset/{result.sequence}"] = result.error
             for outcome in result.outcomes:

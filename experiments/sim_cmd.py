@@ -32,6 +32,7 @@ from datasets.model import Frame
 from datasets.params import ParamError, make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.params import ALTITUDES, CLOUDS, ENVIRONMENTS, NONE_SCENARIO, SCENARIOS
+from experiments.progress import track
 
 VIDEO_SUFFIXES = {".mp4": "mp4v", ".avi": "MJPG"}
 #: Colour of the truth boxes (BGR): green.
@@ -194,7 +195,7 @@ def contact_sheet(
     over it, each tile labelled with the frame number, time and (if the
     intruder is in view) its range."""
     rows_out = []
-    for seq in sequences:
+    for seq in track(sequences, len(sequences), "contact sheet", "sequences"):
         n = seq.n_frames
         picks = np.linspace(0, n - 1, columns).round().astype(int)
         tiles = []
@@ -338,16 +339,18 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--out renders one sequence: choose a --scenario, not 'all'")
         seq = sequences[0]
         frames = _frame_range(args.frames, seq.n_frames)
-        count = write_clip(
-            args.out, frames_with_truth(seq, frames), seq.camera.fps, args.truth_boxes
-        )
+        rendered = track(frames_with_truth(seq, frames), len(frames), f"{seq.id}: render", "frames")
+        count = write_clip(args.out, rendered, seq.camera.fps, args.truth_boxes)
         print(f"{seq.id}: wrote {count} frames to {args.out}")
     if detector is not None:
         if len(sequences) != 1:
             raise UsageError("--overlay renders one sequence: choose a --scenario, not 'all'")
         seq = sequences[0]
         frames = _frame_range(args.frames, seq.n_frames)
-        count = write_images(args.overlay, overlay_images(detector, seq, frames), seq.camera.fps)
+        drawn = track(
+            overlay_images(detector, seq, frames), len(frames), f"{seq.id}: overlay", "frames"
+        )
+        count = write_images(args.overlay, drawn, seq.camera.fps)
         print(f"{seq.id}: wrote {count} {args.detector} overlay frames to {args.overlay}")
     if args.contact_sheet is not None:
         sheet = contact_sheet(sequences, args.columns, args.tile_width, args.truth_boxes)
