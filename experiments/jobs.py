@@ -29,6 +29,7 @@ import pandas as pd
 from datasets.model import DataWarning, Frame, Sequence
 from datasets.tables import empty_truth
 from detectors.base import Detection
+from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
 from experiments.store import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
 
 OK, FAILED, TIMEOUT = "ok", "failed", "timeout"
@@ -90,6 +91,8 @@ class DetectorOutcome:
     timings: pd.DataFrame
     error: str = ""
     traceback: str = ""
+    #: Its best false-alarm crops (`experiments.crops`), for the report's gallery.
+    crops: pd.DataFrame | None = None
 
 
 @dataclass
@@ -106,6 +109,8 @@ class JobResult:
     error: str = ""
     traceback: str = ""
     seconds: float = 0.0
+    #: One crop per target (`experiments.crops`), for the report's gallery of misses.
+    crops: pd.DataFrame | None = None
 
 
 class DetectorTimeout(Exception):
@@ -142,14 +147,27 @@ def run_job(job: Job) -> JobResult:
             result.truth = sequence.truth()
             runners = [_DetectorRunner(d, job, sequence) for d in job.detectors]
             example_frame = _example_frame_index(result.truth, sequence.n_frames)
+            truth = result.truth
+            truth_boxes = {
+                int(f): g[["x0", "y0", "x1", "y1"]].to_numpy(float)
+                for f, g in truth.groupby("frame", sort=False)
+            }
+            no_boxes = np.zeros((0, 4))
+            crop_at = target_crop_frames(truth)
+            crop_rows: list[dict] = []
             frame_rows = []
             for frame in sequence.frames():
                 frame_rows.append((sequence.id, frame.index, frame.t))
                 if frame.index == example_frame or result.example_jpg is None:
                     result.example_jpg = _jpeg(frame.image)
                     result.example_frame = frame.index
+                if frame.index in crop_at:
+                    crop_rows += target_crops(
+                        truth, sequence.id, frame.index, frame.image, crop_at[frame.index]
+                    )
                 for runner in runners:
-                    runner.process(frame)
+                    runner.process(frame, truth_boxes.get(frame.index, no_boxes))
+            result.crops = crops_frame(crop_rows)
             result.frames = pd.DataFrame(frame_rows, columns=list(FRAME_COLUMNS)).astype(
                 FRAME_COLUMNS
             )
@@ -188,6 +206,7 @@ class _DetectorRunner:
         self.rows: list[tuple] = []
         self.timings: list[tuple] = []
         self.elapsed = 0.0
+        self.crops = FalseAlarmCrops(spec.name, sequence.id)
         try:
             cls = registry.get(spec.base)
             self.detector = cls(spec.params, seed=derived_seed(job.seed, sequence.id, spec.name))
@@ -200,7 +219,9 @@ class _DetectorRunner:
         self.error = f"detector {self.spec.name!r} on sequence {self.sequence.id!r}: {message}"
         self.trace = traceback.format_exc() if status == FAILED else ""
 
-    def process(self, frame: Frame) -> None:
+    def process(self, frame: Frame, truth_boxes: np.ndarray) -> None:
+        """Run the detector on ``frame``; ``truth_boxes`` (T, 4) of the frame are
+        only used to pick false-alarm crops (the detector never sees them)."""
         if self.status != OK:
             return
         remaining = self.timeout_s - self.elapsed
@@ -221,6 +242,10 @@ class _DetectorRunner:
             self._fail(FAILED, f"returned malformed detections at frame {frame.index}: {problem}")
             return
         self.timings.append((self.spec.name, self.sequence.id, frame.index, seconds))
+        if detections:
+            boxes = np.array([(d.x0, d.y0, d.x1, d.y1) for d in detections], dtype=float)
+            scores = np.array([d.score for d in detections], dtype=float)
+            self.crops.add(frame.index, frame.image, boxes, scores, truth_boxes)
         for d in detections:
             self.rows.append(
                 (
@@ -259,6 +284,7 @@ class _DetectorRunner:
             OK,
             detections.astype(DETECTION_COLUMNS),
             pd.DataFrame(self.timings, columns=list(TIMING_COLUMNS)).astype(TIMING_COLUMNS),
+            crops=self.crops.table(),
         )
 
 

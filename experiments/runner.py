@@ -35,7 +35,7 @@ from experiments.store import ResultStore, write_json, write_table
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 #: Packages whose code determines detections and truth (the cache's code version).
-RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py")
+RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py", "experiments/crops.py")
 
 
 @dataclass(frozen=True)
@@ -294,17 +294,21 @@ def manifest(experiment: Experiment) -> dict[str, Any]:
 
 def store_result(experiment: Experiment, result: JobResult, record: dict[str, Any]) -> None:
     """Write one job's results to the store and record them in ``record`` (the
-    manifest). Detector files are written timings first, detections last."""
+    manifest). Detector files are written crops and timings first, detections last."""
     store = experiment.store
     sequence = result.sequence
     if not result.error:
         if result.example_jpg is not None:
             store.write_example(sequence, result.example_frame, result.example_jpg)
+        if result.crops is not None:
+            write_table(store.target_crops_path(sequence), result.crops, experiment.dataset_key)
         write_table(store.frames_path(sequence), result.frames, experiment.dataset_key)
         write_table(store.truth_path(sequence), result.truth, experiment.dataset_key)
     for outcome in result.outcomes:
         entry: dict[str, Any] = {"key": outcome.key, "status": outcome.status}
         if outcome.status == OK:
+            if outcome.crops is not None:
+                write_table(store.crops_path(outcome.name, sequence), outcome.crops, outcome.key)
             write_table(store.timings_path(outcome.name, sequence), outcome.timings, outcome.key)
             write_table(
                 store.detections_path(outcome.name, sequence), outcome.detections, outcome.key

@@ -17,6 +17,7 @@ import pandas as pd
 
 from datasets.params import ParamError, make_params
 from experiments.config import ConfigError
+from experiments.crops import CROP_COLUMNS, crops_frame
 from experiments.jobs import OK
 from experiments.store import (
     DETECTION_COLUMNS,
@@ -67,6 +68,11 @@ def load_results(root: str | Path) -> Results:
         [read_table(store.frames_path(s), FRAME_COLUMNS) for s in stored], FRAME_COLUMNS
     )
     examples = {s: example for s in stored if (example := store.example(s)) is not None}
+    crops = [
+        read_crops(store.target_crops_path(s))
+        for s in stored
+        if stored_key(store.target_crops_path(s)) == dataset["key"]
+    ]
 
     detections, timings = [], []
     finished: dict[str, list[str]] = {}
@@ -80,6 +86,8 @@ def load_results(root: str | Path) -> Results:
                 detections.append(read_table(store.detections_path(name, s), DETECTION_COLUMNS))
                 timings.append(read_table(store.timings_path(name, s), TIMING_COLUMNS))
                 finished[name].append(s)
+                if stored_key(store.crops_path(name, s)) == key:
+                    crops.append(read_crops(store.crops_path(name, s)))
             elif job.get("status") not in (None, "pending", OK):
                 failures[f"{name}/{s}"] = job.get("error", "")
     for name, error in manifest.get("failed_to_load", {}).items():
@@ -107,7 +115,14 @@ def load_results(root: str | Path) -> Results:
             "code_version": manifest.get("code_version"),
             "seed": manifest["experiment"].get("seed"),
         },
+        crops=pd.concat(crops, ignore_index=True) if crops else crops_frame([]),
     )
+
+
+def read_crops(path: Path) -> pd.DataFrame:
+    """A stored crops table (`experiments.crops.CROP_COLUMNS`)."""
+    frame = pd.read_parquet(path)
+    return crops_frame(frame[list(CROP_COLUMNS)].to_dict("records"))
 
 
 def _concat(frames: list[pd.DataFrame], columns: dict[str, str]) -> pd.DataFrame:

@@ -6,6 +6,8 @@ Layout::
     sequences/<sequence>/truth.parquet     ground truth of the sequence
     sequences/<sequence>/frames.parquet    sequence, frame, t: every frame decoded
     sequences/<sequence>/example-<frame>.jpg   one frame, for the report's example figures
+    sequences/<sequence>/crops.parquet     a crop of each target (gallery of misses)
+    crops/<detector>/<sequence>.parquet    the detector's best false-alarm crops
     detections/<detector>/<sequence>.parquet
     timings/<detector>/<sequence>.parquet
     tables/  figures/  report.pdf      derived from the above by `report`
@@ -132,6 +134,12 @@ class ResultStore:
             "detections": n_detections,
             "seconds": round(float(timings["seconds"].sum()), 3),
         }
+
+    def target_crops_path(self, sequence: str) -> Path:
+        return self.root / "sequences" / sequence / "crops.parquet"
+
+    def crops_path(self, detector: str, sequence: str) -> Path:
+        return self.root / "crops" / detector / f"{sequence}.parquet"
 
     def detections_path(self, detector: str, sequence: str) -> Path:
         return self.root / "detections" / detector / f"{sequence}.parquet"

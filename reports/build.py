@@ -37,12 +37,24 @@ from metrics.encounters import (
     false_alarms_per_hour,
     first_detections,
 )
+from metrics.footage import footage_hours
 from metrics.matching import match
 from metrics.protocol import grouped
 from reports import figures
+from reports.gallery import (
+    ClusterParams,
+    cluster_name,
+    false_alarm_clusters,
+    false_alarm_gallery,
+    gallery_figure,
+    miss_gallery,
+)
+from reports.html import write_html
 from reports.pdf import table_pages, text_page, write_pdf
 from reports.results import Results
 from reports.tables import Table, write_tables
+from reports.timeline import timeline_pages
+from reports.verdict import NO_RANGE, verdict_frame, verdict_lines, verdict_page
 
 #: Our detectors that re-implement a published one: name -> published detector id.
 PUBLISHED_COUNTERPARTS: dict[str, str] = {"of-foe-dbscan": "vera2024", "pf-saa": "ref54"}
@@ -67,13 +79,17 @@ class Scored:
     false_alarms: pd.DataFrame
     pr: pd.DataFrame
     aot: pd.DataFrame
+    #: Matched detections (``status``: tp, fp, ignored) and targets (``hit``,
+    #: ``counted``) of every detector, for the galleries and timelines.
+    matched: pd.DataFrame
+    targets: pd.DataFrame
 
 
 def score(results: Results) -> Scored:
     """Run the metrics engine over ``results``, one detector at a time."""
     options = results.options
     parts: dict[str, list[pd.DataFrame]] = {k: [] for k in Scored.__dataclass_fields__}
-    has_range = bool(np.isfinite(results.truth["range_m"].to_numpy(float)).any())
+    ranged = has_range(results)
     for name in results.detector_names:
         frames = results.scored_frames(name)
         sequences = set(frames["sequence"])
@@ -81,6 +97,10 @@ def score(results: Results) -> Scored:
         dets = results.detections[results.detections["detector"] == name]
         result = match(truth, dets, frames, options.match, detectors=[name])
         parts["counts"].append(count_matches(result))
+        parts["matched"].append(result.detections)
+        parts["targets"].append(
+            result.targets[["detector", "sequence", "frame", "target", "counted", "hit"]]
+        )
         parts["first"].append(first_detections(result, options.encounter))
         parts["pd_range"].append(detection_probability(result, "range", params=options.encounter))
         parts["pd_size"].append(detection_probability(result, "size", params=options.encounter))
@@ -89,12 +109,24 @@ def score(results: Results) -> Scored:
         parts["pr"].append(
             pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])
         )
-        if has_range:
+        if ranged:
             # Most detectors report no track ids, so the encounter counts as detected
             # by any detections (same_track=False), not by one track.
             params = aot.AotParams(same_track=False)
             parts["aot"].append(aot.scores(truth, dets, frames, params, detectors=[name]))
-    return Scored(**{k: pd.concat(v) if v else pd.DataFrame() for k, v in parts.items()})
+    out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
+           for k, v in parts.items()}  # fmt: skip
+    return Scored(**out)
+
+
+def has_ttc(results: Results) -> bool:
+    """Whether the truth knows the time to closest approach (simulator: yes)."""
+    return bool(np.isfinite(results.truth["ttc_s"].to_numpy(float)).any())
+
+
+def has_range(results: Results) -> bool:
+    """Whether the truth knows the range to the targets."""
+    return bool(np.isfinite(results.truth["range_m"].to_numpy(float)).any())
 
 
 def _rule(results: Results) -> str:
@@ -220,6 +252,11 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
                 "min_range_m",
             ]
         ].reset_index(drop=True)
+        timed = has_ttc(results)
+        if not timed:
+            # Without ranges (and so times to closest approach) "in time" is unknown,
+            # not "no".
+            first["in_time"] = NO_RANGE
         tables.append(
             Table(
                 "encounters",
@@ -232,7 +269,10 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
         summary = first.groupby("detector").agg(
             encounters=("target", "size"),
             detected=("detected", "sum"),
-            in_time=("in_time", lambda s: int(s.fillna(False).astype(bool).sum())),
+            in_time=(
+                "in_time",
+                (lambda s: int(s.fillna(False).astype(bool).sum())) if timed else "first",
+            ),
             median_warning_s=("warning_s", "median"),
             median_detect_range_m=("detect_range_m", "median"),
         )
@@ -295,6 +335,9 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
             scored.pr.reset_index(drop=True),
         )
     )
+    clusters = cluster_table(scored)
+    if clusters is not None:
+        tables.append(clusters)
     tables.append(
         Table(
             "timing",
@@ -362,7 +405,8 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                 )
             )
     if len(scored.first) and np.isfinite(scored.first["warning_s"].to_numpy(float)).any():
-        out.append(("warning_times", figures.warning_times(scored.first)))
+        reaction = results.options.encounter.reaction_time_s
+        out.append(("warning_times", figures.warning_times(scored.first, reaction)))
     if len(scored.pr):
         out.append(("precision_recall", figures.precision_recall(scored.pr)))
     examples = example_panels(results)
@@ -373,9 +417,13 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
     return out
 
 
+#: Most example frames shown (two pages' worth on real footage with many clips).
+MAX_EXAMPLES = 8
+
+
 def example_panels(results: Results) -> list[tuple]:
-    """One example frame per environment (simulator; a head-on sequence where there
-    is one) or per value of the first group column (other datasets)."""
+    """One example frame per environment on the simulator (a head-on sequence where
+    there is one), one per clip (sequence) on other data, at most `MAX_EXAMPLES`."""
     if results.is_paper_grid():
         keys = [
             paper.environment_label(r.environment, r.clouds)
@@ -383,8 +431,7 @@ def example_panels(results: Results) -> list[tuple]:
         ]
         preferred = (results.meta["scenario"] == "head-on").to_numpy()
     else:
-        column = results.group_columns[0] if results.group_columns else "sequence"
-        keys = results.meta[column].astype(str).tolist()
+        keys = results.meta["sequence"].astype(str).tolist()
         preferred = np.zeros(len(keys), dtype=bool)
     chosen: dict[str, str] = {}
     order = np.lexsort((results.meta["sequence"].to_numpy(str), ~preferred))
@@ -393,7 +440,7 @@ def example_panels(results: Results) -> list[tuple]:
         if seq in results.examples:
             chosen.setdefault(keys[i], seq)
     panels = []
-    for key, seq in sorted(chosen.items()):
+    for key, seq in sorted(chosen.items())[:MAX_EXAMPLES]:
         frame_index, path = results.examples[seq]
         image = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if image is None:
@@ -404,68 +451,167 @@ def example_panels(results: Results) -> list[tuple]:
         dets = results.detections[
             (results.detections["sequence"] == seq) & (results.detections["frame"] == frame_index)
         ]
-        panels.append((f"{key}: {seq}, frame {frame_index}", image, truth, dets))
+        title = f"{seq}, frame {frame_index}"
+        if key != seq:
+            title = f"{key}: {title}"
+        panels.append((title, image, truth, dets))
     return panels
 
 
-def summary_lines(results: Results, scored: Scored) -> list[str]:
-    """The text of the report's first page."""
-    info = results.info
-    lines = [
-        f"experiment   {results.name}",
-        f"dataset      {results.dataset}: {len(results.meta)} sequences, "
-        f"{len(results.frames)} frames stored",
-        f"code         {info.get('code_version', '?')}    seed {info.get('seed', '?')}",
-        f"matching     {_rule(results)}",
-        "",
-        "detectors (source, parameters hash, sequences finished):",
+def facts(results: Results) -> list[str]:
+    """What was run on what, and how it was counted (page 1, above the verdict)."""
+    info, enc = results.info, results.options.encounter
+    n_frames = len(results.frames)
+    hours = n_frames and float(footage_hours(results.frames))
+    return [
+        f"Experiment {results.name}: {len(results.detector_names)} detectors on dataset "
+        f"{results.dataset}, {len(results.meta)} sequences, {n_frames:,} frames "
+        f"({60 * hours:.1f} min of footage); seed {info.get('seed', '?')}, code "
+        f"{info.get('code_version', '?')}.",
+        f"Matching: {_rule(results)}.",
+        f"Encounters: a target is stably detected at the first {enc.m} hits in {enc.n} frames; "
+        f"warned in time if then at least {enc.reaction_time_s:g} s (the config's "
+        "reaction_time_s) remain before closest approach."
+        + ("" if has_ttc(results) else " This footage has no range data, so no warning times."),
     ]
+
+
+def verdict(results: Results, scored: Scored) -> tuple[pd.DataFrame, dict[str, str]]:
+    """The verdict table and its generated sentences (`reports.verdict`)."""
+    comp = paper.comparison(scored.counts, results.detector_names)
+    fa = scored.false_alarms.set_index("detector")["per_hour"]
+    comp["false_alarms_per_hour"] = fa.reindex(comp.index)
+    frame = verdict_frame(comp, scored.first, has_range(results), has_ttc(results))
+    return frame, verdict_lines(frame, results.options.encounter.reaction_time_s)
+
+
+def details_lines(results: Results) -> list[str]:
+    """The text of the run-details page: detectors, failures, data warnings."""
+    lines = ["Detectors (source, parameters hash, sequences finished):"]
     for name, entry in sorted(results.detectors.items()):
         lines.append(
-            f"  {name:<22} {entry.get('source', '?'):<18} "
-            f"{entry.get('params_hash', '?')}  {len(results.finished.get(name, []))}"
-            f"/{len(results.meta)}"
+            f"    {name}: {entry.get('source', '?')}, parameters {entry.get('params_hash', '?')}, "
+            f"{len(results.finished.get(name, []))} of {len(results.meta)} sequences"
         )
-    if len(scored.counts):
-        lines += ["", "comparison (paper protocol, counts pooled over finished sequences):"]
-        comp = paper.comparison(scored.counts, results.detector_names)
-        lines.append(
-            f"  {'detector':<22} {'precision':>9} {'recall':>9} {'accuracy':>9} {'F-score':>9}"
-        )
-        for name, row in comp.iterrows():
-            cells = " ".join(_pct(row[c]) for c in ("precision", "recall", "accuracy", "f_score"))
-            lines.append(f"  {name:<22} {cells}")
     if results.failures:
-        lines += ["", f"failures ({len(results.failures)}; tracebacks in manifest.json):"]
-        lines += [
-            f"  {k}: {v.splitlines()[0] if v else ''}"[:150]
-            for k, v in sorted(results.failures.items())
-        ]
+        lines += ["", f"Failures ({len(results.failures)}; tracebacks in manifest.json):"]
+        for key, error in sorted(results.failures.items()):
+            lines.append(f"    {key}: {error.splitlines()[0] if error else ''}")
     n_warn = sum(len(v) for v in results.warnings.values())
     if n_warn:
-        lines += ["", f"data warnings: {n_warn} (listed in manifest.json)"]
+        lines += ["", f"Data warnings: {n_warn} (listed in manifest.json)"]
     return lines
 
 
-def _pct(value: float) -> str:
-    return f"{100 * value:8.2f}%" if np.isfinite(value) else f"{'-':>9}"
+def gallery_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
+    """Per detector, its false-alarm gallery and its gallery of misses."""
+    if not len(results.crops) or not len(scored.matched):
+        return []
+    out = []
+    clusters, labels = false_alarm_clusters(scored.matched)
+    for name in results.detector_names:
+        fa = false_alarm_gallery(results.crops, scored.matched, labels, clusters, name)
+        n_fp = int((scored.matched["detector"].eq(name) & scored.matched["status"].eq("fp")).sum())
+        mine = clusters[clusters["detector"] == name]
+        note = (
+            f"{n_fp:,} false alarms in all; the highest-scoring crops stored at job time (at "
+            f"most one per place and a few per sequence). {len(mine)} repeated "
+            "false alarms at one place"
+            + (f", the largest {cluster_name(mine.iloc[0])} of {mine.iloc[0]['sequence']}."
+               if len(mine) else ".")
+        )  # fmt: skip
+        out.append(
+            (
+                f"gallery/{name}-false-alarms",
+                gallery_figure(fa, f"{name}: highest-scoring false alarms", "red", note),
+            )
+        )
+        if len(scored.first):
+            misses, total = miss_gallery(results.crops, scored.first, results.truth, name)
+            note = (
+                f"{total} of {int((scored.first['detector'] == name).sum())} targets never "
+                "stably detected; each shown where it looks largest (truth box in white)."
+            )
+            out.append(
+                (
+                    f"gallery/{name}-misses",
+                    gallery_figure(misses, f"{name}: targets missed", "white", note),
+                )
+            )
+    return out
+
+
+def timeline_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
+    """Detection timelines of every sequence (`reports.timeline`)."""
+    if not len(scored.targets) or not len(results.frames):
+        return []
+    sequences = [s for s in results.meta["sequence"] if s in set(results.frames["sequence"])]
+    pages = timeline_pages(sequences, results.frames, results.truth, scored.targets,
+                           scored.matched, results.detector_names)  # fmt: skip
+    return [(f"timelines/page-{k + 1:02d}", fig) for k, fig in enumerate(pages)]
+
+
+def cluster_table(scored: Scored) -> Table | None:
+    """The repeated false alarms of every detector, most frames first."""
+    if not len(scored.matched):
+        return None
+    clusters, _ = false_alarm_clusters(scored.matched)
+    return Table(
+        "false_alarm_clusters",
+        "Repeated false alarms at one place: DBSCAN clusters of false-alarm box centres "
+        f"within {ClusterParams().radius_px:g} px over at least {ClusterParams().min_frames} "
+        "frames of one sequence; x, y: median centre (px); share: of the detector's false "
+        "alarms.",
+        clusters,
+        fraction_columns=frozenset({"share"}),
+    )
+
+
+def report_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
+    """Every figure page after the verdict, in the order the PDF and the web page show
+    them: the comparison figures, the galleries, the timelines."""
+    return (
+        all_figures(results, scored)
+        + gallery_figures(results, scored)
+        + timeline_figures(results, scored)
+    )
 
 
 def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
-    """Write tables (CSV, Markdown, LaTeX), figure PNGs and ``report.pdf`` under ``root``."""
+    """Write tables (CSV, Markdown, LaTeX) under ``root``, and with ``pdf`` the figure
+    PNGs, ``report.pdf`` and its web version ``report.html``."""
     scored = score(results)
     tables = all_tables(results, scored)
     written = write_tables(tables, root / "tables")
     if pdf:
-        named = all_figures(results, scored)
-        written += _write_pngs(named, root / "figures")
-        pages = [text_page(f"airprox report: {results.name}", summary_lines(results, scored))]
-        pages += [fig for _, fig in named]
-        for table in tables:
-            if table.name != "pr_curves":  # drawn as a figure; the table is in tables/
-                pages += table_pages(table)
+        frame, lines = verdict(results, scored)
+        first = verdict_page(
+            f"airprox report: {results.name}",
+            facts(results),
+            frame,
+            lines,
+            figures.colours(results.detector_names),
+        )
+        details = text_page("Run details", details_lines(results))
+        named = [("verdict", first), *report_figures(results, scored)]
+        pngs = _write_pngs(named, root / "figures")
+        written += pngs
+        pages = [first, details] + [fig for name, fig in named[1:]]
+        shown = [t for t in tables if t.name != "pr_curves"]  # pr_curves: drawn as a figure
+        for table in shown:
+            pages += table_pages(table)
         write_pdf(root / "report.pdf", pages)
         written.append(root / "report.pdf")
+        write_html(
+            root / "report.html",
+            f"airprox report: {results.name}",
+            facts(results),
+            list(lines.values()),
+            details_lines(results),
+            [(name, path.read_bytes()) for (name, _), path in zip(named, pngs)],
+            tables,
+        )
+        written.append(root / "report.html")
     return written
 
 

@@ -17,9 +17,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
-#: The pilot reaction time the paper cites (s): warnings shorter than this are too late.
-PILOT_REACTION_S = 12.5
 PAGE = (11.69, 8.27)  # A4 landscape, inches
+#: Matplotlib settings of the PDF: the standard 14 fonts (Helvetica), not embedded
+#: DejaVu. Text-heavy pages (tables) are written five times faster, and every PDF
+#: reader has these fonts.
+PDF_RC = {"pdf.use14corefonts": True}
 
 
 def colours(detectors: Sequence[str]) -> dict[str, tuple]:
@@ -137,13 +139,16 @@ def precision_recall(frame: pd.DataFrame) -> Figure:
     )
 
 
-def warning_times(frame: pd.DataFrame) -> Figure:
-    """Warning time of each encounter per detector, against the 12.5 s line.
+def warning_times(frame: pd.DataFrame, reaction_time_s: float) -> Figure:
+    """Warning time of each encounter per detector, against the pilot's reaction time.
 
     Parameters
     ----------
     frame : DataFrame
         Columns ``detector``, ``warning_s`` (NaN: never stably detected).
+    reaction_time_s : float
+        The line drawn: the experiment's ``[metrics.encounter] reaction_time_s``
+        (12.5 s by default, the figure the reference paper cites).
     """
     fig = Figure(figsize=PAGE)
     ax = fig.subplots()
@@ -166,10 +171,10 @@ def warning_times(frame: pd.DataFrame) -> Figure:
             xytext=(0, 2),
             textcoords="offset points",
         )
-    ax.axhline(PILOT_REACTION_S, color="red", ls="--", lw=1)
+    ax.axhline(reaction_time_s, color="red", ls="--", lw=1)
     ax.annotate(
-        "12.5 s pilot reaction time",
-        (len(detectors) - 0.5, PILOT_REACTION_S),
+        f"{reaction_time_s:g} s pilot reaction time",
+        (len(detectors) - 0.5, reaction_time_s),
         color="red",
         ha="right",
         va="bottom",

@@ -72,6 +72,10 @@ class Results:
     options : MetricsOptions
     info : dict
         Free-form facts for the summary page (code version, seeds, ...).
+    crops : DataFrame
+        Image crops stored at job time (`experiments.crops.CROP_COLUMNS`): the
+        best false alarms of every finished (detector, sequence) and one crop of
+        each target; empty for results stored before crops were kept.
     """
 
     name: str
@@ -89,6 +93,7 @@ class Results:
     examples: dict[str, tuple[int, Path]]
     options: MetricsOptions
     info: dict[str, Any]
+    crops: pd.DataFrame = field(default_factory=pd.DataFrame)
 
     @property
     def detector_names(self) -> list[str]:
