@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import pyarrow.parquet as pq
 
 from datasets.params import ParamError, make_params
 from experiments.config import ConfigError
@@ -121,8 +122,8 @@ def load_results(root: str | Path) -> Results:
 
 def read_crops(path: Path) -> pd.DataFrame:
     """A stored crops table (`experiments.crops.CROP_COLUMNS`)."""
-    frame = pd.read_parquet(path)
-    return crops_frame(frame[list(CROP_COLUMNS)].to_dict("records"))
+    frame = pq.read_table(path).to_pandas()[list(CROP_COLUMNS)]
+    return frame.astype({c: t for c, t in CROP_COLUMNS.items() if t != "bytes"})
 
 
 def _concat(frames: list[pd.DataFrame], columns: dict[str, str]) -> pd.DataFrame:

@@ -83,12 +83,22 @@ class Scored:
     #: ``counted``) of every detector, for the galleries and timelines.
     matched: pd.DataFrame
     targets: pd.DataFrame
+    #: `reports.gallery.false_alarm_clusters` of ``matched``, computed once (`clusters`).
+    cluster_cache: tuple[pd.DataFrame, pd.Series] | None = None
+
+    def clusters(self) -> tuple[pd.DataFrame, pd.Series]:
+        """The repeated false alarms and each matched detection's cluster."""
+        if self.cluster_cache is None:
+            self.cluster_cache = false_alarm_clusters(self.matched)
+        return self.cluster_cache
 
 
 def score(results: Results) -> Scored:
     """Run the metrics engine over ``results``, one detector at a time."""
     options = results.options
-    parts: dict[str, list[pd.DataFrame]] = {k: [] for k in Scored.__dataclass_fields__}
+    parts: dict[str, list[pd.DataFrame]] = {
+        k: [] for k in Scored.__dataclass_fields__ if k != "cluster_cache"
+    }
     ranged = has_range(results)
     for name in results.detector_names:
         frames = results.scored_frames(name)
@@ -508,7 +518,7 @@ def gallery_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]
     if not len(results.crops) or not len(scored.matched):
         return []
     out = []
-    clusters, labels = false_alarm_clusters(scored.matched)
+    clusters, labels = scored.clusters()
     for name in results.detector_names:
         fa = false_alarm_gallery(results.crops, scored.matched, labels, clusters, name)
         n_fp = int((scored.matched["detector"].eq(name) & scored.matched["status"].eq("fp")).sum())
@@ -555,7 +565,7 @@ def cluster_table(scored: Scored) -> Table | None:
     """The repeated false alarms of every detector, most frames first."""
     if not len(scored.matched):
         return None
-    clusters, _ = false_alarm_clusters(scored.matched)
+    clusters, _ = scored.clusters()
     return Table(
         "false_alarm_clusters",
         "Repeated false alarms at one place: DBSCAN clusters of false-alarm box centres "

@@ -1,6 +1,7 @@
 """Detection timelines: per sequence, one row per detector over the frames — when
 a target is present, when it is detected, when the detector raises a false alarm —
-with the time to closest approach (or the range, or the time) on the top axis.
+with the time to closest approach (or the range, or the time) under the frame
+numbers of the axis.
 """
 
 from __future__ import annotations
@@ -55,29 +56,27 @@ def sequence_tracks(
     return out
 
 
-def _top_axis(ax, sequence_truth: pd.DataFrame, frames: np.ndarray, times: np.ndarray) -> None:
-    """Label the top axis with the time to closest approach (else range, else t)."""
-    top = ax.twiny()
-    top.set_xlim(ax.get_xlim())
-    ticks = np.linspace(frames[0], frames[-1], 6).round().astype(int) if len(frames) else []
+def axis_labels(
+    sequence_truth: pd.DataFrame, frames: np.ndarray, times: np.ndarray, ticks: np.ndarray
+) -> tuple[list[str], str]:
+    """Tick labels at frames ``ticks``: the frame and, under it, the time to closest
+    approach (else the range, else the time), and the axis label saying which."""
     ttc = sequence_truth.groupby("frame")["ttc_s"].min()
     rng = sequence_truth.groupby("frame")["range_m"].min()
+    t_of = dict(zip(frames.tolist(), times.tolist()))
     if np.isfinite(ttc.to_numpy(float)).any():
         # Time to closest approach falls with time: extrapolate from one known frame.
         known = ttc.dropna()
-        t_of = dict(zip(frames, times))
         t_cpa = float(known.iloc[0]) + t_of.get(int(known.index[0]), 0.0)
-        labels = [f"{t_cpa - t_of.get(int(f), np.nan):.0f}" for f in ticks]
-        top.set_xlabel("time to closest approach (s)", fontsize=6)
+        second = [f"{t_cpa - t_of.get(int(f), np.nan):.1f} s" for f in ticks]
+        what = "frame / time to closest approach"
     elif np.isfinite(rng.to_numpy(float)).any():
-        labels = ["" if pd.isna(rng.get(int(f))) else f"{rng.get(int(f)):.0f}" for f in ticks]
-        top.set_xlabel("range (m)", fontsize=6)
+        second = ["" if pd.isna(rng.get(int(f))) else f"{rng.get(int(f)):.0f} m" for f in ticks]
+        what = "frame / range"
     else:
-        t_of = dict(zip(frames, times))
-        labels = [f"{t_of.get(int(f), np.nan):.1f}" for f in ticks]
-        top.set_xlabel("time (s)", fontsize=6)
-    top.set_xticks(ticks, labels)
-    top.tick_params(labelsize=6, pad=1)
+        second = [f"{t_of.get(int(f), np.nan):.1f} s" for f in ticks]
+        what = "frame / time"
+    return [f"{int(f)}\n{b}" for f, b in zip(ticks, second)], what
 
 
 def timeline_pages(
@@ -116,7 +115,14 @@ def timeline_pages(
             x=0.04,
             ha="left",
         )
-        axes = fig.subplots(3, 2, squeeze=False).ravel()
+        # Fixed margins, not tight_layout: it costs more than drawing the page.
+        axes = fig.subplots(
+            3,
+            2,
+            squeeze=False,
+            gridspec_kw={"left": 0.12, "right": 0.98, "top": 0.9, "bottom": 0.07,
+                         "wspace": 0.28, "hspace": 0.62},
+        ).ravel()  # fmt: skip
         for ax in axes[len(chunk) :]:
             ax.axis("off")
         for ax, seq in zip(axes, chunk):
@@ -142,10 +148,13 @@ def timeline_pages(
             ax.set_yticks(range(len(detectors)), list(reversed(detectors)), fontsize=6)
             ax.set_ylim(-0.8, len(detectors) - 0.2)
             ax.set_xlim(fr[0], fr[-1] + 1)
+            ticks = np.unique(np.linspace(fr[0], fr[-1], 6).round().astype(int))
+            labels, what = axis_labels(truth_by_seq.get(seq, truth.iloc[0:0]), fr, times, ticks)
+            ax.set_xticks(ticks, labels)
             ax.tick_params(axis="x", labelsize=6, pad=1)
-            ax.set_xlabel("frame", fontsize=6, labelpad=1)
-            ax.set_title(seq, fontsize=7, pad=14)
-            _top_axis(ax, truth_by_seq.get(seq, truth.iloc[0:0]), fr, times)
+            ax.tick_params(axis="y", length=0)
+            ax.set_xlabel(what, fontsize=6, labelpad=1)
+            ax.set_title(seq, fontsize=7, pad=3)
         fig.legend(
             handles=[
                 Patch(color=PRESENT, label="target present"),
@@ -156,6 +165,5 @@ def timeline_pages(
             ncols=3,
             fontsize=7,
         )
-        fig.tight_layout(rect=(0, 0, 1, 0.95), h_pad=1.0)
         pages.append(fig)
     return pages

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 #: Columns of the verdict table, in order.
 VERDICT_COLUMNS = (
@@ -219,12 +220,15 @@ def verdict_page(
     ax = fig.add_axes((0.06, top - 0.42, 0.36, 0.38))
     fa = frame["false_alarms_per_hour"].to_numpy(float)
     f = 100 * frame["f_score"].to_numpy(float)
-    for name, x, y in zip(frame.index, fa, f):
+    for k, (name, x, y) in enumerate(zip(frame.index, fa, f)):
         if np.isfinite(x) and np.isfinite(y):
             ax.scatter(max(x, 1.0), y, s=40, color=colours.get(name, "k"), zorder=3)
-            ax.annotate(str(name), (max(x, 1.0), y), xytext=(4, 4), textcoords="offset points",
-                        fontsize=7)  # fmt: skip
+            # Alternate the label above and below: detectors with close scores.
+            ax.annotate(str(name), (max(x, 1.0), y), xytext=(5, 5 if k % 2 == 0 else -10),
+                        textcoords="offset points", fontsize=7)  # fmt: skip
     ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_ylim(0, 100)
     ax.set_xlabel("false alarms per hour (log scale; 0 drawn at 1)", fontsize=8)
     ax.set_ylabel("F-score (%)", fontsize=8)
@@ -250,7 +254,7 @@ def verdict_page(
              "config's reaction time left before closest approach.", fontsize=7, va="top",
              color="0.3")  # fmt: skip
 
-    y = min(top - 0.47, bottom - 0.06)
+    y = min(top - 0.52, bottom - 0.06)
     fig.text(0.04, y, "Verdict (generated from the numbers)", fontsize=11, weight="bold",
              va="top")  # fmt: skip
     text = [w for s in lines.values() for w in textwrap.wrap(s, 160, subsequent_indent="    ")]
