@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -137,6 +138,12 @@ def test_run_writes_tables_that_match_the_metrics_and_a_rerun_does_nothing(tmp_p
         plugin_root=dark_blob,
     )
     assert "2 jobs to run" in first.stderr and "4 detector runs computed" in first.stderr
+    # stderr is not a terminal here: a progress line per finished job, not a tqdm bar.
+    assert re.search(
+        r"^run: 1/2 jobs \(50%\), elapsed \d+s, ETA \d+s, frames 10/20, ", first.stderr, re.M
+    )
+    assert re.search(r"^run: 2/2 jobs \(100%\), elapsed \d+s, frames 20/20, ", first.stderr, re.M)
+    assert "\r" not in first.stderr
     for name in (
         "comparison",
         "frame-diff/by_motion",
