@@ -620,6 +620,15 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             details_lines(results),
             [(name, path.read_bytes()) for (name, _), path in zip(named, pngs)],
             tables,
+            Table(
+                "verdict",
+                "Per detector: F-score, false alarms per hour, encounters, encounters warned "
+                f"at least {results.options.encounter.reaction_time_s:g} s before closest "
+                "approach, median warning time and median first-detection range (empty: no "
+                "range data).",
+                frame,
+                fraction_columns=frozenset({"f_score"}),
+            ),
         )
         written.append(root / "report.html")
     return written

@@ -115,6 +115,7 @@ def report_html(
     details: Sequence[str],
     figures: Sequence[tuple[str, bytes]],
     tables: Sequence[Table],
+    verdict_table: Table | None = None,
 ) -> str:
     """The page's text.
 
@@ -126,6 +127,8 @@ def report_html(
     figures : sequence of (name, PNG bytes)
         In page order; ``"verdict"`` (if present) is shown at the top.
     tables : sequence of Table
+    verdict_table : Table, optional
+        Shown (sortable) under the verdict sentences.
     """
     esc = html.escape
     parts = [
@@ -142,6 +145,9 @@ def report_html(
     parts.append('<h2 id="verdict">Verdict</h2><ul class="verdict">')
     parts += [f"<li>{esc(line)}</li>" for line in verdict]
     parts.append("</ul>")
+    if verdict_table is not None:
+        parts.append(f'<p class="caption">{esc(verdict_table.caption)}</p>')
+        parts.append(table_html(verdict_table))
     others = [(n, png) for n, png in figures if n != "verdict"]
     parts.append("<h2>Contents</h2><nav><ul>")
     parts += [f'<li><a href="#fig-{anchor(n)}">{esc(n)}</a></li>' for n, _ in others]
@@ -177,6 +183,7 @@ def write_html(
     details: Sequence[str],
     figures: Sequence[tuple[str, bytes]],
     tables: Sequence[Table],
+    verdict_table: Table | None = None,
 ) -> None:
     """Write `report_html` to ``path`` atomically."""
-    write_text(path, report_html(title, facts, verdict, details, figures, tables))
+    write_text(path, report_html(title, facts, verdict, details, figures, tables, verdict_table))

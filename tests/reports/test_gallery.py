@@ -49,6 +49,7 @@ def test_a_false_alarm_repeated_at_one_place_is_one_cluster():
 
 def _jpeg(value):
     ok, buf = cv2.imencode(".jpg", np.full((32, 32, 3), value, np.uint8))
+    assert ok
     return buf.tobytes()
 
 

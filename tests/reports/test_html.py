@@ -14,7 +14,7 @@ from reports.tables import Table
 class Collector(HTMLParser):
     """Tags, attributes and nesting errors of a page."""
 
-    VOID = {"meta", "img", "br", "hr", "link", "input"}
+    VOID = frozenset({"meta", "img", "br", "hr", "link", "input"})
 
     def __init__(self):
         super().__init__()
@@ -58,13 +58,19 @@ def test_the_page_is_valid_self_contained_and_holds_every_figure_and_table(tiny_
     names = {str(p.relative_to(tiny_report / "figures").with_suffix("")) for p in pngs}
     assert {a["alt"] for a in images} == names
     assert {"verdict", "examples", "gallery/frame-diff-false-alarms", "timelines/page-01"} <= names
-    # Every table of tables/ is there, sortable.
+    # Every table of tables/ is there, sortable, and the verdict table too.
     csvs = sorted((tiny_report / "tables").rglob("*.csv"))
     ids = {a["id"] for t, a in page.tags if t == "h3"}
-    assert len(ids) == len(csvs)
-    assert sum(1 for t, a in page.tags if t == "table" and a.get("class") == "sortable") == len(
-        csvs
-    )
+    assert ids == {
+        "table-"
+        + "".join(
+            c if c.isalnum() else "-"
+            for c in str(p.relative_to(tiny_report / "tables").with_suffix(""))
+        )
+        for p in csvs
+    }
+    sortable = [a for t, a in page.tags if t == "table" and a.get("class") == "sortable"]
+    assert len(sortable) == len(csvs) + 1
     assert "addEventListener" in text
 
 
