@@ -36,6 +36,7 @@ th[aria-sort="ascending"]::after { content: " \\25B2"; }
 th[aria-sort="descending"]::after { content: " \\25BC"; }
 tr:nth-child(even) td { background: #f8fafc; }
 td.hl { background: #f8c9c4 !important; }
+.scroll { overflow-x: auto; }
 .verdict li { margin: 0.3em 0; }
 """
 
@@ -103,8 +104,8 @@ def table_html(table: Table) -> str:
             tds.append(f'<td{attr} data-v="{html.escape(v)}">{html.escape(str(shown[i, j]))}</td>')
         body.append("<tr>" + "".join(tds) + "</tr>")
     return (
-        f'<table class="sortable"><thead><tr>{head}</tr></thead>'
-        f"<tbody>{''.join(body)}</tbody></table>"
+        f'<div class="scroll"><table class="sortable"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table></div>"
     )
 
 

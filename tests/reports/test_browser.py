@@ -66,7 +66,7 @@ def test_the_page_loads_without_errors_and_every_figure_has_a_size(tiny_report, 
                 # A figure, not a blank rectangle.
                 assert np.unique(np.asarray(shot.convert("L"))).size > 2
             # Sorting: click the recall header of the comparison table, twice.
-            table = page.locator("#table-comparison + p + table")
+            table = page.locator("#table-comparison + p + div > table")
             header = table.locator("th", has_text="recall (%)")
             column = table.locator("th").all_inner_texts().index(header.inner_text())
             values = f"rows => rows.map(r => parseFloat(r.cells[{column}].dataset.v))"
