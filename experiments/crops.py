@@ -94,7 +94,18 @@ def crop_jpeg(image: np.ndarray, x: int, y: int, side: int) -> bytes:
     return buffer.tobytes()
 
 
-def _row(detector, sequence, frame, kind, target, score, box, image) -> dict:
+def _row(
+    detector: str,
+    sequence: str,
+    frame: int,
+    kind: str,
+    target: object,
+    score: float,
+    box: np.ndarray,
+    image: np.ndarray,
+) -> dict:
+    """One crops-table row: the crop window around ``box`` (x0, y0, x1, y1) in
+    ``image`` (H x W x 3 BGR), with what it shows."""
     height, width = image.shape[:2]
     x, y, side = window(box, width, height)
     return {

@@ -147,16 +147,11 @@ def false_alarm_gallery(
     joined = joined[joined["status"] == "fp"].drop_duplicates(keys)
     joined = joined.sort_values(["score", "sequence", "frame"], ascending=[False, True, True])
     joined = joined.head(n).reset_index(drop=True)
-    named = clusters.set_index(["sequence", "cluster"]) if len(clusters) else None
-    mine_clusters = (
-        clusters[clusters["detector"] == detector].set_index(["sequence", "cluster"])
-        if named is not None
-        else None
-    )
+    mine_clusters = clusters[clusters["detector"] == detector].set_index(["sequence", "cluster"])
     label = []
     for row in joined.itertuples():
         text = f"{row.sequence}\nframe {row.frame}, score {row.score:.3g}"
-        if mine_clusters is not None and row.cluster >= 0:
+        if row.cluster >= 0:
             text += "\n" + cluster_name(mine_clusters.loc[(row.sequence, row.cluster)])
         label.append(text)
     return joined.assign(label=label)

@@ -18,6 +18,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
+from reports.figures import PAGE
+from reports.typeset import Column, PageLayout, draw_table
+
 #: Columns of the verdict table, in order.
 VERDICT_COLUMNS = (
     "f_score",
@@ -208,9 +211,6 @@ def verdict_page(
     colours : dict
         Detector -> colour (`reports.figures.colours`).
     """
-    from reports.figures import PAGE
-    from reports.typeset import Column, PageLayout, draw_table
-
     fig = Figure(figsize=PAGE)
     fig.text(0.04, 0.96, title, fontsize=16, weight="bold", va="top")
     wrapped = [w for f in facts for w in textwrap.wrap(f, 175)]
