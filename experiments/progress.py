@@ -4,15 +4,17 @@ A bar redrawn in place is what a terminal wants; in a log file (the stream is no
 a TTY: ``run all > run.log 2>&1``, a CI job, ``nohup``) tqdm's carriage returns
 make one unreadable line, or nothing at all until the end. There `LogProgress`
 writes a whole line instead — on every finished item when items are few and slow
-(``per_item=True``: a run's jobs), otherwise at most every ``every_s`` seconds
-(rendering frames) — with the count done of the total, the elapsed time and the
-estimated time left. tqdm has no such mode (its ``mininterval`` still writes
-``\\r``-joined bar fragments), hence this small class.
+(``per_item=True``: a run's jobs, plus a heartbeat line every 30 s while a long
+job runs), otherwise at most every ``every_s`` seconds (rendering frames) — with
+the count done of the total, the elapsed time and the estimated time left. tqdm
+has no such mode (its ``mininterval`` still writes ``\\r``-joined bar fragments),
+hence this small class.
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import IO, TypeVar
@@ -59,6 +61,10 @@ class LogProgress:
         Seconds between lines when not ``per_item``.
     clock : callable
         Monotonic seconds (tests pass a fake one).
+    heartbeat : bool
+        Also write the line every ``every_s`` seconds while nothing finishes (a
+        daemon thread calls `beat`): a run whose jobs take minutes still shows it
+        is alive.
     """
 
     def __init__(
@@ -70,6 +76,7 @@ class LogProgress:
         per_item: bool = False,
         every_s: float = LOG_EVERY_S,
         clock: Callable[[], float] = time.monotonic,
+        heartbeat: bool = False,
     ) -> None:
         self.total = int(total)
         self.desc, self.unit, self.stream = desc, unit, stream
@@ -77,6 +84,12 @@ class LogProgress:
         self.done = 0
         self.postfix = ""
         self.start = self.last = clock()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = None
+        if heartbeat:
+            self._thread = threading.Thread(target=self._beat_loop, daemon=True)
+            self._thread.start()
 
     def line(self) -> str:
         """The progress line for the current state."""
@@ -97,15 +110,33 @@ class LogProgress:
 
     def update(self, n: int = 1) -> None:
         """Count ``n`` more items done; write a line if one is due."""
-        self.done += n
-        now = self.clock()
-        finished = self.total > 0 and self.done >= self.total
-        if self.per_item or finished or now - self.last >= self.every_s:
-            self.last = now
-            print(self.line(), file=self.stream, flush=True)
+        with self._lock:
+            self.done += n
+            now = self.clock()
+            finished = self.total > 0 and self.done >= self.total
+            if self.per_item or finished or now - self.last >= self.every_s:
+                self._write(now)
+
+    def beat(self) -> None:
+        """Write the line if none was written for ``every_s`` seconds."""
+        with self._lock:
+            now = self.clock()
+            if now - self.last >= self.every_s:
+                self._write(now)
+
+    def _write(self, now: float) -> None:
+        self.last = now
+        print(self.line(), file=self.stream, flush=True)
+
+    def _beat_loop(self) -> None:
+        while not self._stop.wait(1.0):
+            self.beat()
 
     def close(self) -> None:
-        """Nothing to clean up (a line per update was written already)."""
+        """Stop the heartbeat, if any."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
 
 
 def is_terminal(stream: IO[str]) -> bool:
@@ -122,8 +153,10 @@ def progress(
     per_item: bool = False,
     enabled: bool = True,
     clock: Callable[[], float] = time.monotonic,
+    heartbeat: bool = False,
 ) -> tqdm | LogProgress:
-    """A tqdm bar if ``stream`` (default stderr) is a terminal, else a `LogProgress`.
+    """A tqdm bar if ``stream`` (default stderr) is a terminal, else a `LogProgress`
+    (with ``heartbeat``: a line every 30 s also while nothing finishes).
 
     Both have ``update(n)``, ``set_postfix_str(text)`` and ``close()``. With
     ``enabled=False`` a disabled tqdm bar (prints nothing).
@@ -138,7 +171,9 @@ def progress(
             disable=not enabled,
             dynamic_ncols=True,
         )
-    return LogProgress(total, desc, unit, stream, per_item=per_item, clock=clock)
+    return LogProgress(
+        total, desc, unit, stream, per_item=per_item, clock=clock, heartbeat=heartbeat
+    )
 
 
 def track(

@@ -359,6 +359,7 @@ def execute(
         "frame" if terminal else "jobs",
         per_item=True,
         enabled=progress,
+        heartbeat=True,
     )
     frames_done = 0
     try:

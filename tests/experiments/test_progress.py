@@ -93,3 +93,31 @@ def test_durations():
         "1h00m",
         "0s",
     ]
+
+
+def test_a_heartbeat_line_every_30_s_while_nothing_finishes():
+    clock, out = FakeClock(), io.StringIO()
+    bar = LogProgress(3, "run", "jobs", out, per_item=True, clock=clock)
+    clock.now += 29.0
+    bar.beat()  # not due yet
+    assert out.getvalue() == ""
+    clock.now += 1.0
+    bar.beat()
+    assert out.getvalue() == "run: 0/3 jobs (0%), elapsed 30s\n"
+    clock.now += 10.0
+    bar.update(1)  # a finished job writes at once and restarts the 30 s
+    clock.now += 20.0
+    bar.beat()
+    clock.now += 10.0
+    bar.beat()
+    assert out.getvalue().splitlines()[1:] == [
+        "run: 1/3 jobs (33%), elapsed 40s, ETA 1m20s",
+        "run: 1/3 jobs (33%), elapsed 1m10s, ETA 2m20s",
+    ]
+
+
+def test_the_heartbeat_thread_stops_on_close():
+    bar = LogProgress(1, "run", "jobs", io.StringIO(), per_item=True, heartbeat=True)
+    assert bar._thread.is_alive()
+    bar.close()
+    assert not bar._thread.is_alive()
