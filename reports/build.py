@@ -50,7 +50,7 @@ from reports.gallery import (
     miss_gallery,
 )
 from reports.html import write_html
-from reports.pdf import table_pages, text_page, write_pdf
+from reports.pdf import table_pages, text_pages, write_pdf
 from reports.results import Results
 from reports.tables import Table, write_tables
 from reports.timeline import timeline_pages
@@ -602,11 +602,11 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             lines,
             figures.colours(results.detector_names),
         )
-        details = text_page("Run details", details_lines(results))
+        details = text_pages("Run details", details_lines(results))
         named = [("verdict", first), *report_figures(results, scored)]
         pngs = _write_pngs(named, root / "figures")
         written += pngs
-        pages = [first, details] + [fig for name, fig in named[1:]]
+        pages = [first, *details] + [fig for name, fig in named[1:]]
         shown = [t for t in tables if t.name != "pr_curves"]  # pr_curves: drawn as a figure
         for table in shown:
             pages += table_pages(table)

@@ -18,19 +18,26 @@ from reports.atomic import atomic_path
 from reports.figures import PAGE
 from reports.typeset import pdf_fonts, table_pages
 
-__all__ = ["table_pages", "text_page", "write_pdf"]
+__all__ = ["table_pages", "text_pages", "write_pdf"]
 
-#: Characters per line of a text page at 9 pt on the page width.
+#: Characters per line of a text page at 9 pt on the page width, and lines per page.
 TEXT_CHARS = 150
+LINES_PER_PAGE = 50
 
 
-def text_page(title: str, lines: Sequence[str]) -> Figure:
-    """A page of text under a title; long lines are wrapped (never off the page)."""
-    fig = Figure(figsize=PAGE)
-    fig.text(0.05, 0.94, title, fontsize=16, weight="bold", va="top")
+def text_pages(title: str, lines: Sequence[str]) -> list[Figure]:
+    """Pages of text under a title; long lines are wrapped (never off the page) and
+    a text longer than a page continues on the next."""
     wrapped = [w for line in lines for w in (textwrap.wrap(line, TEXT_CHARS) or [""])]
-    fig.text(0.05, 0.88, "\n".join(wrapped), fontsize=9, va="top")
-    return fig
+    pages = []
+    chunks = [wrapped[i : i + LINES_PER_PAGE] for i in range(0, len(wrapped), LINES_PER_PAGE)]
+    for k, chunk in enumerate(chunks or [[]]):
+        fig = Figure(figsize=PAGE)
+        suffix = f" (page {k + 1} of {len(chunks)})" if len(chunks) > 1 else ""
+        fig.text(0.05, 0.94, title + suffix, fontsize=16, weight="bold", va="top")
+        fig.text(0.05, 0.88, "\n".join(chunk), fontsize=9, va="top")
+        pages.append(fig)
+    return pages
 
 
 def write_pdf(path: Path, pages: Sequence[Figure]) -> int:

@@ -129,3 +129,16 @@ def test_large_published_differences_are_highlighted():
 def test_an_empty_table_has_one_page_that_says_so():
     pages = table_pages(Table("empty", "Nothing.", pd.DataFrame({"a": pd.Series(dtype=float)})))
     assert len(pages) == 1 and "(no rows)" in _texts(pages[0])
+
+
+def test_long_text_is_wrapped_and_continued_on_more_pages():
+    from reports.pdf import LINES_PER_PAGE, TEXT_CHARS, text_pages
+
+    lines = ["x" * 10] * (LINES_PER_PAGE + 1) + ["word " * 100]
+    pages = text_pages("Run details", lines)
+    assert [p.texts[0].get_text() for p in pages] == [
+        "Run details (page 1 of 2)",
+        "Run details (page 2 of 2)",
+    ]
+    body = [line for p in pages for line in p.texts[1].get_text().split("\n")]
+    assert len(body) == LINES_PER_PAGE + 1 + 4 and max(map(len, body)) <= TEXT_CHARS
