@@ -13,7 +13,15 @@ From `reports.results.Results` only (stored results; nothing is run):
   the 12.5 s pilot reaction time), detection probability against range and
   apparent size, false alarms per hour, AOT challenge metrics where ranges are
   known, precision-recall sweeps, and timing;
-- figures of the same, and example frames with truth and detections drawn.
+- figures of the same, and example frames with truth and detections drawn;
+- page 1, the verdict (`reports.verdict`); per detector a false-alarm and a miss
+  gallery (`reports.gallery`, from the crops stored at job time); a detection
+  timeline of every sequence (`reports.timeline`).
+
+The lists of what the report holds are assembled in one place each: `all_tables`
+(every table, in PDF order) and `report_figures` (every figure page after the
+verdict); add a new table or figure there. `write_report` writes them as CSV /
+Markdown / LaTeX, PNGs, ``report.pdf`` and ``report.html`` (`reports.html`).
 """
 
 from __future__ import annotations
