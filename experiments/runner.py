@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import hashlib
+import sys
 import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -23,18 +24,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from datasets.model import DataWarning, Sequence, validate_sequence_id
 from datasets.params import ParamError, make_params, params_hash, params_to_dict
 from datasets.plugins import PluginError, UnknownPluginError
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
+from experiments.progress import is_terminal
+from experiments.progress import progress as make_progress
 from experiments.store import ResultStore, write_json, write_table
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 #: Packages whose code determines detections and truth (the cache's code version).
-RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py")
+RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py", "experiments/crops.py")
 
 
 @dataclass(frozen=True)
@@ -297,17 +298,21 @@ def manifest(experiment: Experiment) -> dict[str, Any]:
 
 def store_result(experiment: Experiment, result: JobResult, record: dict[str, Any]) -> None:
     """Write one job's results to the store and record them in ``record`` (the
-    manifest). Detector files are written timings first, detections last."""
+    manifest). Detector files are written crops and timings first, detections last."""
     store = experiment.store
     sequence = result.sequence
     if not result.error and result.decoded:
         if result.example_jpg is not None:
             store.write_example(sequence, result.example_frame, result.example_jpg)
+        if result.crops is not None:
+            write_table(store.target_crops_path(sequence), result.crops, experiment.dataset_key)
         write_table(store.frames_path(sequence), result.frames, experiment.dataset_key)
         write_table(store.truth_path(sequence), result.truth, experiment.dataset_key)
     for outcome in result.outcomes:
         entry: dict[str, Any] = {"key": outcome.key, "status": outcome.status}
         if outcome.status == OK:
+            if outcome.crops is not None:
+                write_table(store.crops_path(outcome.name, sequence), outcome.crops, outcome.key)
             write_table(store.timings_path(outcome.name, sequence), outcome.timings, outcome.key)
             write_table(
                 store.detections_path(outcome.name, sequence), outcome.detections, outcome.key
@@ -350,18 +355,27 @@ def execute(
     for name, error in experiment.load_errors.items():
         summary.failures[f"{name} (failed to load)"] = error
     total_frames = sum(job.sequence.n_frames or 0 for job in jobs)
-    bar = tqdm(
-        total=total_frames or None,
-        unit="frame",
-        desc="frames",
-        disable=not progress or None,
-        dynamic_ncols=True,
+    # A terminal gets tqdm's bar over frames; a log a line per finished job.
+    terminal = is_terminal(sys.stderr)
+    bar = make_progress(
+        total_frames if terminal else len(jobs),
+        "frames" if terminal else "run",
+        "frame" if terminal else "jobs",
+        per_item=True,
+        enabled=progress,
+        heartbeat=True,
     )
+    frames_done = 0
     try:
         for done, result in enumerate(executor(jobs), start=1):
             store_result(experiment, result, record)
-            bar.update(len(result.frames))
-            bar.set_postfix_str(f"jobs {done}/{len(jobs)}")
+            frames_done += len(result.frames)
+            if terminal:
+                bar.set_postfix_str(f"jobs {done}/{len(jobs)}")
+                bar.update(len(result.frames))
+            else:
+                bar.set_postfix_str(f"frames {frames_done}/{total_frames}, {result.sequence}")
+                bar.update(1)
             if result.error:
                 summary.failures[f"dataset/{result.sequence}"] = result.error
             for outcome in result.outcomes:
