@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from datasets.model import Sequence
 from datasets.registry import register
+from datasets.sim.encounter import daa_visible
 from datasets.sim.params import NONE_SCENARIO, SimParams
 from datasets.sim.sequence import SimSequence
 
@@ -15,6 +18,11 @@ class SimDataset:
     ``environments x clouds x scenarios x altitudes`` sequences in that nesting
     order (36 by default), then, with ``include_none``, one ``none`` sequence (no
     intruder) per environment and clouds.
+
+    With ``encounters = "daa"`` (the detect-and-avoid grid, issue 13):
+    ``environments x clouds x ownship speeds x scenarios x altitudes``, leaving out
+    the kinds a forward camera cannot see at a speed (`daa_visible`), then
+    ``none_flights`` intruder-free flights per environment and clouds.
 
     Parameters
     ----------
@@ -39,6 +47,8 @@ class SimDataset:
 
     def sequences(self) -> list[Sequence]:
         p = self.params
+        if p.encounters == "daa":
+            return self._daa_sequences()
         out: list[Sequence] = []
         for env in p.environments:
             for clouds in p.clouds:
@@ -49,4 +59,33 @@ class SimDataset:
             for env in p.environments:
                 for clouds in p.clouds:
                     out.append(SimSequence(p, env, clouds, NONE_SCENARIO, "", self.seed))
+        return out
+
+    def _daa_sequences(self) -> list[Sequence]:
+        p = self.params
+        speeds = p.ownship_speeds_kt or (p.ownship.speed_kt,)
+        heights = p.none_heights_ft or (p.ownship.height_ft,)
+        out: list[Sequence] = []
+        for env in p.environments:
+            for clouds in p.clouds:
+                for speed in speeds:
+                    q = replace(p, ownship=replace(p.ownship, speed_kt=speed))
+                    for scenario in p.scenarios:
+                        if daa_visible(scenario, q) is not None:
+                            continue
+                        for altitude in p.altitudes:
+                            out.append(SimSequence(q, env, clouds, scenario, altitude, self.seed))
+        if p.include_none:
+            for env in p.environments:
+                for clouds in p.clouds:
+                    for i in range(p.none_flights):
+                        own = replace(
+                            p.ownship,
+                            speed_kt=speeds[i % len(speeds)],
+                            height_ft=heights[(i // len(speeds)) % len(heights)],
+                        )
+                        q = replace(p, ownship=own)
+                        out.append(
+                            SimSequence(q, env, clouds, NONE_SCENARIO, "", self.seed, flight=i)
+                        )
         return out

@@ -175,3 +175,183 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
 def frame_count(duration_s: float, fps: float) -> int:
     """Frames at ``0, 1/fps, ...`` up to and including ``duration_s``."""
     return math.floor(duration_s * fps + 1e-6) + 1
+
+
+# -- the detect-and-avoid grid (issue 13) ----------------------------------------------
+
+#: Track angle (degrees between the intruder's and the ownship's headings, the
+#: intruder coming from the right) and vertical direction of each DAA kind.
+DAA_KINDS: dict[str, tuple[float, float]] = {
+    "head-on": (180.0, 0.0),
+    "crossing": (90.0, 0.0),
+    "close-in": (0.0, 0.0),
+    "converging-45": (45.0, 0.0),
+    "converging-135": (135.0, 0.0),
+    "climbing": (180.0, 1.0),
+    "descending": (180.0, -1.0),
+}
+
+
+def focal_px(params: SimParams) -> tuple[float, int, int]:
+    """Focal length (px) and image size of the profile's camera (pinhole, as
+    `datasets.model.Camera.from_fov`)."""
+    width, height = params.camera.width, params.camera.height
+    if params.profile == "quick":
+        width, height = params.quick.width, params.quick.height
+    return width / 2 / math.tan(math.radians(params.camera.hfov_deg) / 2), width, height
+
+
+def collision_bearing_deg(scenario: str, params: SimParams) -> float:
+    """Azimuth (deg, counter-clockwise from the nose) of a DAA kind's constant
+    bearing: the direction of ``v_own - v_intruder`` in the horizontal plane."""
+    angle, _ = DAA_KINDS[scenario]
+    v_own = params.ownship.speed_kt * KT
+    v_int = _daa_intruder_speed(scenario, params)
+    a = math.radians(angle)
+    return math.degrees(math.atan2(-v_int * math.sin(a), v_own - v_int * math.cos(a)))
+
+
+def _daa_intruder_speed(scenario: str, params: SimParams) -> float:
+    speed = (
+        params.intruder.overtaken_speed_kt if scenario == "close-in" else params.intruder.speed_kt
+    )
+    return speed * KT
+
+
+def daa_visible(scenario: str, params: SimParams) -> str | None:
+    """Why a DAA kind cannot be flown at these speeds, or None when it can."""
+    if scenario == "close-in" and params.intruder.overtaken_speed_kt >= params.ownship.speed_kt:
+        return "a close-in intruder at least as fast as the ownship is never overtaken"
+    if abs(collision_bearing_deg(scenario, params)) > 90.0:
+        return "its bearing is behind the wing, outside a forward camera"
+    return None
+
+
+def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter:
+    """A DAA encounter: a collision course at constant bearing (see `DaaGridParams`).
+
+    With ``u = v_own - v_intruder`` and ``d`` the altitude offset (vertical), the
+    intruder relative to the ownship is ``r(tau) = tau u + d`` at ``tau`` seconds
+    before the meeting; the first frame is at ``tau0 = min(max_lead_s, tau_2px)``,
+    where ``|r(tau_2px)| = f wingspan / start_size_px`` (the wingspan subtends
+    ``start_size_px`` pixels), so the meeting is at ``t = tau0``.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind or altitude, or one the camera cannot see (`daa_visible`).
+    """
+    if scenario not in DAA_KINDS:
+        raise ValueError(f"scenario {scenario!r} is not one of {', '.join(DAA_KINDS)}")
+    why = daa_visible(scenario, params)
+    if why is not None:
+        raise ValueError(
+            f"DAA scenario {scenario!r} at ownship speed {params.ownship.speed_kt:g} kt: {why}"
+        )
+    daa, enc = params.daa, params.encounter
+    angle, climb = DAA_KINDS[scenario]
+    v_own = params.ownship.speed_kt * KT
+    v_int = _daa_intruder_speed(scenario, params)
+    a = math.radians(angle)
+    w_int = np.array([v_int * math.cos(a), v_int * math.sin(a), climb * daa.climb_mps])
+    w_own = np.array([v_own, 0.0, 0.0])
+    d = np.array([0.0, 0.0, altitude_offset(altitude, params)])
+    u = w_own - w_int
+    fx, _, _ = focal_px(params)
+    r_start = fx * params.intruder.wingspan_m / daa.start_size_px
+    # |tau u + d|^2 = r_start^2, the larger root.
+    uu, ud, dd = float(u @ u), float(u @ d), float(d @ d)
+    disc = max(ud * ud - uu * (dd - r_start**2), 0.0)
+    tau_size = (-ud + math.sqrt(disc)) / uu
+    tau0 = float(min(daa.max_lead_s, max(tau_size, 1.0)))
+    z_own = params.ownship.height_ft * FT
+    ownship = Track((0.0, 0.0, z_own), (v_own, 0.0, 0.0))
+    meet = np.array([v_own * tau0, 0.0, z_own]) + d
+    intruder = Track(tuple(map(float, meet - w_int * tau0)), tuple(map(float, w_int)))
+    t_cpa, cpa = closest_approach(meet - w_int * tau0 - np.array(ownship.start), -u)
+    collision = bool(cpa < enc.collision_distance_m)
+    end = t_cpa
+    if collision:
+        end = t_cpa - math.sqrt(enc.collision_distance_m**2 - cpa**2) / math.sqrt(uu)
+    yaw = collision_bearing_deg(scenario, params) if daa.aim_camera else 0.0
+    out = Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+    # Leave the view: end at the last instant the intruder's centre is in the image.
+    t = np.arange(0.0, end, 1e-3)
+    inside = in_view(out, t, params, yaw)
+    if inside.any() and not inside[np.argmax(inside) :].all():
+        first_in = int(np.argmax(inside))
+        leave = first_in + int(np.argmin(inside[first_in:]))
+        end = float(t[leave - 1])
+    return Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+
+
+def camera_yaw_deg(enc: Encounter, params: SimParams) -> float:
+    """Camera yaw of a DAA encounter: its constant bearing when aimed, else 0."""
+    if params.encounters != "daa" or enc.intruder is None or not params.daa.aim_camera:
+        return params.camera.yaw_deg
+    return collision_bearing_deg(enc.scenario, params)
+
+
+def image_position(
+    enc: Encounter, t: float | np.ndarray, params: SimParams, yaw_deg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel position (corner origin) of the intruder's centre and its depth (m)
+    in a level camera yawed ``yaw_deg`` from the nose of a ``+x`` ownship."""
+    fx, width, height = focal_px(params)
+    r = enc.relative(t)
+    a = math.radians(yaw_deg)
+    forward = np.array([math.cos(a), math.sin(a), 0.0])
+    right = np.array([math.sin(a), -math.cos(a), 0.0])
+    depth = r @ forward
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = width / 2 + fx * (r @ right) / depth
+        y = height / 2 + fx * (-r[..., 2]) / depth
+    return x, y, depth
+
+
+def in_view(enc: Encounter, t: float | np.ndarray, params: SimParams, yaw_deg: float) -> np.ndarray:
+    """Whether the intruder's centre projects inside the image at time(s) ``t``."""
+    _, width, height = focal_px(params)
+    x, y, depth = image_position(enc, t, params, yaw_deg)
+    return (depth > 0) & (x >= 0) & (x < width) & (y >= 0) & (y < height)
+
+
+def apparent_size_px(enc: Encounter, t: float | np.ndarray, params: SimParams) -> np.ndarray:
+    """Wingspan over range, in pixels (the size model of the start rule)."""
+    fx, _, _ = focal_px(params)
+    return fx * params.intruder.wingspan_m / np.linalg.norm(enc.relative(t), axis=-1)
+
+
+def earliest_visible_s(
+    enc: Encounter, params: SimParams, yaw_deg: float, start_s: float, end_s: float
+) -> float:
+    """First time in ``[start_s, end_s]`` (1 ms grid) at which the intruder is in
+    view and at least `DaaGridParams.visible_size_px` wide: the earliest moment a
+    detection was geometrically possible (NaN if never).
+
+    Ignores occlusion by terrain and cloud: it is the geometry's bound.
+    """
+    if enc.intruder is None:
+        return math.nan
+    t = np.arange(start_s, end_s + 5e-4, 1e-3)
+    ok = in_view(enc, t, params, yaw_deg) & (
+        apparent_size_px(enc, t, params) >= params.daa.visible_size_px
+    )
+    return float(t[np.argmax(ok)]) if ok.any() else math.nan
+
+
+def horizon_side(enc: Encounter, params: SimParams) -> str:
+    """``below`` when the intruder, at 500 m (the middle of the AOT scorer's
+    300-700 m window; at its closest if it never comes that near), appears below
+    the sea-level horizon (elevation under the horizon's dip
+    ``acos(R / (R + h))``), else ``above``."""
+    if enc.intruder is None:
+        return ""
+    t = np.arange(0.0, enc.duration_s + 5e-4, 1e-2)
+    rng = np.linalg.norm(enc.relative(t), axis=-1)
+    i = int(np.argmax(rng <= 500.0)) if (rng <= 500.0).any() else int(np.argmin(rng))
+    r = enc.relative(t[i])
+    elevation = math.atan2(r[2], math.hypot(r[0], r[1]))
+    radius = params.world.earth_radius_m
+    dip = math.acos(radius / (radius + enc.ownship.start[2]))
+    return "below" if elevation < -dip else "above"

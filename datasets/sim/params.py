@@ -27,6 +27,10 @@ SCENARIOS: tuple[str, ...] = ("head-on", "crossing", "close-in")
 ALTITUDES: tuple[str, ...] = ("higher", "same", "lower")
 #: The extra scenario without an intruder (for false-alarm rates).
 NONE_SCENARIO = "none"
+#: Encounter kinds of the detect-and-avoid grid only (``encounters = "daa"``).
+DAA_SCENARIOS: tuple[str, ...] = ("converging-45", "converging-135", "climbing", "descending")
+#: Which encounter construction a grid uses.
+ENCOUNTER_GRIDS: tuple[str, ...] = ("paper", "daa")
 
 
 def _finite(cls: str, name: str, value: float) -> None:
@@ -243,6 +247,60 @@ class EncounterParams:
         _in_range("EncounterParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0)
         _in_range("EncounterParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
         _in_range("EncounterParams", "collision_distance_m", self.collision_distance_m, 0.0, 1000.0)
+
+
+@dataclass(frozen=True)
+class DaaGridParams:
+    """The detect-and-avoid encounter grid (``SimParams.encounters = "daa"``, issue 13).
+
+    Every DAA encounter is a collision course at constant bearing, offset only by
+    the altitude (``higher`` / ``lower``: the intruder passes
+    `IntruderParams.altitude_offset_ft` above or below): the intruder's track
+    meets the ownship's at the closest approach. ``t = 0`` is the sequence's first
+    frame; it starts when the intruder is `start_size_px` wide or `max_lead_s`
+    before the closest approach, whichever is later (the nearer to the closest
+    approach: so it is never more than `max_lead_s` long), and ends at the
+    closest approach, at first contact on a collision course, or when the
+    intruder leaves the view.
+
+    Attributes
+    ----------
+    start_size_px : float
+        Apparent size (wingspan over range, times the focal length in pixels) of
+        the intruder at the first frame, default 2 px.
+    max_lead_s : float
+        No sequence starts more than this before the closest approach, default
+        45 s.
+    visible_size_px : float
+        The smallest apparent size at which a detection is counted as
+        geometrically possible (for the sequence's ``max_warning_s``), default 1 px.
+    climb_mps : float
+        Vertical speed of the ``climbing`` / ``descending`` intruder, default
+        5 m/s (about 1000 ft/min); it flies head-on and passes through the
+        ownship's level (plus the altitude offset) at the closest approach.
+    aim_camera : bool
+        Yaw the camera towards the encounter's constant bearing (default True):
+        the camera of a multi-camera ring that sees that sector. Without it a
+        90-degree crossing collision course at equal speeds (bearing 45 deg) is
+        outside a 50 deg camera. Kinds whose bearing is more than 90 deg off
+        the nose (behind the wing) are left out of the grid.
+    """
+
+    start_size_px: float = 2.0
+    max_lead_s: float = 45.0
+    visible_size_px: float = 1.0
+    climb_mps: float = 5.0
+    aim_camera: bool = True
+
+    def __post_init__(self) -> None:
+        _in_range("DaaGridParams", "start_size_px", self.start_size_px, 0.1, 1000.0)
+        _in_range("DaaGridParams", "max_lead_s", self.max_lead_s, 1.0, 600.0)
+        _in_range("DaaGridParams", "visible_size_px", self.visible_size_px, 0.01, 1000.0)
+        _in_range("DaaGridParams", "climb_mps", self.climb_mps, 0.0, 100.0)
+        if not isinstance(self.aim_camera, bool):
+            raise ValueError(
+                f"DaaGridParams: field 'aim_camera' must be true or false, got {self.aim_camera!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -616,7 +674,28 @@ class SimParams:
         default all three.
     include_none : bool
         Add a sequence without intruder per environment x clouds, default False.
-    camera, ownship, intruder, encounter, quick, world, sensor
+    encounters : {"paper", "daa"}
+        ``paper`` (default): the paper's encounters. ``daa``: the
+        detect-and-avoid grid (`DaaGridParams`), which also allows the kinds of
+        `DAA_SCENARIOS`.
+    ownship_speeds_kt : tuple of float
+        ``daa`` only: one copy of the grid per ownship speed (the sequence id
+        ends in ``-<speed>kt``); default empty, the one `OwnshipParams.speed_kt`.
+        Combinations the camera cannot see (a ``close-in`` intruder faster than
+        the ownship, a bearing behind the wing) are left out.
+    none_flights : int
+        Intruder-free flights per environment x clouds with `include_none`,
+        default 1 (the paper's ``<env>-none``). In the ``daa`` grid flight ``i``
+        is ``<env>-none-<i>``: level flight at the speeds of `ownship_speeds_kt`
+        in turn, at heights `none_heights_ft` in turn, each from its own start
+        along the track (`none_spacing_m`).
+    none_heights_ft : tuple of float
+        Heights of the ``daa`` grid's intruder-free flights, default empty (the
+        ownship's height).
+    none_spacing_m : float
+        ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 28 km`` along the
+        track (the scattered clouds span the first 45 km), default 7919 m.
+    camera, ownship, intruder, encounter, quick, world, sensor, daa
         See their classes.
     """
 
@@ -626,6 +705,11 @@ class SimParams:
     scenarios: tuple[str, ...] = SCENARIOS
     altitudes: tuple[str, ...] = ALTITUDES
     include_none: bool = False
+    encounters: str = "paper"
+    ownship_speeds_kt: tuple[float, ...] = ()
+    none_flights: int = 1
+    none_heights_ft: tuple[float, ...] = ()
+    none_spacing_m: float = 7919.0
     camera: CameraParams = CameraParams()
     ownship: OwnshipParams = OwnshipParams()
     intruder: IntruderParams = IntruderParams()
@@ -633,23 +717,70 @@ class SimParams:
     quick: QuickParams = QuickParams()
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()
+    daa: DaaGridParams = DaaGridParams()
 
     def __post_init__(self) -> None:
         if self.profile not in ("paper", "quick"):
             raise ValueError(
                 f"SimParams: field 'profile' must be 'paper' or 'quick', got {self.profile!r}"
             )
+        if self.encounters not in ENCOUNTER_GRIDS:
+            raise ValueError(
+                f"SimParams: field 'encounters' must be one of {', '.join(ENCOUNTER_GRIDS)}, "
+                f"got {self.encounters!r}"
+            )
         _choices("SimParams", "environments", self.environments, ENVIRONMENTS)
         _choices("SimParams", "clouds", self.clouds, CLOUDS)
-        _choices("SimParams", "scenarios", self.scenarios, SCENARIOS)
+        daa = self.encounters == "daa"
+        if not daa and set(self.scenarios) & set(DAA_SCENARIOS):
+            kind = sorted(set(self.scenarios) & set(DAA_SCENARIOS))[0]
+            raise ValueError(
+                f"SimParams: field 'scenarios': {kind!r} is a detect-and-avoid kind; set "
+                f'encounters = "daa" to use it (paper kinds: {", ".join(SCENARIOS)})'
+            )
+        _choices(
+            "SimParams",
+            "scenarios",
+            self.scenarios,
+            SCENARIOS + DAA_SCENARIOS if daa else SCENARIOS,
+        )
         _choices("SimParams", "altitudes", self.altitudes, ALTITUDES)
-        if self.intruder.overtaken_speed_kt >= self.ownship.speed_kt:
+        if self.ownship_speeds_kt and not daa:
+            raise ValueError(
+                "SimParams: field 'ownship_speeds_kt' needs encounters = \"daa\" (the paper "
+                "grid has the one ownship.speed_kt)"
+            )
+        for name in ("ownship_speeds_kt", "none_heights_ft"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ValueError(f"SimParams: field '{name}' lists a value twice: {values!r}")
+        for speed in self.ownship_speeds_kt:
+            _in_range("SimParams", "ownship_speeds_kt", speed, 1.0, 1000.0)
+        for height in self.none_heights_ft:
+            _in_range("SimParams", "none_heights_ft", height, 50.0, 20000.0)
+        if (
+            not isinstance(self.none_flights, int)
+            or isinstance(self.none_flights, bool)
+            or not 1 <= self.none_flights <= 10000
+        ):
+            raise ValueError(
+                "SimParams: field 'none_flights' must be an integer in [1, 10000], got "
+                f"{self.none_flights!r}"
+            )
+        if (self.none_flights > 1 or self.none_heights_ft) and not daa:
+            raise ValueError(
+                "SimParams: fields 'none_flights' > 1 and 'none_heights_ft' need encounters = "
+                '"daa"'
+            )
+        _in_range("SimParams", "none_spacing_m", self.none_spacing_m, 0.0, 28000.0)
+        # (In the daa grid the dataset leaves out a close-in faster than the ownship.)
+        if not daa and self.intruder.overtaken_speed_kt >= self.ownship.speed_kt:
             raise ValueError(
                 "SimParams: field 'intruder.overtaken_speed_kt' must be below "
                 f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the ownship to overtake, "
                 f"got {self.intruder.overtaken_speed_kt}"
             )
-        own_height = self.ownship.height_ft * FT
+        own_height = max((self.ownship.height_ft, *self.none_heights_ft)) * FT
         offset = self.intruder.altitude_offset_ft * FT
         band = self.world.clouds.scattered_band_m
         radius = self.world.clouds.scattered_radius_m[1]

@@ -10,17 +10,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
 from datasets.model import Frame, Ownship, Sequence, validate_sequence_id
-from datasets.sim.encounter import Encounter, frame_count, make_encounter
+from datasets.sim.encounter import (
+    Encounter,
+    Track,
+    camera_yaw_deg,
+    earliest_visible_s,
+    frame_count,
+    horizon_side,
+    make_daa_encounter,
+    make_encounter,
+)
 from datasets.sim.geometry import focus_of_expansion
 from datasets.sim.params import (
     ALTITUDES,
     CLOUDS,
+    DAA_SCENARIOS,
     ENVIRONMENTS,
     FT,
     KT,
@@ -89,6 +99,10 @@ def sequence_window(enc: Encounter, params: SimParams, scene_camera_fov: float) 
         return Window(0.0, full)
     q = params.quick
     n = min(q.frames, full)
+    if params.encounters == "daa":
+        # The quick DAA window is the encounter's last frames (a trial of the
+        # plumbing: far too short for 12.5 s of warning, and says so).
+        return Window(float(max(enc.duration_s - (n - 1) / fps, 0.0)), n)
     if enc.scenario in ("head-on", "close-in"):
         before = q.head_on_end_s if enc.scenario == "head-on" else q.close_in_end_s
         end = min(enc.t_cpa - before, enc.duration_s)
@@ -123,6 +137,10 @@ class SimSequence(Sequence):
         Which encounter (``altitude`` is ignored for ``scenario = "none"``).
     seed : int
         The config seed.
+    flight : int
+        The intruder-free flight's number (``none`` of the ``daa`` grid): it
+        starts ``(flight x none_spacing_m) mod 28 km`` along the track, and its
+        id ends in ``-<flight>``.
 
     Raises
     ------
@@ -138,11 +156,15 @@ class SimSequence(Sequence):
         scenario: str,
         altitude: str,
         seed: int = 0,
+        *,
+        flight: int = 0,
     ) -> None:
+        daa = params.encounters == "daa"
+        kinds = (*SCENARIOS, *DAA_SCENARIOS) if daa else SCENARIOS
         for name, value, valid in (
             ("environment", environment, ENVIRONMENTS),
             ("clouds", clouds, CLOUDS),
-            ("scenario", scenario, (*SCENARIOS, NONE_SCENARIO)),
+            ("scenario", scenario, (*kinds, NONE_SCENARIO)),
         ):
             if value not in valid:
                 raise ValueError(f"sim sequence: {name} {value!r} is not one of {', '.join(valid)}")
@@ -152,13 +174,28 @@ class SimSequence(Sequence):
             raise ValueError(
                 f"sim sequence: altitude {altitude!r} is not one of {', '.join(ALTITUDES)}"
             )
+        ident = sequence_id(environment, clouds, scenario, altitude)
+        if daa and scenario == NONE_SCENARIO:
+            enc = make_encounter(scenario, "same", params)
+            start = (flight * params.none_spacing_m) % 28000.0
+            own = enc.ownship
+            enc = replace(enc, ownship=Track((start, *own.start[1:]), own.velocity))
+            ident += f"-{flight:02d}"
+        elif daa:
+            enc = make_daa_encounter(scenario, altitude, params)
+            yaw = camera_yaw_deg(enc, params)
+            params = replace(params, camera=replace(params.camera, yaw_deg=round(yaw, 6) + 0.0))
+            if params.ownship_speeds_kt:
+                ident += f"-{params.ownship.speed_kt:g}kt"
+        else:
+            enc = make_encounter(scenario, altitude or "same", params)
         self.params = params
         self.environment, self.clouds = environment, clouds
         self.scenario, self.altitude = scenario, altitude
         self.seed = int(seed)
-        self.id = validate_sequence_id(sequence_id(environment, clouds, scenario, altitude))
+        self.id = validate_sequence_id(ident)
         self.camera = sim_camera(params)
-        self.encounter = make_encounter(scenario, altitude or "same", params)
+        self.encounter = enc
         self.window = sequence_window(self.encounter, params, params.camera.hfov_deg)
         self.n_frames = self.window.n_frames
         enc = self.encounter
@@ -182,6 +219,29 @@ class SimSequence(Sequence):
             else f"{(enc.intruder.start[2] - enc.ownship.start[2]) / FT:+.1f}",
             "seed": str(self.seed),
         }
+        if daa:
+            self.meta.update(self._daa_meta(flight))
+
+    def _daa_meta(self, flight: int) -> dict[str, str]:
+        """The DAA grid's extra facts: camera aim, the earliest geometrically
+        possible detection and the largest possible warning time (window time),
+        the horizon side (see `datasets.sim.encounter`)."""
+        enc, p = self.encounter, self.params
+        end = self.window.start_s + (self.n_frames - 1) / self.camera.fps
+        meta = {"grid": "daa", "camera_yaw_deg": f"{p.camera.yaw_deg:.2f}"}
+        if enc.intruder is None:
+            meta.update(flight=str(flight), manoeuvre="level", visible_from_s="", max_warning_s="")
+            meta.update(horizon="")
+            return meta
+        seen = earliest_visible_s(enc, p, p.camera.yaw_deg, self.window.start_s, end)
+        meta.update(
+            flight="",
+            manoeuvre="",
+            visible_from_s="" if math.isnan(seen) else f"{seen - self.window.start_s:.3f}",
+            max_warning_s="" if math.isnan(seen) else f"{enc.t_cpa - seen:.3f}",
+            horizon=horizon_side(enc, p),
+        )
+        return meta
 
     # -- pickling: the scene stays behind ------------------------------------------
     def __getstate__(self) -> dict:
