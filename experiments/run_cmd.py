@@ -47,6 +47,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--no-report", action="store_true", help="store results and tables but skip report.pdf"
     )
+    run.add_argument(
+        "--no-daa",
+        action="store_true",
+        help="'run all' without --config: the paper experiment only, not the detect-and-avoid one",
+    )
     run.set_defaults(func=run_command)
 
     report = subparsers.add_parser(
@@ -61,30 +66,57 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     report.set_defaults(func=report_command)
 
 
-def _config(args: argparse.Namespace) -> ExperimentConfig:
+#: The detect-and-avoid experiment `run all` runs after the paper's (without --config).
+DAA_CONFIG = Path(__file__).parent / "configs" / "daa.toml"
+
+
+def _configs(args: argparse.Namespace) -> list[tuple[ExperimentConfig, Path | None]]:
+    """The experiments to run, with their output directories.
+
+    ``run all`` without ``--config`` is the paper experiment, then the
+    detect-and-avoid one (`DAA_CONFIG`; with ``--out DIR`` it goes to
+    ``DIR-daa``, with ``--no-daa`` it is left out); otherwise the one experiment
+    of the config (or of the defaults, for named detectors).
+    """
     targets = list(args.targets)
     if "all" in targets and len(targets) > 1:
         raise UsageError("give either 'all' or detector names, not both")
-    config = load_config(args.config) if args.config else ExperimentConfig()
-    return config.with_options(
-        detectors=None if targets == ["all"] else tuple(targets),
-        seed=args.seed,
-        quick=args.quick,
-    )
+    detectors = None if targets == ["all"] else tuple(targets)
+    if args.config:
+        configs = [(load_config(args.config), args.out)]
+    else:
+        configs = [(ExperimentConfig(), args.out)]
+        if targets == ["all"] and not args.no_daa:
+            daa_out = None if args.out is None else args.out.with_name(f"{args.out.name}-daa")
+            configs.append((load_config(DAA_CONFIG), daa_out))
+    return [
+        (config.with_options(detectors=detectors, seed=args.seed, quick=args.quick), out)
+        for config, out in configs
+    ]
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from experiments import runner, scoring
-    from experiments.executors import default_jobs, run_dask, run_local
+    from experiments import runner
 
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     if args.jobs is not None and args.scheduler:
         raise UsageError("--jobs and --scheduler exclude each other")
     try:
-        experiment = runner.resolve(_config(args), out=args.out)
+        experiments = [runner.resolve(config, out=out) for config, out in _configs(args)]
     except ConfigError as exc:
         raise UsageError(str(exc)) from exc
+    code = 0
+    for experiment in experiments:
+        code = max(code, _run_one(experiment, args))
+        if code == 130:
+            break
+    return code
+
+
+def _run_one(experiment, args: argparse.Namespace) -> int:
+    from experiments import runner, scoring
+    from experiments.executors import default_jobs, run_dask, run_local
 
     jobs = runner.plan(experiment, force=args.force)
     if args.scheduler:

@@ -183,6 +183,15 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         infos[name] = DetectorInfo(name, base, cls, params, source, key)
 
     options = metrics_options(config.metrics, where=f"{where}: [metrics]")
+    if options.daa.enabled and not any(
+        getattr(s, "meta", {}).get("scenario") == "none" for s in sequences
+    ):
+        raise ConfigError(
+            f"{where}: [metrics.daa] enabled asks for an operating point at a matched "
+            "false-alarm rate, which needs intruder-free footage, but dataset "
+            f"{config.dataset!r} has no 'none' sequence; add [dataset.params] include_none = "
+            "true (and none_flights), or set [metrics.daa] enabled = false"
+        )
     out = Path(out) if out is not None else Path("results") / config.name
     try:
         ResultStore(out).check_writable()

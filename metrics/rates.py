@@ -95,9 +95,9 @@ def rate_per_hour(count: int, hours: float, confidence: float = 0.95) -> tuple[f
 
 
 def format_rate(count: int, hours: float, confidence: float = 0.95) -> str:
-    """``"< 3.7/h (0 in 1.00 h)"`` for no events, ``"2.0/h [0.24, 7.2] (2 in 1.00 h)"``
+    """``"< 3.7/h (0 in 1 h)"`` for no events, ``"2/h [0.24, 7.2] (2 in 1 h)"``
     otherwise: how a false-alarm rate is written in the DAA tables."""
     rate, low, high = rate_per_hour(count, hours, confidence)
     if count == 0:
-        return f"< {high:.2g}/h (0 in {hours:.2f} h)"
-    return f"{rate:.3g}/h [{low:.2g}, {high:.2g}] ({count} in {hours:.2f} h)"
+        return f"< {high:.2g}/h (0 in {hours:.3g} h)"
+    return f"{rate:.3g}/h [{low:.2g}, {high:.2g}] ({count} in {hours:.3g} h)"

@@ -39,7 +39,7 @@ from metrics.encounters import (
 )
 from metrics.matching import match
 from metrics.protocol import grouped
-from reports import figures
+from reports import daa_report, figures
 from reports.pdf import table_pages, text_page, write_pdf
 from reports.results import Results
 from reports.tables import Table, write_tables
@@ -455,9 +455,11 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
     """Write tables (CSV, Markdown, LaTeX), figure PNGs and ``report.pdf`` under ``root``."""
     scored = score(results)
     tables = all_tables(results, scored)
+    daa = daa_report.evaluate(results)  # None unless [metrics.daa] enabled
+    tables += daa_report.tables(results, daa)
     written = write_tables(tables, root / "tables")
     if pdf:
-        named = all_figures(results, scored)
+        named = all_figures(results, scored) + daa_report.figures(daa)
         written += _write_pngs(named, root / "figures")
         pages = [text_page(f"airprox report: {results.name}", summary_lines(results, scored))]
         pages += [fig for _, fig in named]

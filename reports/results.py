@@ -14,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from metrics.daa import DaaParams
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams
 
@@ -30,11 +31,15 @@ class MetricsOptions:
         Stable-detection and warning-time parameters (``[metrics.encounter]``).
     pr_points : int
         Score thresholds per precision-recall curve.
+    daa : DaaParams
+        The detect-and-avoid evaluation at a matched false-alarm rate
+        (``[metrics.daa]``, off unless ``enabled = true``).
     """
 
     match: MatchParams = field(default_factory=MatchParams)
     encounter: EncounterParams = field(default_factory=EncounterParams)
     pr_points: int = 21
+    daa: DaaParams = field(default_factory=DaaParams)
 
     def __post_init__(self) -> None:
         if self.pr_points < 2:

@@ -693,8 +693,9 @@ class SimParams:
         Heights of the ``daa`` grid's intruder-free flights, default empty (the
         ownship's height).
     none_spacing_m : float
-        ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 28 km`` along the
-        track (the scattered clouds span the first 45 km), default 7919 m.
+        ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 20 km`` along the
+        track (the scattered clouds span the first 45 km: a 300 s flight at 70 m/s
+        ends by 41 km), default 7919 m.
     camera, ownship, intruder, encounter, quick, world, sensor, daa
         See their classes.
     """
@@ -772,7 +773,7 @@ class SimParams:
                 "SimParams: fields 'none_flights' > 1 and 'none_heights_ft' need encounters = "
                 '"daa"'
             )
-        _in_range("SimParams", "none_spacing_m", self.none_spacing_m, 0.0, 28000.0)
+        _in_range("SimParams", "none_spacing_m", self.none_spacing_m, 0.0, 20000.0)
         # (In the daa grid the dataset leaves out a close-in faster than the ownship.)
         if not daa and self.intruder.overtaken_speed_kt >= self.ownship.speed_kt:
             raise ValueError(

@@ -139,7 +139,7 @@ class SimSequence(Sequence):
         The config seed.
     flight : int
         The intruder-free flight's number (``none`` of the ``daa`` grid): it
-        starts ``(flight x none_spacing_m) mod 28 km`` along the track, and its
+        starts ``(flight x none_spacing_m) mod 20 km`` along the track, and its
         id ends in ``-<flight>``.
 
     Raises
@@ -177,7 +177,7 @@ class SimSequence(Sequence):
         ident = sequence_id(environment, clouds, scenario, altitude)
         if daa and scenario == NONE_SCENARIO:
             enc = make_encounter(scenario, "same", params)
-            start = (flight * params.none_spacing_m) % 28000.0
+            start = (flight * params.none_spacing_m) % 20000.0
             own = enc.ownship
             enc = replace(enc, ownship=Track((start, *own.start[1:]), own.velocity))
             ident += f"-{flight:02d}"

@@ -78,7 +78,7 @@ def bench_runner(options: BenchOptions) -> list[Row]:
             config.write_text(TINY)
             base = ["run", "all", "--config", str(config), "--no-report"]
         else:
-            base = ["run", "all", "--quick", "--no-report"]
+            base = ["run", "all", "--quick", "--no-report", "--no-daa"]
         single: tuple[float, float] | None = None
         for jobs in (1, 2):
             seconds, job_seconds, peak_mb = _timed_run(

@@ -170,7 +170,7 @@ def test_intruder_free_flights():
     assert [s.meta["ownship_speed_kt"] for s in nones] == ["108", "38.9", "108", "38.9"]
     assert [s.meta["ownship_height_ft"] for s in nones] == ["700", "700", "1500", "1500"]
     starts = [s.encounter.ownship.start[0] for s in nones]
-    assert starts == [0.0, 7919.0, 15838.0, 23757.0]
+    assert starts == [0.0, 7919.0, 15838.0, 3757.0]
     assert all(len(s.truth()) == 0 for s in nones)
 
 

@@ -1,0 +1,203 @@
+"""The detect-and-avoid part of a report: tables and figures of `metrics.daa`.
+
+Hooked into `reports.build.write_report`; it adds nothing unless the
+experiment's ``[metrics.daa]`` table has ``enabled = true``. Every table header
+states the matched false-alarm rate, what a false track is and how each
+number is defined.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from metrics.daa import DaaTables
+from metrics.daa import evaluate as evaluate_daa
+from reports.figures import PAGE, PILOT_REACTION_S, colours
+from reports.results import Results
+from reports.tables import Table
+
+
+def evaluate(results: Results) -> DaaTables | None:
+    """The DAA tables of ``results``, or None when ``[metrics.daa]`` is off."""
+    options = results.options
+    if not options.daa.enabled:
+        return None
+    return evaluate_daa(
+        results.truth,
+        results.detections,
+        results.frames,
+        results.meta,
+        results.finished,
+        options.match,
+        options.encounter,
+        options.daa,
+    )
+
+
+def _threshold_text(values: pd.Series) -> pd.Series:
+    return values.map(
+        lambda v: "all kept" if v == -math.inf else ("none kept" if v == math.inf else f"{v:.6g}")
+    )
+
+
+def _hours(values: pd.Series) -> pd.Series:
+    # Short intruder-free sets are minutes long: 2 decimals of an hour would read 0.00.
+    return values.map(lambda v: f"{v:.4g}")
+
+
+def tables(results: Results, daa: DaaTables | None) -> list[Table]:
+    """The DAA tables (empty without DAA results)."""
+    if daa is None:
+        return []
+    opt = results.options
+    target = opt.daa.target_false_alarms_per_hour
+    track_rule = opt.daa.tracks.describe()
+    at = (
+        f"at each detector's operating point (lowest score threshold with at most {target:g} "
+        f"false tracks per hour on the intruder-free footage; {track_rule})"
+    )
+    out = []
+    points = daa.points.assign(
+        threshold=_threshold_text(daa.points["threshold"]), hours=_hours(daa.points["hours"])
+    )
+    out.append(
+        Table(
+            "daa/operating_points",
+            f"Operating points at a matched false-track rate of {target:g} per hour, chosen from "
+            f"the stored detections and scores ({track_rule}; keep detections with score >= "
+            f"threshold); false tracks per hour with a {opt.daa.confidence:.0%} Garwood "
+            "interval. A detector with one distinct score has one operating point.",
+            points,
+        )
+    )
+    fa = daa.false_alarms.drop(
+        columns=[c for c in daa.false_alarms.columns if c.endswith(("_ci_low", "_ci_high"))]
+    ).assign(hours=_hours(daa.false_alarms["hours"]))
+    out.append(
+        Table(
+            "daa/false_alarms",
+            f"False alarms on the intruder-free footage ({track_rule}), with every stored "
+            "detection and at the operating point; 'reads' gives the rate with its "
+            f"{opt.daa.confidence:.0%} Garwood interval (0 in h hours reads as < upper bound).",
+            fa,
+        )
+    )
+    enc = opt.encounter
+    if len(daa.summary):
+        out.append(
+            Table(
+                "daa/summary",
+                f"Encounters {at}: how many allowed {enc.reaction_time_s:g} s of warning "
+                "geometrically (the target in view and >= 1 px at least that long before closest "
+                f"approach), first stable detection ({enc.m} hits in {enc.n} frames), detected "
+                f"with >= {enc.reaction_time_s:g} s warning counted only over the possible ones, "
+                "censored (detected at the first possible frame of a target already in view at "
+                "the clip's start: the true warning could be longer), median warning and "
+                "first-detection range; stable_early_rate = first stable detection at >= "
+                f"{enc.edr_range_m:g} m or within {enc.edr_within_s:g} s of appearing (not the "
+                "AOT EDR).",
+                daa.summary.assign(threshold=_threshold_text(daa.summary["threshold"])),
+                fraction_columns=frozenset({"stable_early_rate"}),
+            )
+        )
+        cols = [
+            "detector", "sequence", "target", "detected", "detect_t", "detect_range_m",
+            "warning_s", "max_warning_s", "possible", "censored", "in_time_possible",
+        ]  # fmt: skip
+        out.append(
+            Table(
+                "daa/encounters",
+                f"Every encounter {at}: first stable detection, its range and warning, the "
+                "largest geometrically possible warning, and the possible / censored / in-time "
+                "flags of daa/summary.",
+                daa.encounters[cols],
+            )
+        )
+        out.append(
+            Table(
+                "daa/aot_edr",
+                f"AOT encounter detection rate {at}, with the challenge's published constants: "
+                "encounters within 700 m, valid when closer than 330 m and >= 30 frames, "
+                "detected when a 30-frame window is at least half hit, at >= 300 m or within "
+                "3 s of the encounter's start; split by the intruder's side of the sea-level "
+                "horizon at 500 m. aot_edr: any detection counts; aot_edr_ranked: the ranking "
+                "variant, one track id in >= 15 of the 30 frames (needs track ids).",
+                daa.aot_edr,
+                fraction_columns=frozenset({"aot_edr", "aot_edr_ranked"}),
+            )
+        )
+    if len(daa.pd_range):
+        out.append(
+            Table(
+                "daa/detection_probability_range",
+                f"Detection probability by range {at} (fraction of target-frames hit, "
+                f"{enc.confidence:.0%} Wilson intervals).",
+                daa.pd_range,
+                fraction_columns=frozenset({"pd", "ci_low", "ci_high"}),
+            )
+        )
+    if len(daa.soc):
+        out.append(
+            Table(
+                "daa/soc",
+                "System operating characteristic: AOT EDR (any detection), stable-early rate, "
+                "detections in time and median warning against false tracks per hour "
+                f"({track_rule}) over score thresholds at the steps of the false-track curve; "
+                "'operating' marks "
+                f"the point at {target:g}/h. A detector with one distinct score has one point "
+                "besides 'none kept'.",
+                daa.soc.assign(threshold=_threshold_text(daa.soc["threshold"])),
+                fraction_columns=frozenset({"aot_edr", "stable_early_rate"}),
+            )
+        )
+    return out
+
+
+def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Figure:
+    """Encounter detection rate and median warning against false tracks per hour.
+
+    Zero false tracks cannot sit on a log axis: such points are drawn at half of
+    one track in the detector's footage (``0.5 / hours``) with an open marker.
+    """
+    fig = Figure(figsize=PAGE)
+    ax_edr, ax_warn = fig.subplots(1, 2)
+    palette = colours(soc["detector"].unique())
+    for name, g in soc.groupby("detector", sort=True):
+        g = g.sort_values("false_tracks_per_hour")
+        floor = 0.5 / hours[name]
+        x = np.maximum(g["false_tracks_per_hour"].to_numpy(float), floor)
+        zero = g["false_tracks"].to_numpy() == 0
+        one = g["distinct_scores"].iloc[0] <= 1
+        label = f"{name}{' (one point: no useful scores)' if one else ''}"
+        for ax, y in ((ax_edr, 100 * g["aot_edr"]), (ax_warn, g["median_warning_s"])):
+            ax.plot(x, y, "-", color=palette[name], label=label)
+            ax.plot(x[~zero], y[~zero], "o", color=palette[name])
+            ax.plot(x[zero], y[zero], "o", mfc="none", color=palette[name])
+            op = g["operating"].to_numpy(bool)
+            ax.plot(x[op], y[op], "*", ms=14, color=palette[name])
+    for ax in (ax_edr, ax_warn):
+        ax.set_xscale("log")
+        ax.axvline(target, color="grey", ls="--", lw=1)
+        ax.set_xlabel("false tracks per hour (log; open markers: none, drawn at 0.5/h of footage)")
+    ax_warn.axhline(PILOT_REACTION_S, color="red", ls=":", lw=1)
+    ax_edr.set_ylabel("AOT encounter detection rate (%)")
+    ax_warn.set_ylabel("median warning time (s)")
+    ax_edr.set_title("Encounter detection rate")
+    ax_warn.set_title("Median warning (red: 12.5 s pilot reaction time)")
+    ax_edr.legend(fontsize=7)
+    fig.suptitle(f"System operating characteristic (star: operating point at {target:g}/h)")
+    return fig
+
+
+def figures(daa: DaaTables | None, target: float | None = None) -> list[tuple[str, Figure]]:
+    """The DAA figures (the SOC), named."""
+    if daa is None or not len(daa.soc):
+        return []
+    hours = daa.false_alarms.set_index("detector")["hours"].to_dict()
+    if target is None:
+        target = float(daa.points["target_per_hour"].iloc[0])
+    return [("daa_soc", soc_figure(daa.soc, hours, target))]
