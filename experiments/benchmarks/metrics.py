@@ -18,6 +18,8 @@ import pandas as pd
 from experiments.bench import BenchOptions, Row, benchmark
 from metrics import MatchParams, count_frames, first_detections, match, pr_curve
 from metrics import aot as aot_metrics
+from metrics.false_tracks import false_tracks
+from metrics.operating_point import false_track_curve, threshold_for_rate
 
 WIDTH, HEIGHT, FPS = 1280, 720, 30.0
 
@@ -93,7 +95,11 @@ def _best(repeat: int, func: Callable[[], object]) -> float:
     return best
 
 
-@benchmark("metrics", "seconds to score 36 sequences x 500 frames x 5 detections per frame")
+@benchmark(
+    "metrics",
+    "seconds to score 36 sequences x 500 frames x 5 detections per frame; the DAA threshold "
+    "search over 1,000,000 stored intruder-free detections",
+)
 def bench_metrics(options: BenchOptions) -> list[Row]:
     n_seq, n_frames = (2, 50) if options.quick else (36, 500)
     repeat = 1 if options.quick else options.repeat
@@ -117,6 +123,71 @@ def bench_metrics(options: BenchOptions) -> list[Row]:
                 "frames": len(frames),
                 "detections": len(dets),
                 "seconds": _best(repeat, func),
+            }
+        )
+    return rows + threshold_rows(options)
+
+
+def false_alarm_workload(n_detections: int, with_ids: bool, seed: int = 0) -> pd.DataFrame:
+    """Intruder-free detections: 5 per frame at 1280x720, blobs that persist.
+
+    Each frame's 5 detections continue the previous frame's with probability 0.8
+    (moved by up to 2 px, same track id), else start afresh, so tracks are
+    several frames long, as a detector's false blobs are.
+    """
+    rng = np.random.default_rng(seed)
+    per_frame, frames_per_seq = 5, 1000
+    n_frames = n_detections // per_frame
+    frame = np.arange(n_frames) % frames_per_seq
+    seq = np.arange(n_frames) // frames_per_seq
+    new = (rng.random((n_frames, per_frame)) > 0.8) | (frame == 0)[:, None]
+    track = np.cumsum(new.ravel()).reshape(n_frames, per_frame)
+    x = rng.uniform(0, WIDTH - 20, (n_frames, per_frame))
+    y = rng.uniform(0, HEIGHT - 20, (n_frames, per_frame))
+    # A continuing blob sits where its track started, plus a small walk.
+    start = np.maximum.accumulate(np.where(new, np.arange(n_frames)[:, None], 0), axis=0)
+    x = x[start, np.arange(per_frame)] + rng.uniform(-2, 2, x.shape)
+    y = y[start, np.arange(per_frame)] + rng.uniform(-2, 2, y.shape)
+    w = 4 + 8 * rng.random((n_frames, per_frame))
+    return pd.DataFrame(
+        {
+            "detector": "bench",
+            "sequence": np.repeat([f"none{i:03d}" for i in seq], per_frame),
+            "frame": np.repeat(frame, per_frame),
+            "x0": x.ravel(),
+            "y0": y.ravel(),
+            "x1": (x + w).ravel(),
+            "y1": (y + w).ravel(),
+            "score": rng.random(n_frames * per_frame),
+            "track": pd.array(track.ravel() if with_ids else [pd.NA] * len(x.ravel()), "Int64"),
+        }
+    )
+
+
+def threshold_rows(options: BenchOptions) -> list[Row]:
+    """Seconds to link 1,000,000 intruder-free detections into false tracks and
+    choose the threshold at 0.5 false tracks per hour (the DAA operating point),
+    with track ids and with overlap links (10,000 with ``quick``)."""
+    n = 10_000 if options.quick else 1_000_000
+    repeat = 1 if options.quick else options.repeat
+    rows: list[Row] = []
+    for with_ids in (True, False):
+        dets = false_alarm_workload(n, with_ids)
+        hours = dets["sequence"].nunique() * 1000 / FPS / 3600
+
+        def search(dets=dets, hours=hours):
+            peaks = false_tracks(dets)["peak_score"].to_numpy()
+            false_track_curve(peaks, hours)
+            return threshold_for_rate(peaks, hours, 0.5)
+
+        rows.append(
+            {
+                "stage": "false tracks + threshold, "
+                + ("track ids" if with_ids else "overlap links"),
+                "sequences": int(dets["sequence"].nunique()),
+                "frames": int(len(dets) // 5),
+                "detections": len(dets),
+                "seconds": _best(repeat, search),
             }
         )
     return rows
