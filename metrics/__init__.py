@@ -54,6 +54,19 @@ Encounters and safety (`metrics.encounters`, `metrics.aot`)::
     aot.scores(truth, detections, frames, params=None, score_threshold=None,
                detectors=None, fps=None) -> DataFrame   # edr hfar fppi afdr
 
+Detect-and-avoid at a matched false-alarm rate (`metrics.rates`,
+`metrics.false_tracks`, `metrics.operating_point`, `metrics.daa`)::
+
+    garwood_interval(count, confidence=0.95) -> (low, high)   # exact Poisson
+    rate_per_hour(count, hours, confidence=0.95) -> (rate, low, high)
+    TrackParams(max_gap_frames=1, link_margin_px=2.0)
+    false_tracks(detections, params=None) -> DataFrame   # one row per false track
+    threshold_for_rate(peaks, hours, target_per_hour) -> float
+    operating_points(tracks, detections, hours, target_per_hour) -> DataFrame
+    DaaParams(enabled=False, target_false_alarms_per_hour=0.5, soc_points=12, ...)
+    daa.evaluate(truth, detections, frames, meta, finished, match_params,
+                 encounter_params, params) -> DaaTables
+
 Curves (`metrics.curves`)::
 
     pr_curve(truth, detections, frames, params=None, thresholds=None,

@@ -105,5 +105,9 @@ class Results:
         return self.frames[self.frames["sequence"].isin(self.finished.get(detector, []))]
 
     def is_paper_grid(self) -> bool:
-        """Whether the meta has the simulator's grid columns (the paper's tables apply)."""
+        """Whether the meta has the simulator's grid columns (the paper's tables apply):
+        not for the detect-and-avoid grid (meta ``grid = "daa"``), whose kinds the
+        paper's layouts do not have."""
+        if "grid" in self.meta.columns and (self.meta["grid"] == "daa").any():
+            return False
         return {"environment", "clouds", "scenario", "altitude"} <= set(self.meta.columns)

@@ -23,7 +23,7 @@ profile = "quick"
 encounters = "daa"
 environments = ["ocean"]
 clouds = ["no"]
-scenarios = ["head-on", "crossing"]
+scenarios = ["head-on", "climbing"]
 altitudes = ["same"]
 include_none = {none}
 none_flights = {flights}
@@ -60,6 +60,9 @@ def test_tiny_daa_run_writes_the_daa_tables(tmp_path):
     # 24-frame quick windows: 12.5 s of warning is never possible.
     assert summary["encounters"].iloc[0] == 2 and summary["possible"].iloc[0] == 0
     assert (out / "figures" / "daa_soc.png").exists()
+    # Not the paper's grid: no paper layouts, scores by group column instead.
+    assert not (out / "tables" / "frame-diff" / "table1.csv").exists()
+    assert (out / "tables" / "frame-diff" / "by_scenario.csv").exists()
     caption = (tables / "summary.md").read_text().splitlines()[0]
     assert "false track =" in caption and "censored" in caption
 
