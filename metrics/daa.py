@@ -212,8 +212,12 @@ def aot_edr(
     frames: pd.DataFrame,
     meta: pd.DataFrame,
     detector: str,
+    has_tracks: bool | None = None,
 ) -> pd.DataFrame:
     """The AOT EDR (published constants) of one detector, split by horizon.
+
+    ``has_tracks`` says whether the detector reports track ids (default: whether
+    any of ``detections`` has one); without, the ranked EDR is NaN with a note.
 
     Returns
     -------
@@ -228,7 +232,8 @@ def aot_edr(
     any_det = aot.encounter_detections(
         truth, detections, frames, aot.AotParams(same_track=False), detectors=[detector]
     )
-    has_tracks = bool(detections["track"].notna().any())
+    if has_tracks is None:
+        has_tracks = bool(detections["track"].notna().any())
     ranked = (
         aot.encounter_detections(
             truth, detections, frames, aot.AotParams(same_track=True), detectors=[detector]
@@ -352,11 +357,12 @@ def evaluate(
         if not len(enc_frames):
             continue
         curve = false_track_curve(peaks, hours[name])
+        has_tracks = bool(all_dets["track"].notna().any())
         for thr in _soc_thresholds(curve, threshold, params.soc_points):
             kept = _at_threshold(all_dets, thr)
             result = match(enc_truth, kept, enc_frames, match_params, detectors=[name])
             first = warning_table(result, meta, encounter_params)
-            edr = aot_edr(enc_truth, kept, enc_frames, meta, name)
+            edr = aot_edr(enc_truth, kept, enc_frames, meta, name, has_tracks)
             n_trk = int((peaks >= thr).sum())
             rate, low, high = rate_per_hour(n_trk, hours[name], params.confidence)
             summary = summarise(first, encounter_params)

@@ -182,14 +182,17 @@ def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Fig
     for ax in (ax_edr, ax_warn):
         ax.set_xscale("log")
         ax.axvline(target, color="grey", ls="--", lw=1)
-        ax.set_xlabel("false tracks per hour (log; open markers: none, drawn at 0.5/h of footage)")
+        ax.set_xlabel("false tracks per hour (log scale)")
     ax_warn.axhline(PILOT_REACTION_S, color="red", ls=":", lw=1)
     ax_edr.set_ylabel("AOT encounter detection rate (%)")
     ax_warn.set_ylabel("median warning time (s)")
     ax_edr.set_title("Encounter detection rate")
     ax_warn.set_title("Median warning (red: 12.5 s pilot reaction time)")
     ax_edr.legend(fontsize=7)
-    fig.suptitle(f"System operating characteristic (star: operating point at {target:g}/h)")
+    fig.suptitle(
+        f"System operating characteristic (star: operating point at {target:g}/h, dashed; "
+        "open markers: 0 false tracks, drawn at 0.5 / hours of footage)"
+    )
     return fig
 
 
