@@ -38,10 +38,15 @@ def _brute_force(log_delta, log_t):
 finite = st.floats(-20.0, 5.0, width=32, allow_subnormal=False)
 
 
+def _exact32(values):
+    # Hypothesis (>= 6.1xx) refuses array elements that change when cast to float32.
+    return [float(np.float32(v)) for v in values]
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     log_delta=arrays(np.float32, st.tuples(st.integers(1, 9), st.integers(1, 9)), elements=finite),
-    patch=arrays(np.float32, (5, 5), elements=st.sampled_from([0.0, 0.05, 0.2, 1.0])),
+    patch=arrays(np.float32, (5, 5), elements=st.sampled_from(_exact32([0.0, 0.05, 0.2, 1.0]))),
 )
 def test_every_method_equals_the_definition_including_the_borders(log_delta, patch):
     patch[2, 2] = 1.0  # at least one possible move
@@ -56,7 +61,7 @@ def test_every_method_equals_the_definition_including_the_borders(log_delta, pat
 @settings(max_examples=25, deadline=None)
 @given(
     log_delta=arrays(np.float32, st.tuples(st.integers(1, 9), st.integers(1, 9)), elements=finite),
-    patch=arrays(np.float32, (3, 3), elements=st.sampled_from([0.0, 0.05, 1.0])),
+    patch=arrays(np.float32, (3, 3), elements=st.sampled_from(_exact32([0.0, 0.05, 1.0]))),
     dx=st.integers(-6, 6),
     dy=st.integers(-6, 6),
 )
