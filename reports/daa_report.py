@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from metrics.daa import DaaTables
 from metrics.daa import evaluate as evaluate_daa
-from reports.figures import PAGE, PILOT_REACTION_S, colours
+from reports.figures import PAGE, PILOT_REACTION_S, binned, colours
 from reports.results import Results
 from reports.tables import Table
 
@@ -197,10 +197,27 @@ def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Fig
 
 
 def figures(daa: DaaTables | None, target: float | None = None) -> list[tuple[str, Figure]]:
-    """The DAA figures (the SOC), named."""
+    """The DAA figures, named: the SOC, and detection probability by range at the
+    operating point."""
     if daa is None or not len(daa.soc):
         return []
     hours = daa.false_alarms.set_index("detector")["hours"].to_dict()
     if target is None:
         target = float(daa.points["target_per_hour"].iloc[0])
-    return [("daa_soc", soc_figure(daa.soc, hours, target))]
+    out = [("daa_soc", soc_figure(daa.soc, hours, target))]
+    if len(daa.pd_range) and daa.pd_range["targets"].sum() > 0:
+        title = f"Detection probability by range at the operating point ({target:g} false tracks/h)"
+        out.append(
+            (
+                "daa_detection_probability_range",
+                binned(
+                    daa.pd_range,
+                    "bin",
+                    "pd",
+                    title,
+                    "range to the target (m)",
+                    "detection probability (%)",
+                ),
+            )
+        )
+    return out
