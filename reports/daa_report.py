@@ -39,9 +39,20 @@ def evaluate(results: Results) -> DaaTables | None:
 
 
 def _threshold_text(values: pd.Series) -> pd.Series:
-    return values.map(
-        lambda v: "all kept" if v == -math.inf else ("none kept" if v == math.inf else f"{v:.6g}")
-    )
+    """``all kept``, ``none kept``, ``>= t``, or ``> p`` for a threshold just above
+    a peak score ``p`` (`metrics.operating_point` puts it at ``nextafter(p)``)."""
+
+    def text(v: float) -> str:
+        if v == -math.inf:
+            return "all kept"
+        if v == math.inf:
+            return "none kept"
+        below = float(np.nextafter(v, -math.inf))
+        if len(repr(below)) < len(repr(v)):
+            return f"> {below:.6g}"
+        return f">= {v:.6g}"
+
+    return values.map(text)
 
 
 def _hours(values: pd.Series) -> pd.Series:
