@@ -27,13 +27,16 @@ names the file, the key and the valid choices::
     rule = "paper"
     [metrics.encounter]          # stable detection m of n, reaction time (EncounterParams)
     m = 3
+    [metrics.daa]                # detect-and-avoid at a matched false-alarm rate (DaaParams)
+    enabled = true
+    target_false_alarms_per_hour = 0.5
 
     [run]
     job_timeout_s = 3600.0       # per detector and sequence
 
 Without a config the experiment is the paper's: dataset ``sim`` (the 36-sequence
 paper grid), every registered detector, named ``paper`` (``paper-quick`` with
-``--quick``).
+``--quick``); ``run all`` then runs ``experiments/configs/daa.toml`` as well.
 """
 
 from __future__ import annotations

@@ -19,8 +19,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Run detectors over a dataset (by default the simulator's 36-sequence paper "
             "grid), score them with the metrics engine and write tables and report.pdf to "
-            "results/<experiment>/. Finished work is kept: an interrupted run started "
-            "again does only what is missing."
+            "results/<experiment>/. 'run all' without --config then runs the "
+            "detect-and-avoid experiment (experiments/configs/daa.toml) into results/daa/. "
+            "Finished work is kept: an interrupted run started again does only what is "
+            "missing."
         ),
     )
     run.add_argument(
