@@ -48,7 +48,7 @@ from metrics.encounters import (
 from metrics.footage import footage_hours
 from metrics.matching import match
 from metrics.protocol import grouped
-from reports import figures
+from reports import daa_report, figures
 from reports.gallery import (
     ClusterParams,
     cluster_name,
@@ -600,6 +600,8 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
     PNGs, ``report.pdf`` and its web version ``report.html``."""
     scored = score(results)
     tables = all_tables(results, scored)
+    daa = daa_report.evaluate(results)  # None unless [metrics.daa] enabled
+    tables += daa_report.tables(results, daa)
     written = write_tables(tables, root / "tables")
     if pdf:
         frame, lines = verdict(results, scored)
@@ -611,7 +613,7 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             figures.colours(results.detector_names),
         )
         details = text_pages("Run details", details_lines(results))
-        named = [("verdict", first), *report_figures(results, scored)]
+        named = [("verdict", first), *report_figures(results, scored), *daa_report.figures(daa)]
         pngs = _write_pngs(named, root / "figures")
         written += pngs
         pages = [first, *details] + [fig for name, fig in named[1:]]

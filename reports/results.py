@@ -14,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from metrics.daa import DaaParams
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams
 
@@ -30,11 +31,15 @@ class MetricsOptions:
         Stable-detection and warning-time parameters (``[metrics.encounter]``).
     pr_points : int
         Score thresholds per precision-recall curve.
+    daa : DaaParams
+        The detect-and-avoid evaluation at a matched false-alarm rate
+        (``[metrics.daa]``, off unless ``enabled = true``).
     """
 
     match: MatchParams = field(default_factory=MatchParams)
     encounter: EncounterParams = field(default_factory=EncounterParams)
     pr_points: int = 21
+    daa: DaaParams = field(default_factory=DaaParams)
 
     def __post_init__(self) -> None:
         if self.pr_points < 2:
@@ -105,5 +110,9 @@ class Results:
         return self.frames[self.frames["sequence"].isin(self.finished.get(detector, []))]
 
     def is_paper_grid(self) -> bool:
-        """Whether the meta has the simulator's grid columns (the paper's tables apply)."""
+        """Whether the meta has the simulator's grid columns (the paper's tables apply):
+        not for the detect-and-avoid grid (meta ``grid = "daa"``), whose kinds the
+        paper's layouts do not have."""
+        if "grid" in self.meta.columns and (self.meta["grid"] == "daa").any():
+            return False
         return {"environment", "clouds", "scenario", "altitude"} <= set(self.meta.columns)
