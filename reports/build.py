@@ -613,7 +613,11 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             figures.colours(results.detector_names),
         )
         details = text_pages("Run details", details_lines(results))
-        named = [("verdict", first), *report_figures(results, scored), *daa_report.figures(daa)]
+        named = [
+            ("verdict", first),
+            *report_figures(results, scored),
+            *daa_report.figures(daa, results.options.encounter.reaction_time_s),
+        ]
         pngs = _write_pngs(named, root / "figures")
         written += pngs
         pages = [first, *details] + [fig for name, fig in named[1:]]

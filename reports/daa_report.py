@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from metrics.daa import DaaTables
 from metrics.daa import evaluate as evaluate_daa
-from reports.figures import PAGE, PILOT_REACTION_S, binned, colours
+from reports.figures import PAGE, binned, colours
 from reports.results import Results
 from reports.tables import Table
 
@@ -168,8 +168,13 @@ def tables(results: Results, daa: DaaTables | None) -> list[Table]:
     return out
 
 
-def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Figure:
+def soc_figure(
+    soc: pd.DataFrame, hours: dict[str, float], target: float, reaction_time_s: float
+) -> Figure:
     """Encounter detection rate and median warning against false tracks per hour.
+
+    ``target`` (false tracks per hour) and ``reaction_time_s`` (the warning a pilot
+    needs) are drawn as lines; both come from the experiment's config.
 
     Zero false tracks cannot sit on a log axis: such points are drawn at half of
     one track in the detector's footage (``0.5 / hours``) with an open marker.
@@ -194,7 +199,7 @@ def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Fig
         ax.set_xscale("log")
         ax.axvline(target, color="grey", ls="--", lw=1)
         ax.set_xlabel("false tracks per hour (log scale)")
-    ax_warn.axhline(PILOT_REACTION_S, color="red", ls=":", lw=1)
+    ax_warn.axhline(reaction_time_s, color="red", ls=":", lw=1)
     ax_edr.set_ylabel("AOT encounter detection rate (%)")
     ax_warn.set_ylabel("median warning time (s)")
     ax_edr.set_title("Encounter detection rate")
@@ -207,15 +212,18 @@ def soc_figure(soc: pd.DataFrame, hours: dict[str, float], target: float) -> Fig
     return fig
 
 
-def figures(daa: DaaTables | None, target: float | None = None) -> list[tuple[str, Figure]]:
+def figures(
+    daa: DaaTables | None, reaction_time_s: float, target: float | None = None
+) -> list[tuple[str, Figure]]:
     """The DAA figures, named: the SOC, and detection probability by range at the
-    operating point."""
+    operating point. ``reaction_time_s``: the config's ``[metrics.encounter]``
+    reaction time, drawn on the warning-time panel."""
     if daa is None or not len(daa.soc):
         return []
     hours = daa.false_alarms.set_index("detector")["hours"].to_dict()
     if target is None:
         target = float(daa.points["target_per_hour"].iloc[0])
-    out = [("daa_soc", soc_figure(daa.soc, hours, target))]
+    out = [("daa_soc", soc_figure(daa.soc, hours, target, reaction_time_s))]
     if len(daa.pd_range) and daa.pd_range["targets"].sum() > 0:
         title = f"Detection probability by range at the operating point ({target:g} false tracks/h)"
         out.append(

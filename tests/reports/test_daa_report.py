@@ -26,7 +26,7 @@ def test_soc_figure_puts_zero_rates_on_the_log_axis():
             "distinct_scores": [10, 10, 1],
         }
     )
-    fig = soc_figure(soc, {"a": 0.5, "b": 0.5}, 0.5)
+    fig = soc_figure(soc, {"a": 0.5, "b": 0.5}, 0.5, reaction_time_s=10.0)
     ax_edr, _ = fig.axes
     markers = [line for line in ax_edr.lines if line.get_marker() == "o"]
     xs = np.concatenate([line.get_xdata() for line in markers if len(line.get_xdata())])
@@ -34,3 +34,6 @@ def test_soc_figure_puts_zero_rates_on_the_log_axis():
     assert xs.min() == 1.0 and ax_edr.get_xscale() == "log"
     labels = [t.get_text() for t in ax_edr.get_legend().get_texts()]
     assert any("one point" in label for label in labels)
+    # The reaction-time line is the config's, not a constant.
+    _, ax_warn = fig.axes
+    assert any(list(line.get_ydata()) == [10.0, 10.0] for line in ax_warn.lines)
