@@ -19,7 +19,8 @@ layout   rows                                                   vera2024    ref5
 Every table pools the counts of its cells' sequences (micro average, as the paper
 did: see `metrics.protocol`). The tables cover the paper's grid only: sequences whose
 ``scenario`` is one of close-in, head-on, crossing (a sequence with no intruder,
-``scenario = none``, has no row in the paper). A cell without sequences is a row of
+``scenario = none``, and the overtaking reading of close-in, ``close-in-overtaking``,
+have no row in the paper). A cell without sequences is a row of
 NaN, so the layout is always the paper's.
 
 Values in the tables this module builds are fractions in [0, 1]; the paper prints
@@ -47,6 +48,9 @@ ENVIRONMENTS: tuple[str, ...] = (
     "mountains with clouds",
 )
 SCENARIOS: tuple[str, ...] = ("close-in", "head-on", "crossing")
+#: Scenarios of the simulator that have no row in the paper's tables: no intruder,
+#: and the second reading of close-in (the intruder overtaking the ownship).
+OTHER_SCENARIOS: tuple[str, ...] = ("none", "close-in-overtaking")
 ALTITUDES: tuple[str, ...] = ("higher", "same", "lower")
 TERRAINS: tuple[str, ...] = ("ocean", "mountains")
 META_VALUES: dict[str, tuple[str, ...]] = {
@@ -109,11 +113,11 @@ def paper_meta(meta: pd.DataFrame, sequences: list[str]) -> pd.DataFrame:
     for seq, row in m.iterrows():
         scenario = str(row["scenario"])
         if scenario not in SCENARIOS:
-            if scenario == "none":
+            if scenario in OTHER_SCENARIOS:
                 continue
             raise ValueError(
                 f"meta: sequence {seq!r}: scenario {scenario!r} is not one of "
-                f"{(*SCENARIOS, 'none')}"
+                f"{(*SCENARIOS, *OTHER_SCENARIOS)}"
             )
         for column, valid in META_VALUES.items():
             if row[column] not in valid:

@@ -5,7 +5,9 @@ path of the other at 90 degrees, and one aircraft approaching another from
 behind", each with the intruder higher, at the same altitude or lower by about
 65 ft. The ownship starts at the world origin (over the valley floor or the sea)
 at its height above the surface and flies straight and level along ``+x``; the
-intruder flies a straight line at constant speed. Both are exact functions of
+intruder flies a straight line at constant speed. "From behind" has two
+readings: ``close-in`` (the ownship overtakes the slower intruder) and
+``close-in-overtaking`` (the faster intruder overtakes the ownship). Both are exact functions of
 time, so the truth is exact and needs no rendering.
 """
 
@@ -16,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datasets.sim.params import FT, KT, NONE_SCENARIO, SimParams
+from datasets.sim.params import FT, KT, NONE_SCENARIO, OVERTAKING_SCENARIO, SimParams
 
 
 @dataclass(frozen=True)
@@ -137,6 +139,15 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
         v = params.intruder.overtaken_speed_kt * KT
         intruder = Track((enc.close_in_range_m, 0.0, z_own + dz), (v, 0.0, 0.0))
         duration = None
+    elif scenario == OVERTAKING_SCENARIO:
+        # The second reading of "approaching another from behind": the faster
+        # intruder overtakes. It starts alongside (closest approach, t = 0; a
+        # forward camera cannot see it behind) and pulls ahead until it leads
+        # by close_in_range_m.
+        v = params.intruder.overtaking_speed_kt * KT
+        lateral = -enc.overtaking_lateral_m  # world -y is the ownship's right
+        intruder = Track((0.0, lateral, z_own + dz), (v, 0.0, 0.0))
+        duration = enc.close_in_range_m / (v - v_own)
     elif scenario == "crossing":
         v = params.intruder.speed_kt * KT
         # It crosses the track at x_c when the ownship is crossing_ahead_m short of
@@ -146,7 +157,8 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
         duration = enc.crossing_duration_s
     else:
         raise ValueError(
-            f"scenario {scenario!r} is not one of head-on, crossing, close-in, {NONE_SCENARIO}"
+            f"scenario {scenario!r} is not one of head-on, crossing, close-in, "
+            f"{OVERTAKING_SCENARIO}, {NONE_SCENARIO}"
         )
     rel0 = np.subtract(intruder.start, ownship.start)
     w = np.subtract(intruder.velocity, ownship.velocity)

@@ -23,7 +23,14 @@ KT = 0.514444
 
 ENVIRONMENTS: tuple[str, ...] = ("ocean", "mountains")
 CLOUDS: tuple[str, ...] = ("no", "yes")
-SCENARIOS: tuple[str, ...] = ("head-on", "crossing", "close-in")
+#: The paper's three airprox scenarios: the default grid.
+PAPER_SCENARIOS: tuple[str, ...] = ("head-on", "crossing", "close-in")
+#: The second reading of the paper's "one aircraft approaching another from
+#: behind": the faster intruder overtakes the ownship (``close-in`` is the first
+#: reading, the ownship overtaking the slower intruder). Issue 14.
+OVERTAKING_SCENARIO = "close-in-overtaking"
+#: Every scenario a grid may name.
+SCENARIOS: tuple[str, ...] = (*PAPER_SCENARIOS, OVERTAKING_SCENARIO)
 ALTITUDES: tuple[str, ...] = ("higher", "same", "lower")
 #: The extra scenario without an intruder (for false-alarm rates).
 NONE_SCENARIO = "none"
@@ -157,6 +164,10 @@ class IntruderParams:
         Its speed in ``close-in``, where the ownship overtakes it from behind;
         default 60 kt (a Cessna in slow flight), so the closure is 48 kt. Must be
         below the ownship's speed.
+    overtaking_speed_kt : float
+        Its speed in ``close-in-overtaking``, where it overtakes the ownship from
+        behind; default 156 kt, the same 48 kt closure as ``close-in``. Must be
+        above the ownship's speed.
     altitude_offset_ft : float
         Height above (``higher``) or below (``lower``) the ownship, feet; default
         65 ft (paper: "approximately 65 feet").
@@ -171,6 +182,7 @@ class IntruderParams:
 
     speed_kt: float = 108.0
     overtaken_speed_kt: float = 60.0
+    overtaking_speed_kt: float = 156.0
     altitude_offset_ft: float = 65.0
     length_m: float = 8.28
     wingspan_m: float = 11.0
@@ -181,6 +193,7 @@ class IntruderParams:
     def __post_init__(self) -> None:
         _in_range("IntruderParams", "speed_kt", self.speed_kt, 1.0, 1000.0)
         _in_range("IntruderParams", "overtaken_speed_kt", self.overtaken_speed_kt, 1.0, 1000.0)
+        _in_range("IntruderParams", "overtaking_speed_kt", self.overtaking_speed_kt, 1.0, 1000.0)
         _in_range("IntruderParams", "altitude_offset_ft", self.altitude_offset_ft, 0.0, 5000.0)
         for name in ("length_m", "wingspan_m", "height_m"):
             _in_range("IntruderParams", name, getattr(self, name), 0.5, 100.0)
@@ -219,6 +232,13 @@ class EncounterParams:
         ``close-in``: the slower intruder starts this far ahead on the same
         track, default 300 m; the sequence ends at the closest approach (12.1 s,
         183 frames at 48 kt closure), or at first contact (11.7 s, 176 frames).
+        ``close-in-overtaking`` ends when the faster intruder is this far ahead.
+    overtaking_lateral_m : float
+        ``close-in-overtaking``: the intruder passes this far to the right of the
+        ownship's track (default 15 m; at the same altitude it would otherwise
+        fly through the camera). The sequence starts at the closest approach,
+        the intruder alongside (a forward camera cannot see it behind), and
+        shows it pulling ahead: 12.1 s, 183 frames at the default speeds.
     none_duration_s : float
         Length of a ``none`` sequence (no intruder), default 13.4 s.
     collision_distance_m : float
@@ -232,6 +252,7 @@ class EncounterParams:
     crossing_at_s: float = 9.0
     crossing_duration_s: float = 13.4
     close_in_range_m: float = 300.0
+    overtaking_lateral_m: float = 15.0
     none_duration_s: float = 13.4
     collision_distance_m: float = 11.0
 
@@ -241,6 +262,9 @@ class EncounterParams:
         _in_range("EncounterParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)
         _in_range("EncounterParams", "crossing_duration_s", self.crossing_duration_s, 0.1, 600.0)
         _in_range("EncounterParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0)
+        _in_range(
+            "EncounterParams", "overtaking_lateral_m", self.overtaking_lateral_m, -5000.0, 5000.0
+        )
         _in_range("EncounterParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
         _in_range("EncounterParams", "collision_distance_m", self.collision_distance_m, 0.0, 1000.0)
 
@@ -269,6 +293,10 @@ class QuickParams:
     crossing_start_s : float
         ``crossing`` window starts this long after the intruder enters the field
         of view, default 0.3 s.
+    overtaking_start_s : float
+        The ``close-in-overtaking`` window starts this long after the closest
+        approach, default 3.0 s: the intruder, 74 m ahead, is inside the view
+        also 65 ft higher or lower, and shrinks from about 50 to 25 px across.
     """
 
     width: int = 320
@@ -277,6 +305,7 @@ class QuickParams:
     head_on_end_s: float = 0.7
     close_in_end_s: float = 2.3
     crossing_start_s: float = 0.3
+    overtaking_start_s: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
@@ -293,6 +322,7 @@ class QuickParams:
         _in_range("QuickParams", "head_on_end_s", self.head_on_end_s, 0.0, 600.0)
         _in_range("QuickParams", "close_in_end_s", self.close_in_end_s, 0.0, 600.0)
         _in_range("QuickParams", "crossing_start_s", self.crossing_start_s, -600.0, 600.0)
+        _in_range("QuickParams", "overtaking_start_s", self.overtaking_start_s, 0.0, 600.0)
 
 
 @dataclass(frozen=True)
@@ -610,7 +640,9 @@ class SimParams:
     clouds : tuple of str
         Of ``no``, ``yes``; default both.
     scenarios : tuple of str
-        Of ``head-on``, ``crossing``, ``close-in``; default all three.
+        Of ``head-on``, ``crossing``, ``close-in`` (the paper's three, the
+        default) and ``close-in-overtaking`` (the second reading of close-in:
+        the intruder overtakes the ownship).
     altitudes : tuple of str
         Of ``higher``, ``same``, ``lower`` (intruder relative to the ownship);
         default all three.
@@ -623,7 +655,7 @@ class SimParams:
     profile: Literal["paper", "quick"] = "paper"
     environments: tuple[str, ...] = ENVIRONMENTS
     clouds: tuple[str, ...] = CLOUDS
-    scenarios: tuple[str, ...] = SCENARIOS
+    scenarios: tuple[str, ...] = PAPER_SCENARIOS
     altitudes: tuple[str, ...] = ALTITUDES
     include_none: bool = False
     camera: CameraParams = CameraParams()
@@ -648,6 +680,12 @@ class SimParams:
                 "SimParams: field 'intruder.overtaken_speed_kt' must be below "
                 f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the ownship to overtake, "
                 f"got {self.intruder.overtaken_speed_kt}"
+            )
+        if self.intruder.overtaking_speed_kt <= self.ownship.speed_kt:
+            raise ValueError(
+                "SimParams: field 'intruder.overtaking_speed_kt' must be above "
+                f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the intruder to overtake, "
+                f"got {self.intruder.overtaking_speed_kt}"
             )
         own_height = self.ownship.height_ft * FT
         offset = self.intruder.altitude_offset_ft * FT

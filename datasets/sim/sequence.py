@@ -25,6 +25,7 @@ from datasets.sim.params import (
     FT,
     KT,
     NONE_SCENARIO,
+    OVERTAKING_SCENARIO,
     SCENARIOS,
     SimParams,
 )
@@ -95,6 +96,8 @@ def sequence_window(enc: Encounter, params: SimParams, scene_camera_fov: float) 
         start = end - (n - 1) / fps
     elif enc.scenario == "crossing":
         start = _fov_entry(enc, scene_camera_fov, params) + q.crossing_start_s
+    elif enc.scenario == OVERTAKING_SCENARIO:
+        start = enc.t_cpa + q.overtaking_start_s
     else:
         start = 0.0
     start = float(np.clip(start, 0.0, max(enc.duration_s - (n - 1) / fps, 0.0)))

@@ -99,3 +99,37 @@ def test_paper_and_quick_grids_frame_counts():
     assert sum(s.n_frames for s in quick) == 36 * 50
     assert {s.camera.size for s in paper} == {(640, 480)}
     assert {s.camera.size for s in quick} == {(320, 240)}
+
+
+def test_overtaking_reading_of_close_in_starts_alongside_and_ends_300_m_ahead():
+    """``close-in-overtaking`` (issue 14): the faster intruder passes the
+    ownship; closure 156 - 108 = 48 kt, the same as ``close-in``'s. Hand-worked:
+    300 m at 48 kt = 24.69 m/s takes 12.15 s, 183 frames at 15 fps; the closest
+    approach, at t = 0, is hypot(15 m, 65 ft)."""
+    p = SimParams()
+    enc = make_encounter("close-in-overtaking", "higher", p)
+    assert enc.t_cpa == pytest.approx(0.0, abs=1e-12)
+    assert enc.cpa_m == pytest.approx(math.hypot(15.0, 65 * FT))
+    assert not enc.collision
+    assert enc.duration_s == pytest.approx(300.0 / (48 * KT))
+    rel = enc.relative(enc.duration_s)
+    assert rel == pytest.approx([300.0, -15.0, 65 * FT])
+    same = SimSequence(p, "ocean", "no", "close-in-overtaking", "same")
+    assert same.n_frames == 183 and not same.encounter.collision
+    truth = same.truth()
+    # Pulling ahead it shrinks, and moving away its time to closest approach is negative.
+    widths = (truth.x1 - truth.x0).to_numpy()
+    assert widths[-1] < 0.3 * widths.max()
+    assert (truth.ttc_s <= 0).all()
+
+
+def test_overtaking_speed_must_exceed_the_ownship_speed():
+    with pytest.raises(ValueError, match="overtaking_speed_kt"):
+        make_params(SimParams, {"intruder": {"overtaking_speed_kt": 100.0}}, "test")
+
+
+def test_overtaking_reading_is_a_named_grid_scenario_outside_the_default_grid():
+    grid = make_params(SimParams, {"scenarios": ["close-in", "close-in-overtaking"]}, "test")
+    ids = [s.id for s in SimDataset(grid).sequences()]
+    assert "ocean-clear-close-in-overtaking-same" in ids and len(ids) == 24
+    assert "close-in-overtaking" not in SimParams().scenarios
