@@ -46,6 +46,11 @@ from typing import Any
 
 DEFAULT_DATASET = "sim"
 DEFAULT_NAME = "paper"
+#: Metrics options of the default (paper) experiment, as written out in
+#: ``experiments/configs/paper.toml``: the paper's counting convention, targets
+#: narrower than 8 px "don't care" (`metrics.matching.MatchParams.min_target_px`;
+#: the evidence is in the README, "What it finds"). A config file states its own.
+DEFAULT_METRICS: dict[str, Any] = {"match": {"min_target_px": 8.0}}
 
 #: Valid keys of each table; the values say what the key holds.
 SCHEMA: dict[str, dict[str, str]] = {
@@ -59,6 +64,10 @@ SCHEMA: dict[str, dict[str, str]] = {
     "metrics": {},  # checked against the metrics options by name (see experiments.scoring)
     "run": {"job_timeout_s": "number"},
 }
+
+
+def _copy(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _copy(v) if isinstance(v, Mapping) else v for k, v in table.items()}
 
 
 class ConfigError(ValueError):
@@ -87,7 +96,8 @@ class ExperimentConfig:
         Extra detectors: name to (registered base detector, Params overrides), for
         ablations and parameter sweeps. ``names = "all"`` runs them too.
     metrics : dict
-        Metrics options (matching rule, ...), checked by `experiments.scoring`.
+        Metrics options (matching rule, ...), checked by `experiments.scoring`;
+        default `DEFAULT_METRICS` (the paper's counting).
     job_timeout_s : float
         Time limit of one detector on one sequence, seconds.
     source : str
@@ -101,7 +111,7 @@ class ExperimentConfig:
     detectors: tuple[str, ...] | None = None
     detector_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     variants: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)
-    metrics: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=lambda: _copy(DEFAULT_METRICS))
     job_timeout_s: float = 3600.0
     source: str = "defaults"
 

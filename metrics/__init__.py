@@ -18,7 +18,8 @@ API
 Matching (`metrics.matching`)::
 
     MatchParams(rule="paper", max_area_ratio=25.0, min_area_px=100.0,
-                min_size_px=2.0, min_visible=0.5, iou_match=0.2, iou_no_match=0.02)
+                min_size_px=2.0, min_visible=0.5, min_target_px=0.0, iou_match=0.2,
+                iou_no_match=0.02)
     match(truth, detections, frames, params=None, score_threshold=None,
           detectors=None) -> MatchResult      # .targets, .detections, .frames
 
@@ -38,6 +39,14 @@ The paper's tables (`metrics.tables`)::
     comparison(counts, detectors=None) -> DataFrame
     load_published() -> DataFrame; published(table_id) -> DataFrame
     published_vs_reproduced(table_id, reproduced, detector=None) -> DataFrame
+
+The paper's counting convention, from its published scores
+(`metrics.convention`)::
+
+    solve_counts(precision, recall, accuracy, tp=1.0) -> (fp, fn, tn)
+    published_tn_share(table=None) -> DataFrame   # Table 1 rows: tn share, fp per frame
+    no_target_share(truth, frames, params) -> DataFrame  # per sequence: frames without a
+                                                         # counted target
 
 Encounters and safety (`metrics.encounters`, `metrics.aot`)::
 

@@ -24,8 +24,9 @@ report states the rule it used (`MatchParams.describe`).
     either (its scorer matches pairs, not one-to-one); so under ``aot`` only a
     detection far from every target is a false positive.
 
-"Don't care" targets: a target whose longer side is below ``min_size_px`` or
-whose ``visible`` fraction is below ``min_visible`` is neither required nor
+"Don't care" targets: a target whose longer side is below ``min_size_px``, whose
+``visible`` fraction is below ``min_visible`` or (``paper`` rule, the paper's
+counting convention) whose width is below ``min_target_px`` is neither required nor
 forbidden. It is not counted (missing it is no FN); a detection that hits it and
 is not matched to a counted target is ignored (neither TP nor FP), however many
 such detections there are — like COCO's "crowd" regions.
@@ -88,6 +89,21 @@ class MatchParams:
     min_visible : float
         Targets with a smaller ``visible`` fraction (hidden by cloud or terrain)
         are "don't care". Default 0.5: mostly hidden targets are not required.
+    min_target_px : float
+        ``paper`` only: the paper's counting convention. Targets narrower than
+        this (box width, pixels) are "don't care", so a frame whose only target
+        is narrower is a true negative when nothing is detected. Default 0
+        (every target counts). The paper "can detect obstacles as small as 32
+        pixels wide ... Objects smaller than this size are not recognised"
+        (section 4.1), and its Table 1 implies that it did not count distant
+        intruders: solving each row for TN with TP = 1
+        (`metrics.convention.solve_counts`) gives a median true-negative share of
+        69 % of the head-on frames (32 % close-in, 36 % crossing). On the
+        simulator's head-on clips (3 km to closest approach) 8 px gives 70 %,
+        32 px 94 %; no value changes close-in (its clips start at 28 px) or
+        crossing (59 % without a target in view already) below 24 px. So
+        ``experiments/configs/paper.toml`` sets 8 (README, "What it finds";
+        issue 14). The encounter (DAA) metrics of the report count every target.
     iou_match : float
         ``aot`` only: extended IoU at or above which a pair matches. Default 0.2
         (the challenge's ``is_match`` threshold).
@@ -101,6 +117,7 @@ class MatchParams:
     min_area_px: float = 100.0
     min_size_px: float = 2.0
     min_visible: float = 0.5
+    min_target_px: float = 0.0
     iou_match: float = 0.2
     iou_no_match: float = 0.02
 
@@ -113,6 +130,14 @@ class MatchParams:
                 raise ValueError(f"MatchParams.{name} must be a finite number > 0, got {value}")
         if not (math.isfinite(self.min_size_px) and self.min_size_px >= 0):
             raise ValueError(f"MatchParams.min_size_px must be >= 0, got {self.min_size_px}")
+        if not (math.isfinite(self.min_target_px) and self.min_target_px >= 0):
+            raise ValueError(f"MatchParams.min_target_px must be >= 0, got {self.min_target_px}")
+        if self.min_target_px > 0 and self.rule != "paper":
+            raise ValueError(
+                "MatchParams.min_target_px is an option of the 'paper' rule (the paper's "
+                f"counting convention); it must be 0 with rule {self.rule!r}, got "
+                f"{self.min_target_px}"
+            )
         if not 0 <= self.min_visible <= 1:
             raise ValueError(f"MatchParams.min_visible must be in [0, 1], got {self.min_visible}")
         if not 0 < self.iou_match <= 1:
@@ -129,6 +154,11 @@ class MatchParams:
             f"targets smaller than {self.min_size_px:g} px or less than "
             f"{self.min_visible:.0%} visible are don't care"
         )
+        if self.min_target_px > 0:
+            common += (
+                f"; the paper's counting: targets narrower than {self.min_target_px:g} px "
+                "are don't care (encounter metrics count every target)"
+            )
         if self.rule == "paper":
             return (
                 "paper rule: a detection hits a target when the target's centre is inside "
@@ -180,9 +210,12 @@ def prepare(
 def counted_targets(truth: pd.DataFrame, params: MatchParams) -> np.ndarray:
     """Which truth rows count (are not "don't care"), shape ``(n,)`` bool."""
     b = truth[["x0", "y0", "x1", "y1"]].to_numpy(dtype=float).reshape(-1, 4)
-    return (bx.longer_side(b) >= params.min_size_px) & (
+    counted = (bx.longer_side(b) >= params.min_size_px) & (
         truth["visible"].to_numpy(dtype=float) >= params.min_visible
     )
+    if params.min_target_px > 0:
+        counted &= (b[:, 2] - b[:, 0]) >= params.min_target_px
+    return counted
 
 
 def frame_pairs(target_fid: np.ndarray, det_fid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ From `reports.results.Results` only (stored results; nothing is run):
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -81,10 +81,16 @@ def score(results: Results) -> Scored:
         dets = results.detections[results.detections["detector"] == name]
         result = match(truth, dets, frames, options.match, detectors=[name])
         parts["counts"].append(count_matches(result))
-        parts["first"].append(first_detections(result, options.encounter))
-        parts["pd_range"].append(detection_probability(result, "range", params=options.encounter))
-        parts["pd_size"].append(detection_probability(result, "size", params=options.encounter))
-        parts["false_alarms"].append(false_alarms_per_hour(result))
+        # The encounter (DAA) metrics count every target, also under the paper's
+        # counting convention (min_target_px), which excuses distant ones.
+        daa = result
+        if options.match.min_target_px > 0:
+            every = replace(options.match, min_target_px=0.0)
+            daa = match(truth, dets, frames, every, detectors=[name])
+        parts["first"].append(first_detections(daa, options.encounter))
+        parts["pd_range"].append(detection_probability(daa, "range", params=options.encounter))
+        parts["pd_size"].append(detection_probability(daa, "size", params=options.encounter))
+        parts["false_alarms"].append(false_alarms_per_hour(daa))
         thresholds = default_thresholds(dets["score"].to_numpy(float), options.pr_points)
         parts["pr"].append(
             pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])

@@ -70,3 +70,17 @@ def test_halmstad_clip_runs_end_to_end_grouped_by_label_and_clip(tmp_path):
     assert (out / "figures" / "f_score_by_label.png").is_file()
     assert (out / "figures" / "examples.png").is_file()
     assert (out / "report.pdf").is_file()
+
+
+def test_paper_config_is_what_run_all_runs_without_a_config():
+    """paper.toml writes out the defaults, the paper's counting convention
+    (min_target_px, issue 14) included."""
+    from experiments.config import ExperimentConfig
+    from experiments.scoring import metrics_options
+
+    written = load_config(Path(CONFIGS[0]).parent / "paper.toml")
+    default = ExperimentConfig()
+    assert (written.name, written.seed, written.dataset) == (default.name, 0, default.dataset)
+    ours = metrics_options(written.metrics, "paper.toml")
+    assert ours == metrics_options(default.metrics, "defaults")
+    assert ours.match.min_target_px == 8.0

@@ -306,8 +306,37 @@ def test_match_params_describe_states_the_rule():
         ("min_visible", 1.5, "min_visible"),
         ("iou_match", 0.0, "iou_match"),
         ("iou_no_match", 0.5, "iou_no_match"),
+        ("min_target_px", -1.0, "min_target_px"),
     ],
 )
 def test_match_params_are_checked(field, value, message):
     with pytest.raises(ValueError, match=message):
         MatchParams(**{field: value})
+
+
+def test_min_target_px_is_the_papers_counting_convention():
+    """Targets narrower than min_target_px are don't care: a frame whose only
+    target is narrower and has no detection is a TN; a detection on it is
+    ignored; a target exactly that wide counts. Wide but short targets count
+    (the convention is on the width)."""
+    narrow = (100, 100, 107.9, 120)  # 7.9 px wide, 20 px tall
+    exact = (100, 100, 108, 101)  # 8 px wide, 1 px tall: its longer side passes min_size_px
+    truth = [target("a", 0, narrow), target("a", 1, narrow), target("a", 2, exact)]
+    dets = [detection("a", 1, (99, 99, 109, 121))]
+    params = MatchParams(min_target_px=8.0)
+    counts = count_frames(truth_table(truth), detections_table(dets), frames_table(a=4), params)
+    assert counts[["tp", "fp", "fn", "tn"]].values.tolist() == [
+        [0, 0, 0, 1],
+        [0, 0, 0, 0],
+        [0, 0, 1, 0],
+        [0, 0, 0, 1],
+    ]
+    every = count_frames(truth_table(truth), detections_table(dets), frames_table(a=4), PAPER)
+    assert every[["tp", "fp", "fn", "tn"]].sum().tolist() == [1, 0, 2, 1]
+    assert "narrower than 8 px" in params.describe()
+    assert "narrower" not in PAPER.describe()
+
+
+def test_min_target_px_belongs_to_the_paper_rule():
+    with pytest.raises(ValueError, match="option of the 'paper' rule"):
+        MatchParams(rule="aot", min_target_px=8.0)
