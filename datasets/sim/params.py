@@ -388,6 +388,16 @@ class SeaParams:
         Body colour of the water (blue, green, red), default deep blue-green.
     glint_sharpness : float
         Exponent of the sun's specular lobe, default 400.
+    whitecaps : bool
+        Scattered whitecaps on the highest crests (a moderate breeze, 7 m/s);
+        default False: the paper's "calm ocean".
+    mip_footprint : {"larger", "mean"}
+        Which pixel footprint picks the wave texture's mip level: ``larger``
+        (default), the footprint along the view, ``t / (fx cos(incidence))``,
+        as a GPU's trilinear filter (and so Unity) does; ``mean``, the geometric
+        mean of the two axes (before issue 14), which under-filters the waves
+        along the view: they alias, and their optical flow in the lower half of
+        the image points away from the scene's.
     """
 
     texel_m: float = 0.25
@@ -398,6 +408,8 @@ class SeaParams:
     drift_mps: float = 0.0
     water_colour: tuple[float, float, float] = (0.32, 0.22, 0.06)
     glint_sharpness: float = 400.0
+    whitecaps: bool = False
+    mip_footprint: Literal["larger", "mean"] = "larger"
 
     def __post_init__(self) -> None:
         _in_range("SeaParams", "texel_m", self.texel_m, 0.01, 10.0)
@@ -412,6 +424,11 @@ class SeaParams:
         _in_range("SeaParams", "drift_mps", self.drift_mps, 0.0, 50.0)
         _colour("SeaParams", "water_colour", self.water_colour)
         _in_range("SeaParams", "glint_sharpness", self.glint_sharpness, 1.0, 1e5)
+        if not isinstance(self.whitecaps, bool):
+            raise ValueError(
+                f"SeaParams: field 'whitecaps' must be true or false, got {self.whitecaps!r}"
+            )
+        _choices("SeaParams", "mip_footprint", (self.mip_footprint,), ("larger", "mean"))
 
 
 @dataclass(frozen=True)
@@ -451,6 +468,14 @@ class TerrainParams:
         field is read) after the linear one between samples, default 0: at the
         default step the linear estimate already puts the ground texture where
         optical flow expects it (the flow test's error does not change).
+    mip_footprint : {"larger", "across"}
+        Which pixel footprint picks the ground textures' mip level: ``larger``
+        (default, the GPU's and Unity's rule), the larger of the footprint
+        across the view (``distance / fx``) and along it (the ground distance
+        between neighbouring rows' hits, long where the ground is seen at a
+        grazing angle: hill crests, ridges, the far valley floor); ``across``
+        (before issue 14) the first only, which under-filters the texture at
+        grazing angles: it aliases there into spurious flow.
     """
 
     texel_m: float = 16.0
@@ -462,6 +487,7 @@ class TerrainParams:
     max_distance_m: float = 32000.0
     step_growth: float = 0.016
     refine_steps: int = 0
+    mip_footprint: Literal["larger", "across"] = "larger"
 
     def __post_init__(self) -> None:
         _in_range("TerrainParams", "texel_m", self.texel_m, 1.0, 200.0)
@@ -487,6 +513,7 @@ class TerrainParams:
                 f"TerrainParams: field 'refine_steps' must be an integer in [0, 5], got "
                 f"{self.refine_steps!r}"
             )
+        _choices("TerrainParams", "mip_footprint", (self.mip_footprint,), ("larger", "across"))
 
 
 @dataclass(frozen=True)
@@ -583,15 +610,24 @@ class WorldParams:
 class SensorParams:
     """The camera's sensor and electronics, applied after the scene.
 
+    The defaults are the paper's renders, Unity-like (issue 14): noise-free, not
+    compressed, no jitter; only the blur of a good lens, which also
+    anti-aliases edges as a game engine's multisampling does. Sensor noise is
+    not neutral for the paper's detector: after its 11 px close-minus-open
+    filter, 2.9 gray levels of noise are texture, and every sky cell then
+    carries flow. `REALISTIC_NOISE` holds the noise of a real CMOS camera.
+
     Attributes
     ----------
     blur_sigma_px : float
         Gaussian optics blur, pixels; default 0.7 (a good small lens).
     read_noise : float
-        Read noise, gray levels RMS; default 1.5.
+        Read noise, gray levels RMS; default 0 (a rendered frame). A small
+        machine-vision camera: 1.5 (`REALISTIC_NOISE`).
     shot_noise : float
         Shot-noise gain: the variance grows by this many gray levels squared per
-        gray level of signal; default 0.03 (2 levels RMS at mid gray).
+        gray level of signal; default 0. `REALISTIC_NOISE`: 0.03 (2 levels RMS
+        at mid gray).
     jitter_deg_rms : float
         Camera jitter: small random rotations about the three axes, degrees RMS
         per axis; default 0 (the paper's simulator did not model it).
@@ -602,8 +638,8 @@ class SensorParams:
     """
 
     blur_sigma_px: float = 0.7
-    read_noise: float = 1.5
-    shot_noise: float = 0.03
+    read_noise: float = 0.0
+    shot_noise: float = 0.0
     jitter_deg_rms: float = 0.0
     jitter_correlation: float = 0.6
     jpeg_quality: int = 0
@@ -619,6 +655,12 @@ class SensorParams:
                 "SensorParams: field 'jpeg_quality' must be an integer in [0, 100] (0 = no "
                 f"compression), got {self.jpeg_quality!r}"
             )
+
+
+#: Sensor noise of a small CMOS machine-vision camera (the simulator's default
+#: before issue 14), as ``[dataset.params.sensor]`` overrides: read noise 1.5
+#: and shot-noise gain 0.03 gray levels, about 2.9 levels RMS on the sky.
+REALISTIC_NOISE: dict[str, float] = {"read_noise": 1.5, "shot_noise": 0.03}
 
 
 @dataclass(frozen=True)

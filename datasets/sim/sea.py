@@ -58,7 +58,8 @@ def wave_texture(params: SeaParams, rng: np.random.Generator) -> TiledTexture:
 
     Channels: the surface slopes ``dh/dx``, ``dh/dy`` (RMS ``params.slope_rms``),
     and whitecap foam cover in [0, 1] (the highest crests, in patches set by a
-    gust field), as scattered whitecaps of a moderate breeze.
+    gust field), as scattered whitecaps of a moderate breeze; 0 everywhere
+    without `SeaParams.whitecaps`.
     """
     n = params.tile_texels
     tile_m = n * params.texel_m
@@ -75,6 +76,8 @@ def wave_texture(params: SeaParams, rng: np.random.Generator) -> TiledTexture:
     crest = np.fft.ifft2(height).real
     gust = np.fft.ifft2(spectral_noise(n, rng, exponent=1.5, k_min=1.0, k_max=8.0)).real
     foam = np.clip((crest + 0.8 * gust - 2.6) / 0.8, 0.0, 1.0) ** 2
+    if not params.whitecaps:
+        foam[:] = 0.0  # a calm sea (the gust field is still drawn: same stream)
     foam_levels = spectrum_levels(np.fft.fft2(foam), 16)
     levels_x = spectrum_levels(sx * scale, 16)
     levels_y = spectrum_levels(sy * scale, 16)
@@ -128,8 +131,10 @@ def sea_geometry(
     visibility_m: float,
     sun: np.ndarray,
     texture: TiledTexture,
+    texture_footprint: str = "larger",
 ) -> SeaGeometry:
-    """Compute the sea's per-pixel constants for ``view`` at camera ``height``."""
+    """Compute the sea's per-pixel constants for ``view`` at camera ``height``;
+    ``texture_footprint`` is `SeaParams.mip_footprint`."""
     t_all = sea_distance(view.rays, height, earth_radius)
     hit_all = np.isfinite(t_all)
     rows = np.flatnonzero(hit_all.any(axis=1))
@@ -145,9 +150,13 @@ def sea_geometry(
     h /= np.linalg.norm(h, axis=-1, keepdims=True)
     cos_in = np.clip(np.sum(v * normal, axis=-1), 1e-3, 1.0)
     # Footprint: a pixel subtends t / f on the ray; on the surface it stretches by
-    # 1 / cos(incidence) along the view. The geometric mean of the two axes keeps
-    # near-horizon waves from aliasing without washing out the mid-range sea.
-    footprint = tt / view.fx / np.sqrt(cos_in)
+    # 1 / cos(incidence) along the view. "larger" reads the mip level of that
+    # longer axis (the GPU's trilinear rule, as Unity renders): the waves do not
+    # alias along the view, where the geometric mean of the two axes ("mean")
+    # leaves them under-filtered by up to 2^(log2(1 / cos) / 2) and their
+    # flow in the lower half of the image points away from the scene's (issue 14).
+    stretch = 1.0 / cos_in if texture_footprint == "larger" else 1.0 / np.sqrt(cos_in)
+    footprint = tt / view.fx * stretch
     level = texture.level_of(np.where(hit, footprint, np.inf))
     row_level = np.array(
         [lv[m].mean() if m.any() else texture.n_levels - 1 for lv, m in zip(level, hit)]
@@ -203,7 +212,9 @@ class Sea:
         self.params = params
         self.sky = sky
         self.texture = texture
-        self.geometry = sea_geometry(view, height, earth_radius, visibility_m, sky.sun, texture)
+        self.geometry = sea_geometry(
+            view, height, earth_radius, visibility_m, sky.sun, texture, params.mip_footprint
+        )
         wind = math.radians(params.wind_deg)
         self._drift = np.array([math.cos(wind), math.sin(wind)]) * params.drift_mps
         light = sky.ambient * 0.9 + sky.sun_colour * 0.25 * max(sky.sun[2], 0.0)

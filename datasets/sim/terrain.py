@@ -339,9 +339,14 @@ class Terrain:
         # is also a multiple of the detail tile (both are powers of two texels
         # with a power-of-two texel ratio), so they address both textures.
         top = self.colour.n_levels - 1 + self._colour_offset
-        # Mip level of the footprint distance / fx on the detail texture.
-        level = np.log2(hits.distance)
-        level += np.float32(-math.log2(self.view.fx * self.detail.texel_m))
+        # Mip level of the pixel footprint on the detail texture: distance / fx
+        # across the view, and with mip_footprint "larger" (the GPU rule) the
+        # larger of that and the footprint along the view.
+        footprint = hits.distance / np.float32(self.view.fx)
+        if self.params.mip_footprint == "larger":
+            np.maximum(footprint, along_view_footprint(hits), out=footprint)
+        level = np.log2(footprint)
+        level += np.float32(-math.log2(self.detail.texel_m))
         np.clip(level, 0, top, out=level)
         plan = MipPlan.build(level)
         o = plan.order
@@ -366,6 +371,36 @@ class Terrain:
         colour *= detail[:, None]
         colour += (1.0 - haze)[:, None] * self._horizon
         return o, colour
+
+
+def along_view_footprint(hits: TerrainHits) -> np.ndarray:
+    """Ground footprint of each hit's pixel along the view (image rows), metres.
+
+    The texture is mapped on the world ``(x, y)`` plane, so a pixel's footprint
+    along its column is the horizontal distance between its hit and the next
+    row's. Of the rows above and below, the nearer hit is taken: across an
+    occlusion edge (a crest against a far slope) the other one jumps.
+    Where the ground is seen at a grazing angle (hill crests, the far side of
+    the valley floor) this is many times ``distance / fx``: reading the mip
+    level of the smaller axis there under-filters the texture, which then
+    aliases into flow that is not the scene's (issue 14).
+
+    Returns
+    -------
+    (N,) float32
+        Per hit; 0 where no neighbouring row is a hit.
+    """
+    h, w = hits.mask.shape
+    x = np.full((h, w), np.nan, np.float32)
+    y = np.full((h, w), np.nan, np.float32)
+    x.reshape(-1)[hits.flat] = hits.x
+    y.reshape(-1)[hits.flat] = hits.y
+    step = np.full((h + 1, w), np.inf, np.float32)  # step[i]: rows i-1 and i
+    step[1:h] = np.hypot(x[1:] - x[:-1], y[1:] - y[:-1])
+    np.nan_to_num(step, copy=False, nan=np.inf)
+    along = np.minimum(step[:-1], step[1:])  # the nearer neighbour
+    along[~np.isfinite(along)] = 0.0
+    return np.take(along.reshape(-1), hits.flat)
 
 
 def _running_min(a: np.ndarray) -> np.ndarray:

@@ -108,10 +108,16 @@ def farneback_error(seq: SimSequence, k: int, step: int) -> tuple[float, float]:
 
 @pytest.mark.parametrize("environment", ["ocean", "mountains"])
 def test_farneback_flow_agrees_with_the_analytic_motion_field(environment):
+    """Three frames apart, Farneback on the gray frames gets the motion within
+    half its size. (Since issue 14 the sea's mip level follows the larger
+    footprint axis, as a GPU's trilinear filter does: the waves are smoother
+    across the view and the 3-frame endpoint error on the sea rose from 0.22 to
+    0.56 px of 1.45 px, while between consecutive frames it fell from 0.23 to
+    0.20 px and the direction error by a factor of ten: see the next test.)"""
     seq = SimSequence(STILL_SEA, environment, "no", "none", "")
     error, zero_flow_error = farneback_error(seq, 0, 3)
     assert zero_flow_error > 1.0  # the test has motion to get wrong
-    assert error < 0.5
+    assert error < 0.5 * zero_flow_error
 
 
 def test_motion_field_radiates_from_the_focus_of_expansion():
@@ -191,7 +197,9 @@ def test_noise_has_the_configured_statistics():
     """Over a flat scene the sensor noise has the photon-transfer variance."""
     from datasets.sim.sensor import expose
 
-    p = make_params(SimParams, {"sensor": {"blur_sigma_px": 0.0, "read_noise": 2.0}}, "t").sensor
+    p = make_params(
+        SimParams, {"sensor": {"blur_sigma_px": 0.0, "read_noise": 2.0, "shot_noise": 0.03}}, "t"
+    ).sensor
     level = 100.0 / 255.0
     image = expose(np.full((200, 300, 3), level, np.float32), p, np.random.default_rng(0))
     expected = math.sqrt(2.0**2 + p.shot_noise * 100.0)
@@ -217,3 +225,46 @@ def test_jpeg_compression_is_applied_when_asked():
     assert not np.array_equal(plain, lossy)
     mse = float(np.mean((plain.astype(float) - lossy.astype(float)) ** 2))
     assert 10 * math.log10(255**2 / mse) > 30  # same scene, mild compression loss
+
+
+def cmo_flow_cross_error(params: SimParams, environment: str, k: int = 40) -> float:
+    """90th percentile, over the moving surface, of the error of the paper
+    detector's flow (11 px close-minus-open, Farneback) between consecutive
+    frames ``k, k + 1`` across the analytic motion direction, pixels: the part
+    of the error that turns a background vector away from the FOE."""
+    from detectors.ofdbscan.cmo import CMOParams, cmo_image
+    from detectors.ofdbscan.flow import DenseFlow, FlowParams
+
+    seq = SimSequence(params, environment, "no", "none", "", seed=1)
+    flow = DenseFlow(FlowParams())
+    c0, c1 = (flow.prepare(cmo_image(seq.render(i).image, CMOParams())) for i in (k, k + 1))
+    measured = flow(c0, c1)
+    true, distance = motion_field(seq, k, 1)
+    speed = np.linalg.norm(true, axis=2)
+    mask = np.isfinite(distance) & (speed > 0.1)
+    mask[:20], mask[-20:], mask[:, :20], mask[:, -20:] = False, False, False, False
+    assert mask.sum() > 0.2 * mask.size  # most of the frame is moving surface
+    unit = true / np.maximum(speed, 1e-9)[..., None]
+    across = np.abs(measured[..., 0] * unit[..., 1] - measured[..., 1] * unit[..., 0])
+    return float(np.percentile(across[mask], 90))
+
+
+@pytest.mark.parametrize("environment", ["ocean", "mountains"])
+def test_noise_free_background_flow_follows_the_analytic_field_within_a_quarter_pixel(
+    environment,
+):
+    """The paper profile (issue 14): consecutive noise-free frames at 640x480;
+    the detector's flow deviates from the true motion direction by less than
+    0.25 px in 90 % of the moving sea and terrain. (Measured: 0.09 px on the
+    sea, 0.21 px on the mountains; before issue 14, with sensor noise and the
+    sea's mip level from the mean footprint, 0.49 px and 0.44 px.)"""
+    assert SimParams().sensor.read_noise == 0 and SimParams().sensor.shot_noise == 0
+    assert cmo_flow_cross_error(SimParams(), environment) < 0.25
+
+
+def test_sea_mip_level_from_the_mean_footprint_aliases_into_spurious_flow():
+    """The regression the test above guards: the sea's waves read from the
+    mip level of the geometric-mean footprint (the simulator before issue 14)
+    alias, and the flow leaves the true direction by far more than 0.25 px."""
+    old = make_params(SimParams, {"world": {"sea": {"mip_footprint": "mean"}}}, "test")
+    assert cmo_flow_cross_error(old, "ocean") > 0.3
