@@ -468,14 +468,16 @@ class TerrainParams:
         field is read) after the linear one between samples, default 0: at the
         default step the linear estimate already puts the ground texture where
         optical flow expects it (the flow test's error does not change).
-    mip_footprint : {"larger", "across"}
-        Which pixel footprint picks the ground textures' mip level: ``larger``
-        (default, the GPU's and Unity's rule), the larger of the footprint
-        across the view (``distance / fx``) and along it (the ground distance
-        between neighbouring rows' hits, long where the ground is seen at a
-        grazing angle: hill crests, ridges, the far valley floor); ``across``
-        (before issue 14) the first only, which under-filters the texture at
-        grazing angles: it aliases there into spurious flow.
+    mip_footprint : {"across", "larger"}
+        Which pixel footprint picks the ground textures' mip level: ``across``
+        (default), the footprint across the view, ``distance / fx``;
+        ``larger``, the larger of that and the footprint along the view (the
+        ground distance between neighbouring rows' hits, long where the ground
+        is seen at a grazing angle: hill crests, ridges, the far valley floor),
+        a GPU's trilinear rule. Measured on seed 1 (issue 14), ``larger``
+        over-blurs the grazing ground, and the paper detector's false
+        positives over the mountains rose from 16 to 43 (6 sequences): the
+        texture it removes is what the flow needed there.
     """
 
     texel_m: float = 16.0
@@ -487,7 +489,7 @@ class TerrainParams:
     max_distance_m: float = 32000.0
     step_growth: float = 0.016
     refine_steps: int = 0
-    mip_footprint: Literal["larger", "across"] = "larger"
+    mip_footprint: Literal["across", "larger"] = "across"
 
     def __post_init__(self) -> None:
         _in_range("TerrainParams", "texel_m", self.texel_m, 1.0, 200.0)
@@ -513,7 +515,7 @@ class TerrainParams:
                 f"TerrainParams: field 'refine_steps' must be an integer in [0, 5], got "
                 f"{self.refine_steps!r}"
             )
-        _choices("TerrainParams", "mip_footprint", (self.mip_footprint,), ("larger", "across"))
+        _choices("TerrainParams", "mip_footprint", (self.mip_footprint,), ("across", "larger"))
 
 
 @dataclass(frozen=True)

@@ -381,9 +381,8 @@ def along_view_footprint(hits: TerrainHits) -> np.ndarray:
     row's. Of the rows above and below, the nearer hit is taken: across an
     occlusion edge (a crest against a far slope) the other one jumps.
     Where the ground is seen at a grazing angle (hill crests, the far side of
-    the valley floor) this is many times ``distance / fx``: reading the mip
-    level of the smaller axis there under-filters the texture, which then
-    aliases into flow that is not the scene's (issue 14).
+    the valley floor) this is many times ``distance / fx`` (used with
+    ``TerrainParams.mip_footprint = "larger"``).
 
     Returns
     -------

@@ -57,7 +57,11 @@ class ClusterParams:
         or their mean residual flow (px/frame: the part of the vectors the FOE
         does not explain).
     max_detections : int
-        At most this many detections per frame, the highest scores first. 20.
+        At most this many detections per frame, the highest scores first.
+        Default 1: the paper evaluates a single obstacle per frame (its scenes
+        hold one intruder, and Figure 3c shows one detection), so the strongest
+        cluster is the detection (issue 14's ablation on seed 1: precision up
+        by 7-13 points at the same recall).
     """
 
     eps_px: float = 12.0
@@ -66,7 +70,7 @@ class ClusterParams:
     min_width_px: float = 32.0
     min_height_px: float = 0.0
     score: ScoreRule = "count"
-    max_detections: int = 20
+    max_detections: int = 1
 
     def __post_init__(self) -> None:
         if not self.eps_px > 0:

@@ -39,27 +39,31 @@ class VectorParams:
         only the lowest sixth of the image moves faster than 0.1 px/frame).
     min_texture : float
         Cells whose mean CMO response (gray levels, 0-255) is below this carry no
-        texture (clear sky, flat sea) and give no vector. Dense flow is
-        extrapolated into such regions from their borders, so their vectors say
-        nothing; 1.0 removes only the flat ones.
+        texture (clear sky, flat sea) and give no vector. Default 0: no texture
+        test, as in the paper, which takes every vector of the dense field. On
+        noise-free frames a flat sky has no flow (its cells fail
+        ``min_magnitude``) except around the intruder, into which Farnebäck
+        spreads its motion: those cells make its cluster 32 px wide long before
+        the aircraft is (seed 1 subset, issue 14: crossing recall 41 % with 1.0,
+        81 % with 0). 1.0 (the default before issue 14, with sensor noise) drops
+        the flat cells.
     max_deviation_deg : float
         A vector whose direction deviates from the radial direction away from the
         FOE by more than this many degrees is non-conforming (an obstacle
-        candidate). The paper gives no value; 30 degrees is well above the
-        direction noise of a background vector longer than ``min_candidate_magnitude``.
+        candidate). The paper gives no value; 20 degrees.
     min_candidate_magnitude : float
         Only vectors at least this long (px/frame) can be candidates ("long enough
-        to trust" their direction): 0.5 px, five times the flow noise of a slowly
-        moving background, so its direction noise stays well under
-        ``max_deviation_deg``; an intruder crossing the view moves several pixels
-        per frame.
+        to trust" their direction). Default 1.5 px (issue 14's ablation on seed
+        1: precision 64 % against 46 % at 1.0 px at the same F-score; the
+        background's direction noise falls with its length, an intruder crossing
+        the view moves several pixels per frame).
     """
 
     grid_step: int = 8
     min_magnitude: float = 0.1
-    min_texture: float = 1.0
+    min_texture: float = 0.0
     max_deviation_deg: float = 20.0
-    min_candidate_magnitude: float = 1.0
+    min_candidate_magnitude: float = 1.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.grid_step, int) or self.grid_step < 1:

@@ -255,9 +255,9 @@ def test_noise_free_background_flow_follows_the_analytic_field_within_a_quarter_
 ):
     """The paper profile (issue 14): consecutive noise-free frames at 640x480;
     the detector's flow deviates from the true motion direction by less than
-    0.25 px in 90 % of the moving sea and terrain. (Measured: 0.09 px on the
-    sea, 0.21 px on the mountains; before issue 14, with sensor noise and the
-    sea's mip level from the mean footprint, 0.49 px and 0.44 px.)"""
+    0.25 px in 90 % of the moving sea and terrain. (Measured: 0.08 px on the
+    sea, 0.22 px on the mountains; with the sensor noise of REALISTIC_NOISE and
+    the sea's old mip rule, 0.49 px and 0.44 px at frames 20 and 100.)"""
     assert SimParams().sensor.read_noise == 0 and SimParams().sensor.shot_noise == 0
     assert cmo_flow_cross_error(SimParams(), environment) < 0.25
 

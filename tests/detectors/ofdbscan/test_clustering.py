@@ -24,10 +24,13 @@ def _detect(vectors, params=None, deviation=None, residual=None, size=(640, 480)
 
 def test_two_separate_clumps_are_two_detections_with_their_cell_boxes():
     vectors = np.vstack([_clump(96, 64, 5, 2), _clump(400, 304, 4, 3)])
-    labels, detections = _detect(vectors)
+    labels, detections = _detect(vectors, ClusterParams(max_detections=20))
     assert sorted(set(labels)) == [0, 1]
     boxes = [(d.x0, d.y0, d.x1, d.y1, d.score) for d in detections]
     assert boxes == [(400, 304, 432, 328, 12.0), (96, 64, 136, 80, 10.0)]
+    # The default reports one obstacle per frame (the paper's single intruder):
+    # the cluster of more vectors.
+    assert [(d.x0, d.score) for d in _detect(vectors)[1]] == [(400, 12.0)]
 
 
 def test_clusters_narrower_than_the_minimum_width_are_dropped():
@@ -73,7 +76,7 @@ def test_boxes_are_clipped_to_the_image():
 def test_flow_weight_separates_touching_clumps_that_move_differently():
     vectors = np.vstack([_clump(96, 64, 4, 2, (3.0, 0.0)), _clump(128, 64, 4, 2, (-3.0, 0.0))])
     assert len(_detect(vectors)[1]) == 1
-    assert len(_detect(vectors, ClusterParams(flow_weight=4.0))[1]) == 2
+    assert len(_detect(vectors, ClusterParams(flow_weight=4.0, max_detections=20))[1]) == 2
 
 
 @pytest.mark.parametrize(

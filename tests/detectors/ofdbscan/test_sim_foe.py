@@ -4,7 +4,11 @@
 velocity (``foe_x``, ``foe_y``): the FOE of a static scene. The sea is still by
 default (``SeaParams.drift_mps = 0``), so over the ocean too the background flow
 radiates from it. Quick profile (320 x 240, 50 frames at 15 fps), seed 1, clear
-sky, no intruder; errors over the frames after the first second.
+sky, no intruder; errors over the frames after the first second. The frames are
+those of the simulator before issue 14 (sensor noise, whitecaps, the old mip
+rules: still options): on the calm, noise-free sea of the paper profile at
+320 x 240 only a few cells move 0.1 px/frame, too few for an FOE (at 640 x 480
+the per-frame FOE is found in every frame, median error 7.6 px).
 
 Tolerances, from the errors measured on these frames:
 
@@ -22,11 +26,24 @@ from functools import cache
 import numpy as np
 import pytest
 
+from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
+from datasets.sim.params import REALISTIC_NOISE
 from detectors.ofdbscan import OFDBSCANDetector, OFDBSCANParams
 from detectors.ofdbscan.foe import FOEParams
 
-PARAMS = SimParams(profile="quick")
+PARAMS = make_params(
+    SimParams,
+    {
+        "profile": "quick",
+        "sensor": REALISTIC_NOISE,
+        "world": {
+            "sea": {"whitecaps": True, "mip_footprint": "mean"},
+            "terrain": {"mip_footprint": "across"},
+        },
+    },
+    "test",
+)
 SETTLED_S = 1.0
 PER_FRAME = OFDBSCANParams()
 AVERAGED = OFDBSCANParams(foe=FOEParams(smoothing_s=1.0))

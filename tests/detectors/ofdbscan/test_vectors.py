@@ -50,10 +50,14 @@ def test_untextured_and_slow_cells_give_no_vector():
     flow[:, 48:] = 0.05  # right quarter too slow (0.07 px < 0.1)
     cmo = np.full((48, 64), 50, np.uint8)
     cmo[:, :16] = 0  # left quarter without texture (the clear sky)
-    vectors, n_textured = sample_vectors(flow, cmo, make_grid(64, 48, 8), VectorParams())
+    params = VectorParams(min_texture=1.0)  # the texture test (off by default)
+    vectors, n_textured = sample_vectors(flow, cmo, make_grid(64, 48, 8), params)
     assert n_textured == 6 * 6
     assert vectors.shape == (6 * 4, 4)
     assert vectors[:, 0].min() > 16 and vectors[:, 0].max() < 48
+    # Without it (the default, as the paper) the flat cells give vectors too.
+    vectors, n_textured = sample_vectors(flow, cmo, make_grid(64, 48, 8), VectorParams())
+    assert n_textured == 6 * 8 and vectors.shape == (6 * 6, 4)
 
 
 def test_deviation_angles_hand_worked():
