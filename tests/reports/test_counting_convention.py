@@ -1,0 +1,52 @@
+"""The paper's counting convention (min_target_px) applies to the paper's
+counts only; the encounter (DAA) metrics of the report count every target."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from metrics import MatchParams
+from reports.build import score
+from reports.results import MetricsOptions, Results
+from tests.metrics.tables_helpers import detection, detections_table, frames_table, target
+
+
+def _results(min_target_px: float) -> Results:
+    # Sequence a, 10 frames: a 5 px wide target in every frame, 100 m away and
+    # closing (ttc 10 s down to 1 s), detected in frames 2-9.
+    truth = pd.DataFrame(
+        [target("a", k, (100, 100, 105, 103), range_m=100.0 - k, ttc_s=10.0 - k) for k in range(10)]
+    )
+    dets = detections_table([detection("a", k, (98, 98, 107, 105)) for k in range(2, 10)])
+    frames = frames_table(a=10)
+    return Results(
+        name="t",
+        dataset="sim",
+        group_columns=(),
+        meta=pd.DataFrame({"sequence": ["a"]}),
+        truth=truth,
+        frames=frames,
+        detections=dets,
+        timings=pd.DataFrame(columns=["detector", "sequence", "frame", "seconds"]),
+        detectors={"d": {}},
+        finished={"d": ["a"]},
+        failures={},
+        warnings={},
+        examples={},
+        options=MetricsOptions(match=MatchParams(min_target_px=min_target_px)),
+        info={},
+    )
+
+
+def test_min_target_px_excuses_small_targets_in_the_counts_not_in_the_encounters():
+    every, paper = score(_results(0.0)), score(_results(8.0))
+    # Counts: every target counts (8 TP, 2 FN), or none does (the 5 px target is
+    # don't care: its hits are ignored, the frames without detection are TN).
+    assert every.counts[["tp", "fp", "fn", "tn"]].sum().tolist() == [8, 0, 2, 0]
+    assert paper.counts[["tp", "fp", "fn", "tn"]].sum().tolist() == [0, 0, 0, 2]
+    # Encounters: the same first stable detection (3 of 5 hits: frame 4) either way.
+    pd.testing.assert_frame_equal(every.first, paper.first)
+    assert every.first["detect_frame"].tolist() == [4]
+    assert every.first["warning_s"].tolist() == [6.0]
+    # Without the second matching, the excused hits would not count at all.
+    pd.testing.assert_frame_equal(every.false_alarms, paper.false_alarms)
