@@ -55,7 +55,8 @@ def test_contact_sheet_has_a_row_per_scenario(tmp_path):
     code = main([*args, "--truth-boxes", "--contact-sheet", str(sheet), "--sheet-colours", "64"])
     assert code == 0
     image = cv2.imread(str(sheet))
-    assert image.shape == (3 * (14 + 75), 300, 3)
+    # head-on, crossing, close-in and the overtaking reading of close-in
+    assert image.shape == (4 * (14 + 75), 300, 3)
 
 
 @pytest.mark.parametrize(
