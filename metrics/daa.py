@@ -38,7 +38,7 @@ The detect-and-avoid (DAA) evaluation of issue 13, from stored tables only:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -304,13 +304,16 @@ def evaluate(
     finished : dict of str to list of str
         Detector to the sequences it finished (it is scored on these only).
     match_params, encounter_params, params
-        Matching rule, stable-detection parameters, DAA parameters.
+        Matching rule, stable-detection parameters, DAA parameters. The DAA
+        tables count every target: the paper's counting convention
+        (``match_params.min_target_px``) is not applied here.
 
     Raises
     ------
     ValueError
         No intruder-free footage (the message names the config keys to add it).
     """
+    match_params = replace(match_params, min_target_px=0.0)  # every target counts
     free = intruder_free(meta)
     parts: dict[str, list[pd.DataFrame]] = {k: [] for k in DaaTables.__dataclass_fields__}
     names = sorted(d for d, seqs in finished.items() if seqs)

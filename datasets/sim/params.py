@@ -23,7 +23,14 @@ KT = 0.514444
 
 ENVIRONMENTS: tuple[str, ...] = ("ocean", "mountains")
 CLOUDS: tuple[str, ...] = ("no", "yes")
-SCENARIOS: tuple[str, ...] = ("head-on", "crossing", "close-in")
+#: The paper's three airprox scenarios: the default grid.
+PAPER_SCENARIOS: tuple[str, ...] = ("head-on", "crossing", "close-in")
+#: The second reading of the paper's "one aircraft approaching another from
+#: behind": the faster intruder overtakes the ownship (``close-in`` is the first
+#: reading, the ownship overtaking the slower intruder). Issue 14.
+OVERTAKING_SCENARIO = "close-in-overtaking"
+#: Every scenario a grid may name.
+SCENARIOS: tuple[str, ...] = (*PAPER_SCENARIOS, OVERTAKING_SCENARIO)
 ALTITUDES: tuple[str, ...] = ("higher", "same", "lower")
 #: The extra scenario without an intruder (for false-alarm rates).
 NONE_SCENARIO = "none"
@@ -161,6 +168,10 @@ class IntruderParams:
         Its speed in ``close-in``, where the ownship overtakes it from behind;
         default 60 kt (a Cessna in slow flight), so the closure is 48 kt. Must be
         below the ownship's speed.
+    overtaking_speed_kt : float
+        Its speed in ``close-in-overtaking``, where it overtakes the ownship from
+        behind; default 156 kt, the same 48 kt closure as ``close-in``. Must be
+        above the ownship's speed.
     altitude_offset_ft : float
         Height above (``higher``) or below (``lower``) the ownship, feet; default
         65 ft (paper: "approximately 65 feet").
@@ -175,6 +186,7 @@ class IntruderParams:
 
     speed_kt: float = 108.0
     overtaken_speed_kt: float = 60.0
+    overtaking_speed_kt: float = 156.0
     altitude_offset_ft: float = 65.0
     length_m: float = 8.28
     wingspan_m: float = 11.0
@@ -185,6 +197,7 @@ class IntruderParams:
     def __post_init__(self) -> None:
         _in_range("IntruderParams", "speed_kt", self.speed_kt, 1.0, 1000.0)
         _in_range("IntruderParams", "overtaken_speed_kt", self.overtaken_speed_kt, 1.0, 1000.0)
+        _in_range("IntruderParams", "overtaking_speed_kt", self.overtaking_speed_kt, 1.0, 1000.0)
         _in_range("IntruderParams", "altitude_offset_ft", self.altitude_offset_ft, 0.0, 5000.0)
         for name in ("length_m", "wingspan_m", "height_m"):
             _in_range("IntruderParams", name, getattr(self, name), 0.5, 100.0)
@@ -223,6 +236,13 @@ class EncounterParams:
         ``close-in``: the slower intruder starts this far ahead on the same
         track, default 300 m; the sequence ends at the closest approach (12.1 s,
         183 frames at 48 kt closure), or at first contact (11.7 s, 176 frames).
+        ``close-in-overtaking`` ends when the faster intruder is this far ahead.
+    overtaking_lateral_m : float
+        ``close-in-overtaking``: the intruder passes this far to the right of the
+        ownship's track (default 15 m; at the same altitude it would otherwise
+        fly through the camera). The sequence starts at the closest approach,
+        the intruder alongside (a forward camera cannot see it behind), and
+        shows it pulling ahead: 12.1 s, 183 frames at the default speeds.
     none_duration_s : float
         Length of a ``none`` sequence (no intruder), default 13.4 s.
     collision_distance_m : float
@@ -236,6 +256,7 @@ class EncounterParams:
     crossing_at_s: float = 9.0
     crossing_duration_s: float = 13.4
     close_in_range_m: float = 300.0
+    overtaking_lateral_m: float = 15.0
     none_duration_s: float = 13.4
     collision_distance_m: float = 11.0
 
@@ -245,6 +266,9 @@ class EncounterParams:
         _in_range("EncounterParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)
         _in_range("EncounterParams", "crossing_duration_s", self.crossing_duration_s, 0.1, 600.0)
         _in_range("EncounterParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0)
+        _in_range(
+            "EncounterParams", "overtaking_lateral_m", self.overtaking_lateral_m, -5000.0, 5000.0
+        )
         _in_range("EncounterParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
         _in_range("EncounterParams", "collision_distance_m", self.collision_distance_m, 0.0, 1000.0)
 
@@ -327,6 +351,10 @@ class QuickParams:
     crossing_start_s : float
         ``crossing`` window starts this long after the intruder enters the field
         of view, default 0.3 s.
+    overtaking_start_s : float
+        The ``close-in-overtaking`` window starts this long after the closest
+        approach, default 3.0 s: the intruder, 74 m ahead, is inside the view
+        also 65 ft higher or lower, and shrinks from about 50 to 25 px across.
     """
 
     width: int = 320
@@ -335,6 +363,7 @@ class QuickParams:
     head_on_end_s: float = 0.7
     close_in_end_s: float = 2.3
     crossing_start_s: float = 0.3
+    overtaking_start_s: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
@@ -351,6 +380,7 @@ class QuickParams:
         _in_range("QuickParams", "head_on_end_s", self.head_on_end_s, 0.0, 600.0)
         _in_range("QuickParams", "close_in_end_s", self.close_in_end_s, 0.0, 600.0)
         _in_range("QuickParams", "crossing_start_s", self.crossing_start_s, -600.0, 600.0)
+        _in_range("QuickParams", "overtaking_start_s", self.overtaking_start_s, 0.0, 600.0)
 
 
 @dataclass(frozen=True)
@@ -416,6 +446,16 @@ class SeaParams:
         Body colour of the water (blue, green, red), default deep blue-green.
     glint_sharpness : float
         Exponent of the sun's specular lobe, default 400.
+    whitecaps : bool
+        Scattered whitecaps on the highest crests (a moderate breeze, 7 m/s);
+        default False: the paper's "calm ocean".
+    mip_footprint : {"larger", "mean"}
+        Which pixel footprint picks the wave texture's mip level: ``larger``
+        (default), the footprint along the view, ``t / (fx cos(incidence))``,
+        as a GPU's trilinear filter (and so Unity) does; ``mean``, the geometric
+        mean of the two axes (before issue 14), which under-filters the waves
+        along the view: they alias, and their optical flow in the lower half of
+        the image points away from the scene's.
     """
 
     texel_m: float = 0.25
@@ -426,6 +466,8 @@ class SeaParams:
     drift_mps: float = 0.0
     water_colour: tuple[float, float, float] = (0.32, 0.22, 0.06)
     glint_sharpness: float = 400.0
+    whitecaps: bool = False
+    mip_footprint: Literal["larger", "mean"] = "larger"
 
     def __post_init__(self) -> None:
         _in_range("SeaParams", "texel_m", self.texel_m, 0.01, 10.0)
@@ -440,6 +482,11 @@ class SeaParams:
         _in_range("SeaParams", "drift_mps", self.drift_mps, 0.0, 50.0)
         _colour("SeaParams", "water_colour", self.water_colour)
         _in_range("SeaParams", "glint_sharpness", self.glint_sharpness, 1.0, 1e5)
+        if not isinstance(self.whitecaps, bool):
+            raise ValueError(
+                f"SeaParams: field 'whitecaps' must be true or false, got {self.whitecaps!r}"
+            )
+        _choices("SeaParams", "mip_footprint", (self.mip_footprint,), ("larger", "mean"))
 
 
 @dataclass(frozen=True)
@@ -479,6 +526,16 @@ class TerrainParams:
         field is read) after the linear one between samples, default 0: at the
         default step the linear estimate already puts the ground texture where
         optical flow expects it (the flow test's error does not change).
+    mip_footprint : {"across", "larger"}
+        Which pixel footprint picks the ground textures' mip level: ``across``
+        (default), the footprint across the view, ``distance / fx``;
+        ``larger``, the larger of that and the footprint along the view (the
+        ground distance between neighbouring rows' hits, long where the ground
+        is seen at a grazing angle: hill crests, ridges, the far valley floor),
+        a GPU's trilinear rule. Measured on seed 1 (issue 14), ``larger``
+        over-blurs the grazing ground, and the paper detector's false
+        positives over the mountains rose from 16 to 43 (6 sequences): the
+        texture it removes is what the flow needed there.
     """
 
     texel_m: float = 16.0
@@ -490,6 +547,7 @@ class TerrainParams:
     max_distance_m: float = 32000.0
     step_growth: float = 0.016
     refine_steps: int = 0
+    mip_footprint: Literal["across", "larger"] = "across"
 
     def __post_init__(self) -> None:
         _in_range("TerrainParams", "texel_m", self.texel_m, 1.0, 200.0)
@@ -515,6 +573,7 @@ class TerrainParams:
                 f"TerrainParams: field 'refine_steps' must be an integer in [0, 5], got "
                 f"{self.refine_steps!r}"
             )
+        _choices("TerrainParams", "mip_footprint", (self.mip_footprint,), ("across", "larger"))
 
 
 @dataclass(frozen=True)
@@ -611,15 +670,24 @@ class WorldParams:
 class SensorParams:
     """The camera's sensor and electronics, applied after the scene.
 
+    The defaults are the paper's renders, Unity-like (issue 14): noise-free, not
+    compressed, no jitter; only the blur of a good lens, which also
+    anti-aliases edges as a game engine's multisampling does. Sensor noise is
+    not neutral for the paper's detector: after its 11 px close-minus-open
+    filter, 2.9 gray levels of noise are texture, and every sky cell then
+    carries flow. `REALISTIC_NOISE` holds the noise of a real CMOS camera.
+
     Attributes
     ----------
     blur_sigma_px : float
         Gaussian optics blur, pixels; default 0.7 (a good small lens).
     read_noise : float
-        Read noise, gray levels RMS; default 1.5.
+        Read noise, gray levels RMS; default 0 (a rendered frame). A small
+        machine-vision camera: 1.5 (`REALISTIC_NOISE`).
     shot_noise : float
         Shot-noise gain: the variance grows by this many gray levels squared per
-        gray level of signal; default 0.03 (2 levels RMS at mid gray).
+        gray level of signal; default 0. `REALISTIC_NOISE`: 0.03 (2 levels RMS
+        at mid gray).
     jitter_deg_rms : float
         Camera jitter: small random rotations about the three axes, degrees RMS
         per axis; default 0 (the paper's simulator did not model it).
@@ -630,8 +698,8 @@ class SensorParams:
     """
 
     blur_sigma_px: float = 0.7
-    read_noise: float = 1.5
-    shot_noise: float = 0.03
+    read_noise: float = 0.0
+    shot_noise: float = 0.0
     jitter_deg_rms: float = 0.0
     jitter_correlation: float = 0.6
     jpeg_quality: int = 0
@@ -647,6 +715,12 @@ class SensorParams:
                 "SensorParams: field 'jpeg_quality' must be an integer in [0, 100] (0 = no "
                 f"compression), got {self.jpeg_quality!r}"
             )
+
+
+#: Sensor noise of a small CMOS machine-vision camera (the simulator's default
+#: before issue 14), as ``[dataset.params.sensor]`` overrides: read noise 1.5
+#: and shot-noise gain 0.03 gray levels, about 2.9 levels RMS on the sky.
+REALISTIC_NOISE: dict[str, float] = {"read_noise": 1.5, "shot_noise": 0.03}
 
 
 @dataclass(frozen=True)
@@ -668,7 +742,9 @@ class SimParams:
     clouds : tuple of str
         Of ``no``, ``yes``; default both.
     scenarios : tuple of str
-        Of ``head-on``, ``crossing``, ``close-in``; default all three.
+        Of ``head-on``, ``crossing``, ``close-in`` (the paper's three, the
+        default) and ``close-in-overtaking`` (the second reading of close-in:
+        the intruder overtakes the ownship).
     altitudes : tuple of str
         Of ``higher``, ``same``, ``lower`` (intruder relative to the ownship);
         default all three.
@@ -703,7 +779,7 @@ class SimParams:
     profile: Literal["paper", "quick"] = "paper"
     environments: tuple[str, ...] = ENVIRONMENTS
     clouds: tuple[str, ...] = CLOUDS
-    scenarios: tuple[str, ...] = SCENARIOS
+    scenarios: tuple[str, ...] = PAPER_SCENARIOS
     altitudes: tuple[str, ...] = ALTITUDES
     include_none: bool = False
     encounters: str = "paper"
@@ -780,6 +856,12 @@ class SimParams:
                 "SimParams: field 'intruder.overtaken_speed_kt' must be below "
                 f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the ownship to overtake, "
                 f"got {self.intruder.overtaken_speed_kt}"
+            )
+        if self.intruder.overtaking_speed_kt <= self.ownship.speed_kt:
+            raise ValueError(
+                "SimParams: field 'intruder.overtaking_speed_kt' must be above "
+                f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the intruder to overtake, "
+                f"got {self.intruder.overtaking_speed_kt}"
             )
         own_height = max((self.ownship.height_ft, *self.none_heights_ft)) * FT
         offset = self.intruder.altitude_offset_ft * FT
