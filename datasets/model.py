@@ -121,18 +121,27 @@ class Ownship:
         ``(roll, pitch, yaw)`` in radians, aerospace Z-Y-X order. ``yaw`` is the
         heading measured counter-clockwise about world ``+z`` from world ``+x``;
         ``pitch`` is positive nose up; ``roll`` positive right wing down.
+    angular_rate : (3,) tuple of float or None
+        Rate-gyro reading, body axes (x forward, y left, z up), rad/s: the mean
+        rate over the last frame interval, with the gyro's noise and bias
+        (issue 16). None where no gyro was logged (real footage).
     """
 
     t: float
     position: tuple[float, float, float]
     velocity: tuple[float, float, float]
     attitude: tuple[float, float, float]
+    angular_rate: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.t, int | float) and math.isfinite(self.t)):
             raise ValueError(f"Ownship: field 't' must be a finite number, got {self.t!r}")
         for name in ("position", "velocity", "attitude"):
             object.__setattr__(self, name, _vector3("Ownship", name, getattr(self, name)))
+        if self.angular_rate is not None:
+            object.__setattr__(
+                self, "angular_rate", _vector3("Ownship", "angular_rate", self.angular_rate)
+            )
 
 
 @dataclass(frozen=True)

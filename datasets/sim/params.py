@@ -14,8 +14,12 @@ once, in `datasets.sim.encounter`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
+
+from datasets.sim.camera import camera_profile as _camera_profile
+from datasets.sim.imu import GyroParams
+from datasets.sim.jitter import JitterParams, check_sampling
 
 #: 1 ft and 1 kt in SI units.
 FT = 0.3048
@@ -618,6 +622,16 @@ class SimParams:
         Add a sequence without intruder per environment x clouds, default False.
     camera, ownship, intruder, encounter, quick, world, sensor
         See their classes.
+    camera_profile : str
+        A named camera (`datasets.sim.camera.PROFILES`: ``ideal``,
+        ``realistic``, ``harsh``) that replaces `sensor`'s blur, noise and
+        compression by its full pipeline (motion blur, vignetting, chroma noise,
+        JPEG); default ``""``, none (the `sensor` rendering, unchanged).
+    attitude_jitter : JitterParams
+        The ownship's attitude disturbance (airframe motion plus engine
+        vibration, `datasets.sim.jitter`); default off.
+    gyro : GyroParams
+        Errors of the rate gyro logged with every frame (`datasets.sim.imu`).
     """
 
     profile: Literal["paper", "quick"] = "paper"
@@ -633,8 +647,13 @@ class SimParams:
     quick: QuickParams = QuickParams()
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()
+    camera_profile: str = ""
+    attitude_jitter: JitterParams = field(default_factory=JitterParams)
+    gyro: GyroParams = field(default_factory=GyroParams)
 
     def __post_init__(self) -> None:
+        exposure_s = _camera_profile(self.camera_profile).exposure_s if self.camera_profile else 0.0
+        check_sampling(self.attitude_jitter, self.camera.fps, exposure_s)
         if self.profile not in ("paper", "quick"):
             raise ValueError(
                 f"SimParams: field 'profile' must be 'paper' or 'quick', got {self.profile!r}"

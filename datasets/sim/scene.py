@@ -112,13 +112,25 @@ class Pose:
 
 
 def camera_pose(
-    params: SimParams, t: float, position, velocity, jitter: np.ndarray | None = None
+    params: SimParams,
+    t: float,
+    position,
+    velocity,
+    jitter: np.ndarray | None = None,
+    body: np.ndarray | None = None,
 ) -> Pose:
     """The camera pose in straight and level flight along ``velocity``, with the
-    camera mounting of ``params`` and optional jitter angles (radians)."""
+    camera mounting of ``params``, optional camera jitter angles (radians,
+    relative to the mount) and optional body attitude offsets ``body`` (roll,
+    pitch, yaw radians, `datasets.sim.jitter`: the airframe's own motion).
+    ``Pose.attitude`` stays the level track attitude (the level view's
+    reference); the body attitude is ``attitude + body``."""
     velocity = np.asarray(velocity, float)
     yaw = math.atan2(velocity[1], velocity[0])
-    r_wb = body_rotation(0.0, 0.0, yaw)
+    if body is None:
+        r_wb = body_rotation(0.0, 0.0, yaw)
+    else:
+        r_wb = body_rotation(float(body[0]), float(body[1]), yaw + float(body[2]))
     r_wc = r_wb @ mount_rotation(params, jitter) @ BODY_FROM_CAMERA
     return Pose(float(t), np.asarray(position, float), velocity, np.array([0.0, 0.0, yaw]), r_wc)
 
@@ -172,7 +184,11 @@ class Scene:
         self.height = params.ownship.height_ft * FT
         self.view, self.margin = self._level_view()
         self.k_final = self.camera.K
-        self.needs_warp = self.margin != (0, 0) or params.sensor.jitter_deg_rms > 0
+        self.needs_warp = (
+            self.margin != (0, 0)
+            or params.sensor.jitter_deg_rms > 0
+            or params.attitude_jitter.enabled
+        )
         self.sky_image = self.sky.colour(self.view.rays)
         er = world.earth_radius_m
         if environment == "ocean":
@@ -210,7 +226,7 @@ class Scene:
         mounting-plus-jitter rotation can bring into view."""
         cam, p = self.camera, self.params
         heading = math.radians(p.camera.yaw_deg)
-        j = 4 * math.radians(p.sensor.jitter_deg_rms)
+        j = 4 * math.radians(p.sensor.jitter_deg_rms) + p.attitude_jitter.bound_rad()
         if j == 0 and p.camera.roll_deg == 0 and p.camera.pitch_deg == 0:
             return LevelView(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy, heading), (0, 0)
         k = cam.K
@@ -341,6 +357,14 @@ class Scene:
 
     def render(self, pose: Pose, state: IntruderState | None) -> np.ndarray:
         """Radiance of the real camera's image: (H, W, 3) float32."""
+        return self.render_layers(pose, state, with_depth=False)[0]
+
+    def render_layers(
+        self, pose: Pose, state: IntruderState | None, with_depth: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Radiance (H, W, 3) float32 and, with ``with_depth``, the inverse
+        distance of every pixel's surface or cloud (H, W) float32, 1/m, 0 for
+        the sky (the intruder is not in it), both in the real camera."""
         canvas, depth = self.surface(pose)
         r_level = self.level_rotation(pose.attitude)
         sprites = []
@@ -362,9 +386,14 @@ class Scene:
             self.clouds.composite_sprite(index, dist, canvas, depth, r_level, pose.position, h)
         if not drawn:
             self.composite_intruder(canvas, depth, pose, state)
-        return self.warp(canvas, pose)
+        image = self.warp(canvas, pose)
+        if not with_depth:
+            return image, None
+        with np.errstate(divide="ignore"):
+            inv_depth = (1.0 / np.asarray(depth, np.float32)).astype(np.float32)
+        return image, self.warp(inv_depth, pose, cv2.INTER_NEAREST)
 
-    def warp(self, canvas: np.ndarray, pose: Pose) -> np.ndarray:
+    def warp(self, canvas: np.ndarray, pose: Pose, flags: int = cv2.INTER_LINEAR) -> np.ndarray:
         """The level canvas seen by the real camera: the homography
         ``K R K_level^-1`` of the camera's rotation relative to the level view
         (exact for a rotation at every depth); the canvas itself when there is
@@ -377,7 +406,7 @@ class Scene:
             canvas,
             to_opencv(h),
             self.camera.size,
-            flags=cv2.INTER_LINEAR,
+            flags=flags,
             borderMode=cv2.BORDER_REPLICATE,
         )
 

@@ -16,8 +16,19 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import Frame, Ownship, Sequence, validate_sequence_id
+from datasets.sim.blur import (
+    camera_rays,
+    displacement,
+    intruder_displacement,
+    intruder_patch,
+    sample_offsets,
+)
+from datasets.sim.camera import CameraProfile, camera_profile
 from datasets.sim.encounter import Encounter, frame_count, make_encounter
-from datasets.sim.geometry import focus_of_expansion
+from datasets.sim.exposure import develop
+from datasets.sim.geometry import body_rotation, focus_of_expansion
+from datasets.sim.imu import gyro_rates
+from datasets.sim.jitter import AttitudeJitter, make_jitter
 from datasets.sim.params import (
     ALTITUDES,
     CLOUDS,
@@ -188,6 +199,7 @@ class SimSequence(Sequence):
         state = dict(self.__dict__)
         state.pop("_scene", None)
         state.pop("_jitter", None)
+        state.pop("_rays", None)
         return state
 
     @property
@@ -209,6 +221,38 @@ class SimSequence(Sequence):
             self.__dict__["_jitter"] = jitter
         return jitter
 
+    @property
+    def attitude_jitter(self) -> AttitudeJitter | None:
+        """The ownship's attitude disturbance over the sequence (None when off)."""
+        if not self.params.attitude_jitter.enabled:
+            return None
+        found = self.__dict__.get("_attitude_jitter")
+        if found is None:
+            rng = derive_rng(self.seed, "attitude-jitter", self.id)
+            fps = self.camera.fps
+            found = make_jitter(
+                self.params.attitude_jitter,
+                self.window.start_s,
+                (self.n_frames - 1) / fps,
+                fps,
+                rng,
+            )
+            self.__dict__["_attitude_jitter"] = found
+        return found
+
+    @property
+    def gyro(self) -> np.ndarray:
+        """Rate-gyro reading of every frame, body axes, rad/s: (n_frames, 3)."""
+        found = self.__dict__.get("_gyro")
+        if found is None:
+            fps = self.camera.fps
+            times = self.window.start_s + np.arange(-1, self.n_frames) / fps
+            r_wb = np.stack([self.body_rotation_at(t) for t in times])
+            rng = derive_rng(self.seed, "gyro", self.id)
+            found = gyro_rates(self.params.gyro, r_wb, 1.0 / fps, rng)
+            self.__dict__["_gyro"] = found
+        return found
+
     # -- time and poses ----------------------------------------------------------
     def sim_time(self, k: int) -> float:
         """Simulation time of frame ``k`` (s since the encounter's start)."""
@@ -216,15 +260,41 @@ class SimSequence(Sequence):
 
     def pose(self, k: int) -> Pose:
         """Camera pose at frame ``k`` (geometry only: builds no scene)."""
-        t = self.sim_time(k)
+        return self.pose_at(self.sim_time(k), k)
+
+    def pose_at(self, t: float, k: int) -> Pose:
+        """Camera pose at simulation time ``t`` (s), with frame ``k``'s camera
+        jitter (the `SensorParams` jitter is constant over a frame; the
+        attitude jitter is continuous in time)."""
         own = self.encounter.ownship
         jitter = self.jitter[k] if self.params.sensor.jitter_deg_rms > 0 else None
-        return camera_pose(self.params, t, own.position(t), own.velocity, jitter)
+        aj = self.attitude_jitter
+        body = None if aj is None else aj.at(t)
+        return camera_pose(self.params, t, own.position(t), own.velocity, jitter, body)
+
+    def attitude_at(self, t: float) -> np.ndarray:
+        """The ownship's body attitude (roll, pitch, yaw radians) at time ``t``."""
+        vx, vy, _ = self.encounter.ownship.velocity
+        attitude = np.array([0.0, 0.0, math.atan2(vy, vx)])
+        aj = self.attitude_jitter
+        return attitude if aj is None else attitude + aj.at(t)
+
+    def body_rotation_at(self, t: float) -> np.ndarray:
+        """World-from-body rotation of the ownship at time ``t``."""
+        return body_rotation(*self.attitude_at(t))
 
     def ownship(self, k: int) -> Ownship:
-        """Navigation data of frame ``k`` (aircraft attitude, without camera jitter)."""
+        """Navigation data of frame ``k``: position, velocity, body attitude
+        (with the attitude jitter, without the `SensorParams` camera jitter) and
+        the gyro's reading."""
         p = self.pose(k)
-        return Ownship(k / self.camera.fps, tuple(p.position), tuple(p.velocity), tuple(p.attitude))
+        return Ownship(
+            k / self.camera.fps,
+            tuple(p.position),
+            tuple(p.velocity),
+            tuple(self.attitude_at(p.t)),
+            tuple(self.gyro[k]),
+        )
 
     # -- frames --------------------------------------------------------------------
     def render(self, k: int) -> Frame:
@@ -237,10 +307,77 @@ class SimSequence(Sequence):
         enc = self.encounter
         if enc.intruder is not None:
             state = scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
-        radiance = scene.render(pose, state)
         rng = np.random.default_rng(derive_seed(self.seed, "sensor", self.id, str(k)))
-        image = expose(radiance, self.params.sensor, rng)
+        if not self.params.camera_profile:
+            radiance = scene.render(pose, state)
+            image = expose(radiance, self.params.sensor, rng)
+        else:
+            profile = camera_profile(self.params.camera_profile)
+            radiance, inv_depth = scene.render_layers(pose, state, profile.exposure_s > 0)
+            flows = self.exposure_flows(k, pose, inv_depth, profile)
+            image = develop(radiance, profile, rng, self.params.camera.hfov_deg, flows)
         return Frame(index=k, t=k / self.camera.fps, image=image, ownship=self.ownship(k))
+
+    def exposure_flows(
+        self, k: int, pose: Pose, inv_depth: np.ndarray | None, profile: CameraProfile
+    ) -> list[np.ndarray]:
+        """Displacement of every pixel at each sub-exposure instant of frame ``k``
+        (`datasets.sim.blur`): (2, H, W) float32 each; empty when the image moves
+        less than a quarter pixel during the exposure.
+
+        The number of instants is the motion's largest extent in pixels plus one
+        (so consecutive samples are at most about a pixel apart), at most
+        ``profile.blur_samples``; the extent is measured on a coarse grid.
+        """
+        if profile.exposure_s <= 0 or inv_depth is None:
+            return []
+        rays = self.__dict__.get("_rays")
+        if rays is None:
+            rays = camera_rays(self.camera.K, self.camera.width, self.camera.height)
+            self.__dict__["_rays"] = rays
+        k_mat = self.camera.K
+        enc = self.encounter
+        state_box = None
+        if enc.intruder is not None:
+            found = self.scene.intruder_truth(
+                pose,
+                self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity),
+            )
+            state_box = None if found is None else found.box
+
+        def intruder_d(b: Pose) -> np.ndarray | None:
+            if state_box is None:
+                return None
+            pts = (enc.intruder.position(pose.t), enc.intruder.position(b.t))
+            return intruder_displacement(
+                pts, k_mat, ((pose.r_wc, pose.position), (b.r_wc, b.position))
+            )
+
+        def flow_at(s: float, stride: int = 1) -> np.ndarray:
+            b = self.pose_at(pose.t + s, k)
+            d = displacement(
+                rays[:, ::stride, ::stride],
+                inv_depth[::stride, ::stride],
+                k_mat,
+                pose.r_wc,
+                pose.position,
+                b.r_wc,
+                b.position,
+            )
+            di = intruder_d(b)
+            if di is not None and stride == 1:
+                intruder_patch(d, state_box, di)
+            return d
+
+        half = profile.exposure_s / 2
+        extent = float(np.abs(flow_at(half, 8) - flow_at(-half, 8)).max())
+        ends = [intruder_d(self.pose_at(pose.t + s, k)) for s in (half, -half)]
+        if ends[0] is not None and ends[1] is not None:
+            extent = max(extent, float(np.abs(ends[0] - ends[1]).max()))
+        if extent < 0.25:
+            return []
+        n = int(min(profile.blur_samples, max(2, math.ceil(extent) + 1)))
+        return [flow_at(float(s)) for s in sample_offsets(profile.exposure_s, n)]
 
     def frames(self) -> Iterator[Frame]:
         for k in range(self.n_frames):
@@ -307,7 +444,7 @@ class SimSequence(Sequence):
                     float(foe[1]),
                     *map(float, p.position),
                     *map(float, p.velocity),
-                    *map(float, p.attitude),
+                    *map(float, self.attitude_at(p.t)),
                     *map(float, self.jitter[k]),
                     rng_m,
                 )

@@ -1,0 +1,145 @@
+"""Named camera profiles: how a real small camera turns radiance into frames.
+
+A profile replaces the `SensorParams` blur, noise and compression with a full
+sensor and pipeline model (`datasets.sim.exposure`); it is opt-in
+(``camera_profile = "realistic"`` in ``[dataset.params]``): without one the
+simulator renders exactly as before.
+
+Where the values come from (issue 16). ``realistic`` is a typical small
+machine-vision or action camera (1/2.8"-1/2.3" CMOS, 2-3 um pixels) recording
+H.264/JPEG at daylight exposure:
+
+* read noise 2 DN and shot-noise gain 0.12 DN^2/DN after 8-bit scaling: a sensor
+  of about 2-5 e- read noise and ~6,000 e- full well (EMVA 1288 data sheets of
+  Sony IMX2xx-class sensors) reaches ~2,100 e- at mid gray, so shot noise alone
+  is ~4.6 % of signal before the camera's denoising; after denoising and
+  gamma, 3-5 gray levels at mid gray is what such cameras record in flat sky;
+* chroma noise: demosaicing spreads each photosite's noise over neighbouring
+  pixels of the other colours, leaving a colour component of about half the
+  luma noise, spatially correlated over ~1 px;
+* exposure 4 ms (1/250 s, a bright-daylight auto exposure): at 108 kt and
+  15 frames/s the nearby sea moves several pixels per frame, so it smears by
+  a fraction of that;
+* lens blur 0.9 px (a small M12 lens at f/2-f/2.8 is not diffraction limited
+  at 3 um pixels);
+* vignetting ``cos^4``-like falloff of 25 % at the corners (wide small lenses
+  lose 20-40 %);
+* JPEG quality 85 (a typical intra-frame quality of consumer H.264 at 5-10
+  Mbit/s for 640x480, which shows 8x8 block edges in flat regions).
+
+``harsh`` is a cheap camera in poor light (longer 12 ms exposure, more noise,
+stronger vignetting, JPEG 50); ``ideal`` is the Unity-like rendering of the
+paper: noise-free, only the lens blur, no compression.
+
+Not modelled (yet): auto-exposure and its lag, rolling shutter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _check(name: str, value: float, lo: float, hi: float, unit: str) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(
+            f"CameraProfile: field '{name}' must be a number in [{lo:g}, {hi:g}] {unit}, "
+            f"got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class CameraProfile:
+    """A camera's sensor and processing (see the module docstring for values).
+
+    Attributes
+    ----------
+    name : str
+        The profile's name.
+    read_noise : float
+        Read noise, gray levels RMS (8-bit scale).
+    shot_noise : float
+        Shot-noise gain: variance in gray levels^2 per gray level of signal.
+    chroma_noise : float
+        Independent per-channel noise as a fraction of the luma noise's std.
+    exposure_s : float
+        Exposure time, seconds, centred on the frame time; 0 = instantaneous.
+    blur_samples : int
+        Most sub-exposure samples of the motion blur (fewer when the image
+        moves less than that many pixels during the exposure).
+    blur_sigma_px : float
+        Gaussian lens blur, pixels.
+    vignetting : float
+        Fraction of light lost at the image corners (``cos^4`` shape).
+    jpeg_quality : int
+        JPEG quality 1-100, 0 = no compression.
+    """
+
+    name: str
+    read_noise: float = 0.0
+    shot_noise: float = 0.0
+    chroma_noise: float = 0.0
+    exposure_s: float = 0.0
+    blur_samples: int = 8
+    blur_sigma_px: float = 0.7
+    vignetting: float = 0.0
+    jpeg_quality: int = 0
+
+    def __post_init__(self) -> None:
+        _check("read_noise", self.read_noise, 0.0, 100.0, "gray levels RMS")
+        _check("shot_noise", self.shot_noise, 0.0, 10.0, "gray levels^2 per gray level")
+        _check("chroma_noise", self.chroma_noise, 0.0, 4.0, "(fraction of the luma noise)")
+        _check("exposure_s", self.exposure_s, 0.0, 1.0, "seconds")
+        _check("blur_sigma_px", self.blur_sigma_px, 0.0, 20.0, "pixels")
+        _check("vignetting", self.vignetting, 0.0, 0.95, "(fraction lost at the corners)")
+        if not isinstance(self.blur_samples, int) or not 1 <= self.blur_samples <= 64:
+            raise ValueError(
+                "CameraProfile: field 'blur_samples' must be an integer in [1, 64], got "
+                f"{self.blur_samples!r}"
+            )
+        if not isinstance(self.jpeg_quality, int) or not 0 <= self.jpeg_quality <= 100:
+            raise ValueError(
+                "CameraProfile: field 'jpeg_quality' must be an integer in [0, 100] (0 = no "
+                f"compression), got {self.jpeg_quality!r}"
+            )
+
+
+PROFILES: dict[str, CameraProfile] = {
+    "ideal": CameraProfile("ideal"),
+    "realistic": CameraProfile(
+        "realistic",
+        read_noise=2.0,
+        shot_noise=0.12,
+        chroma_noise=0.5,
+        exposure_s=0.004,
+        blur_sigma_px=0.9,
+        vignetting=0.25,
+        jpeg_quality=85,
+    ),
+    "harsh": CameraProfile(
+        "harsh",
+        read_noise=4.0,
+        shot_noise=0.3,
+        chroma_noise=0.8,
+        exposure_s=0.012,
+        blur_sigma_px=1.2,
+        vignetting=0.4,
+        jpeg_quality=50,
+    ),
+}
+
+
+def camera_profile(name: str) -> CameraProfile:
+    """The named profile.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, listing the valid ones.
+    """
+    if name not in PROFILES:
+        raise ValueError(
+            f"SimParams: field 'camera_profile' has the unknown value {name!r}; valid values: "
+            f"'' (no profile: the SensorParams rendering), {', '.join(PROFILES)}"
+        )
+    return PROFILES[name]

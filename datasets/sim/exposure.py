@@ -1,0 +1,102 @@
+"""A camera profile's pipeline: radiance to an 8-bit frame.
+
+Order of a real camera: the lens (vignetting, then its blur), the exposure
+(motion blur, `datasets.sim.blur`), the sensor (shot and read noise, with the
+chroma noise that demosaicing leaves), then the encoder (JPEG). The scene is
+quantised to 8 bits first, as in `datasets.sim.sensor` (cheaper; the change is
+below the rounding).
+
+Noise: per pixel, variance ``read_noise^2 + shot_noise * signal`` (photon
+transfer, gray levels), the same luma sample on the three channels plus an
+independent per-channel sample of ``chroma_noise`` times its std, one per 2x2
+Bayer quad (demosaicing interpolates each colour over its neighbours, so the
+chroma error is shared by the quad's pixels).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from datasets.sim.blur import motion_blur
+from datasets.sim.camera import CameraProfile
+from datasets.sim.sensor import unit_noise
+
+
+@lru_cache(maxsize=8)
+def vignette(width: int, height: int, hfov_deg: float, loss: float) -> np.ndarray:
+    """Relative illumination (H, W, 1) float32: 1 at the centre, ``1 - loss`` at
+    the corners, shaped like ``cos^4`` of the field angle (natural vignetting,
+    scaled to the stated corner loss)."""
+    fx = (width / 2) / math.tan(math.radians(hfov_deg) / 2)
+    xs = (np.arange(width) + 0.5 - width / 2) / fx
+    ys = (np.arange(height) + 0.5 - height / 2) / fx
+    r2 = xs[None, :] ** 2 + ys[:, None] ** 2
+    cos4 = 1.0 / (1.0 + r2) ** 2
+    corner = cos4.min()
+    rel = 1.0 - loss * (1.0 - cos4) / (1.0 - corner) if corner < 1 else np.ones_like(cos4)
+    return rel.astype(np.float32)[..., None]
+
+
+def develop(
+    radiance: np.ndarray,
+    profile: CameraProfile,
+    rng: np.random.Generator,
+    hfov_deg: float,
+    flows: Sequence[np.ndarray] = (),
+) -> np.ndarray:
+    """Turn scene radiance into the profile's 8-bit BGR frame.
+
+    Parameters
+    ----------
+    radiance : (H, W, 3) float32
+        Display-referred radiance, 1.0 = full scale (not modified).
+    profile : CameraProfile
+    rng : numpy.random.Generator
+        This frame's noise generator.
+    hfov_deg : float
+        Horizontal field of view (shapes the vignetting).
+    flows : sequence of (2, H, W) float32
+        Sub-exposure displacements of every pixel (`datasets.sim.blur`); empty
+        for no motion blur.
+
+    Returns
+    -------
+    (H, W, 3) uint8
+    """
+    h, w = radiance.shape[:2]
+    if profile.vignetting > 0:
+        radiance = radiance * vignette(w, h, float(hfov_deg), float(profile.vignetting))
+    out = cv2.convertScaleAbs(radiance, alpha=255.0)
+    out = motion_blur(out, flows)
+    if profile.blur_sigma_px > 0:
+        out = cv2.GaussianBlur(out, (0, 0), profile.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
+    if profile.read_noise > 0 or profile.shot_noise > 0:
+        luma = cv2.cvtColor(out, cv2.COLOR_BGR2GRAY)
+        levels = np.arange(256, dtype=np.float32)
+        sigma_of = np.sqrt(np.float32(profile.read_noise**2) + profile.shot_noise * levels)
+        sigma = np.take(sigma_of, luma)
+        noise = (sigma * unit_noise(rng, luma.shape))[..., None]
+        if profile.chroma_noise > 0:
+            # One chroma error per 2x2 Bayer quad: demosaicing interpolates each
+            # colour over the quad, so its error is shared by those pixels.
+            hh, hw = (h + 1) // 2, (w + 1) // 2
+            chroma = unit_noise(rng, (hh, hw, 3))
+            chroma = cv2.resize(chroma, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)
+            chroma = chroma[:h, :w]
+            chroma *= (np.float32(profile.chroma_noise) * sigma)[..., None]
+            noise = noise + chroma
+        noisy = out.astype(np.float32)
+        noisy += noise
+        # convertScaleAbs rounds and saturates at 255, but folds negatives: clip first.
+        out = cv2.convertScaleAbs(np.maximum(noisy, 0.0, out=noisy))
+    if profile.jpeg_quality > 0:
+        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, profile.jpeg_quality])
+        if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image
+            raise RuntimeError("JPEG encoding failed")
+        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return out
