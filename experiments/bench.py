@@ -25,6 +25,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.detectors",
     "experiments.benchmarks.footage",
     "experiments.benchmarks.metrics",
+    "experiments.benchmarks.realism",
     "experiments.benchmarks.runner",
     "experiments.benchmarks.sim",
     "experiments.benchmarks.tbd",

@@ -29,7 +29,7 @@ from datasets.sim.sensor import unit_noise
 
 @lru_cache(maxsize=8)
 def vignette(width: int, height: int, hfov_deg: float, loss: float) -> np.ndarray:
-    """Relative illumination (H, W, 1) float32: 1 at the centre, ``1 - loss`` at
+    """Relative illumination (H, W, 3) float32: 1 at the centre, ``1 - loss`` at
     the corners, shaped like ``cos^4`` of the field angle (natural vignetting,
     scaled to the stated corner loss)."""
     fx = (width / 2) / math.tan(math.radians(hfov_deg) / 2)
@@ -39,7 +39,7 @@ def vignette(width: int, height: int, hfov_deg: float, loss: float) -> np.ndarra
     cos4 = 1.0 / (1.0 + r2) ** 2
     corner = cos4.min()
     rel = 1.0 - loss * (1.0 - cos4) / (1.0 - corner) if corner < 1 else np.ones_like(cos4)
-    return rel.astype(np.float32)[..., None]
+    return np.repeat(rel.astype(np.float32)[..., None], 3, axis=2)
 
 
 def develop(
@@ -70,8 +70,11 @@ def develop(
     """
     h, w = radiance.shape[:2]
     if profile.vignetting > 0:
-        radiance = radiance * vignette(w, h, float(hfov_deg), float(profile.vignetting))
-    out = cv2.convertScaleAbs(radiance, alpha=255.0)
+        # Falloff, scaling, rounding and saturation in one pass.
+        vig = vignette(w, h, float(hfov_deg), profile.vignetting)
+        out = cv2.multiply(radiance, vig, scale=255.0, dtype=cv2.CV_8U)
+    else:
+        out = cv2.convertScaleAbs(radiance, alpha=255.0)
     out = motion_blur(out, flows)
     if profile.blur_sigma_px > 0:
         out = cv2.GaussianBlur(out, (0, 0), profile.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
@@ -80,20 +83,19 @@ def develop(
         levels = np.arange(256, dtype=np.float32)
         sigma_of = np.sqrt(np.float32(profile.read_noise**2) + profile.shot_noise * levels)
         sigma = np.take(sigma_of, luma)
-        noise = (sigma * unit_noise(rng, luma.shape))[..., None]
+        noise = sigma * unit_noise(rng, luma.shape)
+        noisy = out.astype(np.int16)
+        noisy += np.rint(noise).astype(np.int16)[..., None]
         if profile.chroma_noise > 0:
-            # One chroma error per 2x2 Bayer quad: demosaicing interpolates each
-            # colour over the quad, so its error is shared by those pixels.
+            # One chroma error per 2x2 Bayer quad (scaled by the noise level of
+            # its first pixel): demosaicing interpolates each colour over the
+            # quad, so its error is shared by the quad's pixels.
             hh, hw = (h + 1) // 2, (w + 1) // 2
             chroma = unit_noise(rng, (hh, hw, 3))
-            chroma = cv2.resize(chroma, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)
-            chroma = chroma[:h, :w]
-            chroma *= (np.float32(profile.chroma_noise) * sigma)[..., None]
-            noise = noise + chroma
-        noisy = out.astype(np.float32)
-        noisy += noise
-        # convertScaleAbs rounds and saturates at 255, but folds negatives: clip first.
-        out = cv2.convertScaleAbs(np.maximum(noisy, 0.0, out=noisy))
+            chroma *= (np.float32(profile.chroma_noise) * sigma[::2, ::2])[..., None]
+            quads = np.rint(chroma).astype(np.int16)
+            noisy += cv2.resize(quads, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)[:h, :w]
+        out = np.clip(noisy, 0, 255).astype(np.uint8)
     if profile.jpeg_quality > 0:
         ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, profile.jpeg_quality])
         if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image

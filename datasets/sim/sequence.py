@@ -339,11 +339,10 @@ class SimSequence(Sequence):
         enc = self.encounter
         state_box = None
         if enc.intruder is not None:
-            found = self.scene.intruder_truth(
-                pose,
-                self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity),
-            )
-            state_box = None if found is None else found.box
+            # The box of the projected mesh only (occlusion does not matter here).
+            state = self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
+            proj = self.scene.project(state, pose.r_wc, pose.position, k_mat)
+            state_box = proj.clipped_bounds(float(self.camera.width), float(self.camera.height))
 
         def intruder_d(b: Pose) -> np.ndarray | None:
             if state_box is None:

@@ -11,6 +11,10 @@ cost per frame over a run is small; its build time is reported apart.
 (`experiments.benchmarks.detectors.time_flow`, the paper detector's own flow) on two of the rendered
 frames, measured in the same run: the machine's speed cancels out of it, which
 matters on shared machines whose speed varies by a factor of two.
+
+At 640x480 each environment is also rendered with the ``realistic`` camera
+profile (issue 16: motion blur, vignetting, chroma noise, JPEG 85), column
+``camera`` (``-`` is the default `SensorParams` rendering).
 """
 
 from __future__ import annotations
@@ -23,6 +27,11 @@ from experiments.bench import BenchOptions, Row, benchmark
 from experiments.benchmarks.detectors import time_flow
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
+#: Camera profiles timed per size ("" = no profile).
+PROFILES: dict[tuple[int, int], tuple[str, ...]] = {
+    (640, 480): ("", "realistic"),
+    (1280, 720): ("",),
+}
 ENVIRONMENTS: tuple[tuple[str, str], ...] = (
     ("ocean", "no"),
     ("ocean", "yes"),
@@ -36,8 +45,11 @@ def bench_sim(options: BenchOptions) -> list[Row]:
     n_frames = 3 if options.quick else 30
     repeat = 1 if options.quick else options.repeat
     rows: list[Row] = []
-    for width, height in SIZES:
-        params = make_params(SimParams, {"camera": {"width": width, "height": height}}, "bench")
+    for (width, height), profile in (
+        (size, profile) for size in SIZES for profile in PROFILES[size]
+    ):
+        table = {"camera": {"width": width, "height": height}, "camera_profile": profile}
+        params = make_params(SimParams, table, "bench")
         for environment, clouds in ENVIRONMENTS:
             seq = SimSequence(params, environment, clouds, "head-on", "lower")
             start = time.perf_counter()
@@ -56,6 +68,7 @@ def bench_sim(options: BenchOptions) -> list[Row]:
                 {
                     "environment": f"{environment}-{'clouds' if clouds == 'yes' else 'clear'}",
                     "size": f"{width}x{height}",
+                    "camera": profile or "-",
                     "frames_per_s": 1.0 / best,
                     "ms_per_frame": 1e3 * best,
                     "flow_ratio": best / flow,
