@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.list_cmd",
     "experiments.bench",
     "experiments.sim_cmd",
+    "experiments.jitter_cmd",
 )
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2

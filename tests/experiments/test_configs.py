@@ -7,6 +7,7 @@ import pytest
 
 from experiments.cli import main
 from experiments.config import ConfigError, load_config
+from experiments.jitter_cmd import load_study
 from experiments.runner import resolve
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "experiments" / "configs").glob("*.toml"))
@@ -24,7 +25,8 @@ def test_there_is_a_config_per_use():
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
 def test_every_shipped_config_parses(path):
-    config = load_config(path)
+    # The jitter study adds its [jitter] table to an experiment config.
+    config = load_study(path)[0] if path.stem == "jitter" else load_config(path)
     assert config.source == str(path)
 
 
