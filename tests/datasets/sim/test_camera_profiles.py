@@ -197,3 +197,38 @@ def test_unknown_profile_names_the_field_and_the_choices():
 def test_bad_profile_values_name_the_field_and_its_range(field, value, message):
     with pytest.raises(ValueError, match=message):
         CameraProfile("x", **{field: value})
+
+
+def test_intruder_smears_along_its_own_image_motion():
+    """Crossing intruder, 0.2 s exposure: blurred with the sequence's
+    sub-exposure displacements, its pixels spread along x by the intruder's
+    own displacement between the first and last sub-exposure instants (within
+    1.5 px), not by the background's."""
+    from datasets.sim.blur import intruder_displacement
+
+    from .test_physics import intruder_over_flat_background, pixel_extent
+
+    seq = SimSequence(QUICK, "ocean", "no", "crossing", "same")
+    k = 25
+    pose = seq.pose(k)
+    _, inv = seq.scene.render_layers(pose, None)
+    profile = CameraProfile("long", exposure_s=0.2, blur_samples=16)
+    flows = seq.exposure_flows(k, pose, inv, profile)
+    sharp = intruder_over_flat_background(seq, k)
+    blurred = motion_blur(sharp, flows)
+    enc = seq.encounter
+    offsets = sample_offsets(profile.exposure_s, len(flows))
+    ends = []
+    for s in (offsets[0], offsets[-1]):
+        b = seq.pose_at(pose.t + s, k)
+        pts = (enc.intruder.position(pose.t), enc.intruder.position(b.t))
+        ends.append(
+            intruder_displacement(
+                pts, seq.camera.K, ((pose.r_wc, pose.position), (b.r_wc, b.position))
+            )
+        )
+    sweep = float(ends[1][0] - ends[0][0])
+    assert abs(sweep) > 3.0  # the intruder really moves during this exposure
+    x0, _, x1, _ = pixel_extent(sharp)
+    bx0, _, bx1, _ = pixel_extent(blurred, tol=0.5 / 255)
+    assert (bx1 - bx0) - (x1 - x0) == pytest.approx(abs(sweep), abs=1.5)
