@@ -327,7 +327,8 @@ class SimSequence(Sequence):
 
         The number of instants is the motion's largest extent in pixels plus one
         (so consecutive samples are at most about a pixel apart), at most
-        ``profile.blur_samples``; the extent is measured on a coarse grid.
+        ``profile.blur_samples``; the extent is measured on a coarse grid at five
+        instants.
         """
         if profile.exposure_s <= 0 or inv_depth is None:
             return []
@@ -368,11 +369,15 @@ class SimSequence(Sequence):
                 intruder_patch(d, state_box, di)
             return d
 
-        half = profile.exposure_s / 2
-        extent = float(np.abs(flow_at(half, 8) - flow_at(-half, 8)).max())
-        ends = [intruder_d(self.pose_at(pose.t + s, k)) for s in (half, -half)]
-        if ends[0] is not None and ends[1] is not None:
-            extent = max(extent, float(np.abs(ends[0] - ends[1]).max()))
+        # The motion's extent over the exposure, from five instants on a coarse
+        # grid (a vibration can turn back within the exposure).
+        probes = np.linspace(-profile.exposure_s / 2, profile.exposure_s / 2, 5)
+        coarse = np.stack([flow_at(float(s), 8) for s in probes])
+        extent = float((coarse.max(axis=0) - coarse.min(axis=0)).max())
+        tracks = [intruder_d(self.pose_at(pose.t + float(s), k)) for s in probes]
+        if all(d is not None for d in tracks):
+            tracks = np.stack(tracks)
+            extent = max(extent, float((tracks.max(axis=0) - tracks.min(axis=0)).max()))
         if extent < 0.25:
             return []
         n = int(min(profile.blur_samples, max(2, math.ceil(extent) + 1)))

@@ -172,3 +172,41 @@ def test_vibration_above_nyquist_needs_an_exposure():
         make_params(SimParams, table, "dataset 'sim'")
     smeared = make_params(SimParams, {**table, "camera_profile": "realistic"}, "dataset 'sim'")
     assert smeared.attitude_jitter.vibration_hz == 80.0
+
+
+def test_the_exposure_smears_a_vibration_above_nyquist_along_its_path():
+    """An 80 Hz vibration (above the 7.5 Hz Nyquist frequency: allowed with an
+    exposure) inside a 12 ms exposure: every sub-exposure displacement of the
+    image centre (sky, at infinity: rotation only) is fx times the attitude
+    change since the frame time, so the blur follows the vibration's path."""
+    from datasets.sim.camera import PROFILES
+
+    params = make_params(
+        SimParams,
+        {
+            "profile": "quick",
+            "camera_profile": "harsh",
+            "attitude_jitter": {"vibration_deg_rms": 0.3, "vibration_hz": 80.0},
+        },
+        "test",
+    )
+    seq = SimSequence(params, "ocean", "no", "crossing", "same")
+    k = 10
+    pose = seq.pose(k)
+    _, inv = seq.scene.render_layers(pose, None)
+    inv[...] = 0.0  # treat every pixel as sky: the rotation alone
+    flows = seq.exposure_flows(k, pose, inv, PROFILES["harsh"])
+    assert len(flows) >= 4
+    fx = seq.camera.fx
+    h, w = seq.camera.height, seq.camera.width
+    from datasets.sim.blur import sample_offsets
+
+    offsets = sample_offsets(PROFILES["harsh"].exposure_s, len(flows))
+    for d, s in zip(flows, offsets, strict=True):
+        change = seq.attitude_at(pose.t + s) - seq.attitude_at(pose.t)
+        got = math.hypot(d[0, h // 2, w // 2], d[1, h // 2, w // 2])
+        assert got == pytest.approx(fx * math.hypot(change[1], change[2]), rel=0.03, abs=0.02)
+    paths = np.array([[d[0, h // 2, w // 2], d[1, h // 2, w // 2]] for d in flows])
+    # Not a straight line at constant speed: the vibration turns within the exposure.
+    steps = np.diff(paths, axis=0)
+    assert np.ptp(np.hypot(*steps.T)) > 0.1
