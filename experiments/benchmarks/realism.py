@@ -5,7 +5,8 @@ The statistics of `datasets.sim.realism` (flat-patch noise per brightness,
 the three bundled Halmstad clips (H.264, 640x512) and on rendered frames at
 640x480 of three environments, without a camera profile (``-``) and with each
 named profile. Rendered with config seed 1 (seed 0 is the test split). Each
-source contributes consecutive frame pairs spread over its length.
+source contributes consecutive frame pairs spread over its length; the rows
+``real min`` / ``real max`` give the real clips' range of each statistic.
 """
 
 from __future__ import annotations
@@ -69,4 +70,13 @@ def _sim_rows(n_pairs: int) -> list[Row]:
 @benchmark("realism", "noise, edge width, blockiness, temporal correlation: sim vs real clips")
 def bench_realism(options: BenchOptions) -> list[Row]:
     n_pairs = 2 if options.quick else 6
-    return _real_rows(n_pairs) + _sim_rows(n_pairs)
+    real = _real_rows(n_pairs)
+    stats = [k for k in real[0] if k not in ("source", "camera")]
+    span = []
+    for label, fn in (("real min", np.nanmin), ("real max", np.nanmax)):
+        values = {}
+        for k in stats:
+            column = np.array([r[k] for r in real], float)
+            values[k] = float(fn(column)) if np.isfinite(column).any() else float("nan")
+        span.append({"source": label, "camera": "H.264", **values})
+    return real + span + _sim_rows(n_pairs)
