@@ -1,10 +1,11 @@
 """A camera profile's pipeline: radiance to an 8-bit frame.
 
-Order of a real camera: the lens (vignetting, then its blur), the exposure
-(motion blur, `datasets.sim.blur`), the sensor (shot and read noise, with the
-chroma noise that demosaicing leaves), then the encoder (JPEG). The scene is
-quantised to 8 bits first, as in `datasets.sim.sensor` (cheaper; the change is
-below the rounding).
+Order of a real camera: the exposure (the scene's motion over the sensor,
+`datasets.sim.blur`), the lens (vignetting and blur, fixed to the sensor), the
+sensor (shot and read noise, with the chroma noise that demosaicing leaves),
+then the encoder (JPEG). The scene is quantised to 8 bits after the motion
+blur and the vignetting; the lens blur and the noise work on integers, as in
+`datasets.sim.sensor` (cheaper; the change is below the rounding).
 
 Noise: per pixel, variance ``read_noise^2 + shot_noise * signal`` (photon
 transfer, gray levels), the same luma sample on the three channels plus an
@@ -69,13 +70,15 @@ def develop(
     (H, W, 3) uint8
     """
     h, w = radiance.shape[:2]
+    # The scene moves over the sensor during the exposure; the lens falloff and
+    # blur are fixed to the sensor, so they come after the motion blur.
+    radiance = motion_blur(radiance, flows)
     if profile.vignetting > 0:
         # Falloff, scaling, rounding and saturation in one pass.
         vig = vignette(w, h, float(hfov_deg), profile.vignetting)
         out = cv2.multiply(radiance, vig, scale=255.0, dtype=cv2.CV_8U)
     else:
         out = cv2.convertScaleAbs(radiance, alpha=255.0)
-    out = motion_blur(out, flows)
     if profile.blur_sigma_px > 0:
         out = cv2.GaussianBlur(out, (0, 0), profile.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
     if profile.read_noise > 0 or profile.shot_noise > 0:
