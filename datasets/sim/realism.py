@@ -149,6 +149,45 @@ def temporal_correlation(first: np.ndarray, second: np.ndarray) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
+def h264_roundtrip(
+    frames: Sequence[np.ndarray], fps: float, bitrate: int, preset: str = "medium"
+) -> list[np.ndarray]:
+    """Encode consecutive BGR frames with x264 (PyAV, in memory, one thread:
+    deterministic) at ``bitrate`` bits/s and decode them again: what a low-rate
+    video recording does to rendered frames.
+
+    Raises
+    ------
+    ValueError
+        For fewer than 2 frames or a bitrate below 10 kbit/s.
+    """
+    import io
+    from fractions import Fraction
+
+    import av
+
+    if len(frames) < 2:
+        raise ValueError(f"h264_roundtrip needs at least 2 frames, got {len(frames)}")
+    if bitrate < 10_000:
+        raise ValueError(f"h264_roundtrip: bitrate must be >= 10000 bits/s, got {bitrate}")
+    h, w = frames[0].shape[:2]
+    buf = io.BytesIO()
+    with av.open(buf, "w", format="mp4") as out:
+        stream = out.add_stream("libx264", rate=Fraction(fps).limit_denominator(1000))
+        stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
+        stream.bit_rate = int(bitrate)
+        stream.codec_context.thread_count = 1
+        stream.options = {"preset": preset}
+        for image in frames:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="bgr24")):
+                out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
+    buf.seek(0)
+    with av.open(buf, "r") as inp:
+        return [f.to_ndarray(format="bgr24") for f in inp.decode(video=0)]
+
+
 #: Brightness bins (gray levels) of the noise statistic.
 BINS: tuple[tuple[int, int], ...] = ((0, 120), (120, 180), (180, 256))
 

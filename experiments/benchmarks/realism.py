@@ -4,7 +4,9 @@ The statistics of `datasets.sim.realism` (flat-patch noise per brightness,
 10-90 % edge width, 8x8 blockiness, temporal noise correlation) measured on
 the three bundled Halmstad clips (H.264, 640x512) and on rendered frames at
 640x480 of three environments, without a camera profile (``-``) and with each
-named profile. Rendered with config seed 1 (seed 0 is the test split). Each
+named profile, and with the ``realistic`` profile recorded through x264 at
+the real clips' low bit rate (PyAV). Rendered with config seed 1 (seed 0 is
+the test split). Each
 source contributes consecutive frame pairs spread over its length; the rows
 ``real min`` / ``real max`` give the real clips' range of each statistic.
 """
@@ -19,10 +21,13 @@ from datasets.halmstad import HalmstadDataset, HalmstadParams
 from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.camera import PROFILES
-from datasets.sim.realism import frame_statistics
+from datasets.sim.realism import frame_statistics, h264_roundtrip
 from experiments.bench import BenchOptions, Row, benchmark
 
 BUNDLED = Path(__file__).resolve().parents[2] / "datasets" / "data" / "halmstad"
+#: Bit rate of the low-rate video recording the Halmstad clips went through
+#: (their files hold 60-160 kbit/s at 640x512, 30 frames/s).
+H264_BITRATE = 150_000
 #: Rendered environments (environment, clouds, scenario).
 SIM_SOURCES: tuple[tuple[str, str, str], ...] = (
     ("ocean", "no", "head-on"),
@@ -67,6 +72,29 @@ def _sim_rows(n_pairs: int) -> list[Row]:
     return rows
 
 
+def _h264_rows(n_pairs: int) -> list[Row]:
+    """The realistic profile's frames recorded like the real clips: a run of
+    consecutive frames through x264 at `H264_BITRATE`, pairs from its second
+    half (after the first key frame's start-up)."""
+    rows = []
+    params = make_params(SimParams, {"camera_profile": "realistic"}, "bench realism")
+    run = 4 * n_pairs
+    for env, clouds, scenario in SIM_SOURCES:
+        seq = SimSequence(params, env, clouds, scenario, "same", seed=1)
+        first = max(seq.n_frames // 2 - run // 2, 0)
+        frames = [seq.render(k).image for k in range(first, min(first + run, seq.n_frames))]
+        coded = h264_roundtrip(frames, seq.camera.fps, H264_BITRATE)
+        sky = "clouds" if clouds == "yes" else "clear"
+        rows.append(
+            {
+                "source": f"sim {env}-{sky}-{scenario}",
+                "camera": f"realistic+h264-{H264_BITRATE // 1000}k",
+                **frame_statistics(coded[len(coded) // 2 :]),
+            }
+        )
+    return rows
+
+
 @benchmark("realism", "noise, edge width, blockiness, temporal correlation: sim vs real clips")
 def bench_realism(options: BenchOptions) -> list[Row]:
     n_pairs = 2 if options.quick else 6
@@ -79,4 +107,4 @@ def bench_realism(options: BenchOptions) -> list[Row]:
             column = np.array([r[k] for r in real], float)
             values[k] = float(fn(column)) if np.isfinite(column).any() else float("nan")
         span.append({"source": label, "camera": "H.264", **values})
-    return real + span + _sim_rows(n_pairs)
+    return real + span + _sim_rows(n_pairs) + _h264_rows(n_pairs)
