@@ -43,6 +43,13 @@ def vignette(width: int, height: int, hfov_deg: float, loss: float) -> np.ndarra
     return np.repeat(rel.astype(np.float32)[..., None], 3, axis=2)
 
 
+@lru_cache(maxsize=8)
+def _sigma_lut(read_noise: float, shot_noise: float) -> np.ndarray:
+    """Noise std per gray level (photon transfer), (256,) float32."""
+    levels = np.arange(256, dtype=np.float32)
+    return np.sqrt(np.float32(read_noise**2) + np.float32(shot_noise) * levels)
+
+
 def develop(
     radiance: np.ndarray,
     profile: CameraProfile,
@@ -83,9 +90,7 @@ def develop(
         out = cv2.GaussianBlur(out, (0, 0), profile.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
     if profile.read_noise > 0 or profile.shot_noise > 0:
         luma = cv2.cvtColor(out, cv2.COLOR_BGR2GRAY)
-        levels = np.arange(256, dtype=np.float32)
-        sigma_of = np.sqrt(np.float32(profile.read_noise**2) + profile.shot_noise * levels)
-        sigma = np.take(sigma_of, luma)
+        sigma = cv2.LUT(luma, _sigma_lut(float(profile.read_noise), float(profile.shot_noise)))
         noise = sigma * unit_noise(rng, luma.shape)
         noisy = out.astype(np.int16)
         noisy += np.rint(noise).astype(np.int16)[..., None]
@@ -98,7 +103,7 @@ def develop(
             chroma *= (np.float32(profile.chroma_noise) * sigma[::2, ::2])[..., None]
             quads = np.rint(chroma).astype(np.int16)
             noisy += cv2.resize(quads, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)[:h, :w]
-        out = np.clip(noisy, 0, 255).astype(np.uint8)
+        out = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
     if profile.jpeg_quality > 0:
         ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, profile.jpeg_quality])
         if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image

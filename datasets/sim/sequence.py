@@ -327,8 +327,8 @@ class SimSequence(Sequence):
 
         The number of instants is the motion's largest extent in pixels plus one
         (so consecutive samples are at most about a pixel apart), at most
-        ``profile.blur_samples``; the extent is measured on a coarse grid at five
-        instants.
+        ``profile.blur_samples``; the extent is measured on a coarse grid at the
+        exposure's ends and middle.
         """
         if profile.exposure_s <= 0 or inv_depth is None:
             return []
@@ -369,9 +369,9 @@ class SimSequence(Sequence):
                 intruder_patch(d, state_box, di)
             return d
 
-        # The motion's extent over the exposure, from five instants on a coarse
-        # grid (a vibration can turn back within the exposure).
-        probes = np.linspace(-profile.exposure_s / 2, profile.exposure_s / 2, 5)
+        # The motion's extent over the exposure, from its ends and middle on a
+        # coarse grid (a vibration can turn back within the exposure).
+        probes = np.linspace(-profile.exposure_s / 2, profile.exposure_s / 2, 3)
         coarse = np.stack([flow_at(float(s), 8) for s in probes])
         extent = float((coarse.max(axis=0) - coarse.min(axis=0)).max())
         tracks = [intruder_d(self.pose_at(pose.t + float(s), k)) for s in probes]
