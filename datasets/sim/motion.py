@@ -31,15 +31,15 @@ def surface_points(sequence: SimSequence, k: int) -> tuple[np.ndarray, np.ndarra
     Raises
     ------
     ValueError
-        If the camera is rotated against the level view (mounting roll/pitch or
-        jitter): the field is then defined through the homography and this
+        If the camera is rotated against the level view (mounting roll/pitch,
+        camera or attitude jitter): the field is then defined through the homography and this
         helper does not resample it.
     """
     scene = sequence.scene
     if scene.needs_warp:
         raise ValueError(
             f"sequence {sequence.id!r}: surface_points needs a level camera (camera roll_deg "
-            "and pitch_deg 0, sensor jitter_deg_rms 0)"
+            "and pitch_deg 0, sensor jitter_deg_rms 0, no attitude_jitter)"
         )
     pose = sequence.pose(k)
     view = scene.view

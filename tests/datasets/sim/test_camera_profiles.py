@@ -232,3 +232,25 @@ def test_intruder_smears_along_its_own_image_motion():
     x0, _, x1, _ = pixel_extent(sharp)
     bx0, _, bx1, _ = pixel_extent(blurred, tol=0.5 / 255)
     assert (bx1 - bx0) - (x1 - x0) == pytest.approx(abs(sweep), abs=1.5)
+
+
+def test_profiles_render_with_a_rotated_jittering_camera_and_without_intruder():
+    """Every profile with mounting angles, camera jitter and attitude jitter (the
+    inverse depth goes through the homography too), and a ``none`` flight."""
+    for name in PROFILES:
+        params = make_params(
+            SimParams,
+            {
+                "profile": "quick",
+                "camera_profile": name,
+                "camera": {"pitch_deg": -3.0, "roll_deg": 2.0},
+                "sensor": {"jitter_deg_rms": 0.2},
+                "attitude_jitter": {"airframe_deg_rms": 0.2, "vibration_deg_rms": 0.05},
+            },
+            "t",
+        )
+        for scenario in ("crossing", "none"):
+            seq = SimSequence(params, "mountains", "yes", scenario, "lower")
+            frame = seq.render(seq.n_frames // 2)
+            assert frame.image.shape == (240, 320, 3) and frame.image.dtype == np.uint8
+            assert frame.image.std() > 5
