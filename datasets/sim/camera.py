@@ -31,7 +31,11 @@ H.264/JPEG at daylight exposure:
 stronger vignetting, JPEG 50); ``ideal`` is the Unity-like rendering of the
 paper: noise-free, only the lens blur, no compression.
 
-Not modelled (yet): auto-exposure and its lag, rolling shutter.
+* auto-exposure: the gain steers the frame's mean luma to 0.45 (18 % gray in
+  linear light, encoded) through a first-order lag of 0.5 s (consumer cameras
+  settle in 0.5-2 s; ``harsh``: 1 s), see `datasets.sim.exposure.ae_weights`.
+
+Not modelled (yet): rolling shutter.
 """
 
 from __future__ import annotations
@@ -73,6 +77,10 @@ class CameraProfile:
         Fraction of light lost at the image corners (``cos^4`` shape).
     jpeg_quality : int
         JPEG quality 1-100, 0 = no compression.
+    ae_lag_s : float
+        Auto-exposure time constant, seconds; 0 = a fixed exposure (gain 1).
+    ae_target : float
+        Mean luma (fraction of full scale) the auto-exposure steers to.
     """
 
     name: str
@@ -84,8 +92,12 @@ class CameraProfile:
     blur_sigma_px: float = 0.7
     vignetting: float = 0.0
     jpeg_quality: int = 0
+    ae_lag_s: float = 0.0
+    ae_target: float = 0.45
 
     def __post_init__(self) -> None:
+        _check("ae_lag_s", self.ae_lag_s, 0.0, 10.0, "seconds")
+        _check("ae_target", self.ae_target, 0.05, 0.95, "(mean luma, fraction of full scale)")
         _check("read_noise", self.read_noise, 0.0, 100.0, "gray levels RMS")
         _check("shot_noise", self.shot_noise, 0.0, 10.0, "gray levels^2 per gray level")
         _check("chroma_noise", self.chroma_noise, 0.0, 4.0, "(fraction of the luma noise)")
@@ -115,6 +127,7 @@ PROFILES: dict[str, CameraProfile] = {
         blur_sigma_px=0.9,
         vignetting=0.25,
         jpeg_quality=85,
+        ae_lag_s=0.5,
     ),
     "harsh": CameraProfile(
         "harsh",
@@ -125,6 +138,7 @@ PROFILES: dict[str, CameraProfile] = {
         blur_sigma_px=1.2,
         vignetting=0.4,
         jpeg_quality=50,
+        ae_lag_s=1.0,
     ),
 }
 

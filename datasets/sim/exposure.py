@@ -43,6 +43,41 @@ def vignette(width: int, height: int, hfov_deg: float, loss: float) -> np.ndarra
     return np.repeat(rel.astype(np.float32)[..., None], 3, axis=2)
 
 
+#: Rec. 601 luma weights of blue, green, red (OpenCV's BGR2GRAY).
+LUMA = np.array([0.114, 0.587, 0.299], np.float32)
+#: The auto-exposure gain stays within [1 / GAIN_LIMIT, GAIN_LIMIT].
+GAIN_LIMIT = 8.0
+
+
+def meter(radiance: np.ndarray) -> float:
+    """The auto-exposure meter: mean luma of a frame's radiance (every 4th
+    pixel; the mean of a smooth scene does not need more)."""
+    return float(np.mean(radiance[::4, ::4] @ LUMA))
+
+
+@lru_cache(maxsize=8)
+def ae_weights(lag_s: float, fps: float) -> np.ndarray:
+    """FIR weights of the auto-exposure's first-order lag: weight ``i`` applies
+    to the frame ``i`` frames back, ``alpha (1 - alpha)^i`` with ``alpha = 1 -
+    exp(-1 / (fps lag_s))``, truncated after 5 time constants and normalised
+    (an IIR lag would tie every frame to all earlier ones; the truncation keeps
+    each frame's gain a function of a bounded history, so a frame renders alone
+    to the same bytes). Shape (M + 1,)."""
+    alpha = 1.0 - np.exp(-1.0 / (fps * lag_s))
+    m = int(np.ceil(5 * lag_s * fps))
+    w = alpha * (1 - alpha) ** np.arange(m + 1)
+    return w / w.sum()
+
+
+def ae_gain(meters: np.ndarray, weights: np.ndarray, target: float) -> float:
+    """Gain of a frame from the meters of it and the frames before it
+    (``meters[i]`` is ``i`` frames back): the lagged mean of the gains that
+    would bring each to ``target``, clipped to [1/8, 8]."""
+    wanted = target / np.maximum(np.asarray(meters, float), 1e-3)
+    gain = float(np.dot(weights[: len(wanted)], wanted) / weights[: len(wanted)].sum())
+    return float(np.clip(gain, 1 / GAIN_LIMIT, GAIN_LIMIT))
+
+
 @lru_cache(maxsize=8)
 def _sigma_lut(read_noise: float, shot_noise: float) -> np.ndarray:
     """Noise std per gray level (photon transfer), (256,) float32."""
@@ -56,6 +91,7 @@ def develop(
     rng: np.random.Generator,
     hfov_deg: float,
     flows: Sequence[np.ndarray] = (),
+    gain: float = 1.0,
 ) -> np.ndarray:
     """Turn scene radiance into the profile's 8-bit BGR frame.
 
@@ -71,6 +107,9 @@ def develop(
     flows : sequence of (2, H, W) float32
         Sub-exposure displacements of every pixel (`datasets.sim.blur`); empty
         for no motion blur.
+    gain : float
+        Exposure gain (auto-exposure, `ae_gain`): light collected relative to
+        the fixed exposure, applied before the noise (shot noise follows it).
 
     Returns
     -------
@@ -83,9 +122,9 @@ def develop(
     if profile.vignetting > 0:
         # Falloff, scaling, rounding and saturation in one pass.
         vig = vignette(w, h, float(hfov_deg), profile.vignetting)
-        out = cv2.multiply(radiance, vig, scale=255.0, dtype=cv2.CV_8U)
+        out = cv2.multiply(radiance, vig, scale=255.0 * gain, dtype=cv2.CV_8U)
     else:
-        out = cv2.convertScaleAbs(radiance, alpha=255.0)
+        out = cv2.convertScaleAbs(radiance, alpha=255.0 * gain)
     if profile.blur_sigma_px > 0:
         out = cv2.GaussianBlur(out, (0, 0), profile.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
     if profile.read_noise > 0 or profile.shot_noise > 0:

@@ -25,7 +25,7 @@ from datasets.sim.blur import (
 )
 from datasets.sim.camera import CameraProfile, camera_profile
 from datasets.sim.encounter import Encounter, frame_count, make_encounter
-from datasets.sim.exposure import develop
+from datasets.sim.exposure import ae_gain, ae_weights, develop, meter
 from datasets.sim.geometry import body_rotation, focus_of_expansion
 from datasets.sim.imu import gyro_rates
 from datasets.sim.jitter import AttitudeJitter, make_jitter
@@ -315,8 +315,37 @@ class SimSequence(Sequence):
             profile = camera_profile(self.params.camera_profile)
             radiance, inv_depth = scene.render_layers(pose, state, profile.exposure_s > 0)
             flows = self.exposure_flows(k, pose, inv_depth, profile)
-            image = develop(radiance, profile, rng, self.params.camera.hfov_deg, flows)
+            gain = 1.0
+            if profile.ae_lag_s > 0:
+                self.__dict__.setdefault("_meters", {})[k] = meter(radiance)
+                gain = self.exposure_gain(k, profile)
+            hfov = self.params.camera.hfov_deg
+            image = develop(radiance, profile, rng, hfov, flows, gain)
         return Frame(index=k, t=k / self.camera.fps, image=image, ownship=self.ownship(k))
+
+    def radiance(self, k: int) -> np.ndarray:
+        """Scene radiance of frame ``k`` in the real camera, (H, W, 3) float32."""
+        pose = self.pose(k)
+        enc = self.encounter
+        state = None
+        if enc.intruder is not None:
+            state = self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
+        return self.scene.render(pose, state)
+
+    def exposure_gain(self, k: int, profile: CameraProfile) -> float:
+        """Auto-exposure gain of frame ``k`` (`datasets.sim.exposure.ae_gain`):
+        from the meters of frame ``k`` and the frames of its lag's history
+        (before the first frame: the first frame's), rendering those not yet
+        metered (none when the frames are rendered in order)."""
+        weights = ae_weights(profile.ae_lag_s, self.camera.fps)
+        meters = self.__dict__.setdefault("_meters", {})
+        history = []
+        for j in range(k, k - len(weights), -1):
+            j = max(j, 0)
+            if j not in meters:
+                meters[j] = meter(self.radiance(j))
+            history.append(meters[j])
+        return ae_gain(np.array(history), weights, profile.ae_target)
 
     def exposure_flows(
         self, k: int, pose: Pose, inv_depth: np.ndarray | None, profile: CameraProfile

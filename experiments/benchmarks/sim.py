@@ -56,6 +56,9 @@ def bench_sim(options: BenchOptions) -> list[Row]:
             seq.render(0)  # builds the scene
             build_s = time.perf_counter() - start
             first = seq.n_frames // 2
+            # The frame before the timed run: an auto-exposing profile meters its
+            # history once (frames streamed in order need no more).
+            seq.render(first - 1)
             best = flow = float("inf")
             for _ in range(repeat):
                 start = time.perf_counter()

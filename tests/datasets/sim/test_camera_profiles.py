@@ -254,3 +254,47 @@ def test_profiles_render_with_a_rotated_jittering_camera_and_without_intruder():
             frame = seq.render(seq.n_frames // 2)
             assert frame.image.shape == (240, 320, 3) and frame.image.dtype == np.uint8
             assert frame.image.std() > 5
+
+
+def test_auto_exposure_weights_are_a_first_order_lag():
+    from datasets.sim.exposure import ae_weights
+
+    w = ae_weights(0.5, 15.0)
+    alpha = 1 - np.exp(-1 / 7.5)
+    assert len(w) == 39  # 5 time constants of 7.5 frames, plus the current one
+    assert w.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(w[1:] / w[:-1], 1 - alpha)
+
+
+def test_auto_exposure_settles_on_the_target_and_lags_a_step():
+    """Constant meter m: gain target / m exactly. A step from m to m / 2: after
+    two time constants (15 frames) the gain has moved 1 - 1/e^2 of the way
+    (within the 5-tau truncation, 0.7 %)."""
+    from datasets.sim.exposure import ae_gain, ae_weights
+
+    w = ae_weights(0.5, 15.0)
+    assert ae_gain(np.full(len(w), 0.6), w, 0.45) == pytest.approx(0.75)
+    # meters[i] is i frames back: the scene halved 15 frames (two tau) ago.
+    history = np.where(np.arange(len(w)) < 15, 0.3, 0.6)
+    gain = ae_gain(history, w, 0.45)
+    moved = (gain - 0.75) / (1.5 - 0.75)
+    assert moved == pytest.approx(1 - np.exp(-2), abs=0.01)
+    assert ae_gain(np.zeros(3), w, 0.45) == 8.0  # a black frame: the gain limit
+
+
+def test_auto_exposure_frames_render_alone_to_the_streamed_bytes():
+    params = make_params(SimParams, {"profile": "quick", "camera_profile": "realistic"}, "t")
+    streamed = SimSequence(params, "ocean", "yes", "crossing", "higher", seed=1)
+    images = [streamed.render(k).image for k in range(21)]
+    alone = SimSequence(params, "ocean", "yes", "crossing", "higher", seed=1)
+    np.testing.assert_array_equal(alone.render(20).image, images[20])
+    # The gain brings the mean luma near the target (vignetting darkens the corners).
+    luma = cv2.cvtColor(images[20], cv2.COLOR_BGR2GRAY).mean() / 255
+    assert luma == pytest.approx(PROFILES["realistic"].ae_target, rel=0.12)
+
+
+def test_bad_auto_exposure_values_name_the_field():
+    with pytest.raises(ValueError, match=r"'ae_lag_s' must be a number in \[0, 10\] seconds"):
+        CameraProfile("x", ae_lag_s=-1.0)
+    with pytest.raises(ValueError, match=r"'ae_target' must be a number in \[0.05, 0.95\]"):
+        CameraProfile("x", ae_target=0.0)
