@@ -626,7 +626,7 @@ class SimParams:
         A named camera (`datasets.sim.camera.PROFILES`: ``ideal``,
         ``realistic``, ``harsh``) that replaces `sensor`'s blur, noise and
         compression by its full pipeline (motion blur, vignetting, chroma noise,
-        JPEG); default ``""``, none (the `sensor` rendering, unchanged).
+        JPEG, auto-exposure); default ``""``, none (the `sensor` rendering, unchanged).
     attitude_jitter : JitterParams
         The ownship's attitude disturbance (airframe motion plus engine
         vibration, `datasets.sim.jitter`); default off.

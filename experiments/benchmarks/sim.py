@@ -13,8 +13,9 @@ frames, measured in the same run: the machine's speed cancels out of it, which
 matters on shared machines whose speed varies by a factor of two.
 
 At 640x480 each environment is also rendered with the ``realistic`` camera
-profile (issue 16: motion blur, vignetting, chroma noise, JPEG 85), column
-``camera`` (``-`` is the default `SensorParams` rendering).
+profile (issue 16: motion blur, vignetting, chroma noise, JPEG 85,
+auto-exposure), column ``camera`` (``-`` is the default `SensorParams`
+rendering).
 """
 
 from __future__ import annotations
