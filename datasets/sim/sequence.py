@@ -393,9 +393,10 @@ class SimSequence(Sequence):
                 b.r_wc,
                 b.position,
             )
-            di = intruder_d(b)
-            if di is not None and stride == 1:
-                intruder_patch(d, state_box, di)
+            if stride == 1:  # the coarse extent takes the intruder's track apart
+                di = intruder_d(b)
+                if di is not None:
+                    intruder_patch(d, state_box, di)
             return d
 
         # The motion's extent over the exposure, from its ends and middle on a
