@@ -14,8 +14,12 @@ once, in `datasets.sim.encounter`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
+
+from datasets.sim.camera import camera_profile as _camera_profile
+from datasets.sim.imu import GyroParams
+from datasets.sim.jitter import JitterParams, check_sampling
 
 #: 1 ft and 1 kt in SI units.
 FT = 0.3048
@@ -774,6 +778,16 @@ class SimParams:
         ends by 41 km), default 7919 m.
     camera, ownship, intruder, encounter, quick, world, sensor, daa
         See their classes.
+    camera_profile : str
+        A named camera (`datasets.sim.camera.PROFILES`: ``ideal``,
+        ``realistic``, ``harsh``) that replaces `sensor`'s blur, noise and
+        compression by its full pipeline (motion blur, vignetting, chroma noise,
+        JPEG, auto-exposure); default ``""``, none (the `sensor` rendering, unchanged).
+    attitude_jitter : JitterParams
+        The ownship's attitude disturbance (airframe motion plus engine
+        vibration, `datasets.sim.jitter`); default off.
+    gyro : GyroParams
+        Errors of the rate gyro logged with every frame (`datasets.sim.imu`).
     """
 
     profile: Literal["paper", "quick"] = "paper"
@@ -795,8 +809,13 @@ class SimParams:
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()
     daa: DaaGridParams = DaaGridParams()
+    camera_profile: str = ""
+    attitude_jitter: JitterParams = field(default_factory=JitterParams)
+    gyro: GyroParams = field(default_factory=GyroParams)
 
     def __post_init__(self) -> None:
+        exposure_s = _camera_profile(self.camera_profile).exposure_s if self.camera_profile else 0.0
+        check_sampling(self.attitude_jitter, self.camera.fps, exposure_s)
         if self.profile not in ("paper", "quick"):
             raise ValueError(
                 f"SimParams: field 'profile' must be 'paper' or 'quick', got {self.profile!r}"
