@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from metrics.matching import MatchParams
+from metrics.matching import MatchParams, candidate_pairs
 
 #: Columns of a crops table: whose crop, of what, where, and the JPEG bytes.
 CROP_COLUMNS: dict[str, str] = {
@@ -158,22 +158,13 @@ class FalseAlarmCrops:
         matching rule really counts as false alarms."""
         if not len(boxes):
             return
+        # The matching rule's own pair test (paper rule, default parameters), all
+        # boxes being of one frame.
+        one_frame_t = np.zeros(len(truth_boxes), np.int64)
+        one_frame_d = np.zeros(len(boxes), np.int64)
+        pairs = candidate_pairs(truth_boxes, one_frame_t, boxes, one_frame_d, MatchParams())
         free = np.ones(len(boxes), dtype=bool)
-        if len(truth_boxes):
-            rule = MatchParams()
-            cx = (truth_boxes[:, 0] + truth_boxes[:, 2]) / 2
-            cy = (truth_boxes[:, 1] + truth_boxes[:, 3]) / 2
-            inside = (
-                (boxes[:, None, 0] <= cx[None]) & (cx[None] <= boxes[:, None, 2])
-                & (boxes[:, None, 1] <= cy[None]) & (cy[None] <= boxes[:, None, 3])
-            )  # fmt: skip
-            t_area = np.maximum(
-                (truth_boxes[:, 2] - truth_boxes[:, 0]) * (truth_boxes[:, 3] - truth_boxes[:, 1]),
-                rule.min_area_px,
-            )
-            d_area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-            could_hit = inside & (d_area[:, None] <= rule.max_area_ratio * t_area[None])
-            free = ~could_hit.any(axis=1)
+        free[pairs.d[pairs.valid]] = False
         cell = self.params.cell_px
         for i in np.flatnonzero(free):
             box = boxes[i]

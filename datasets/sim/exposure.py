@@ -25,7 +25,7 @@ import numpy as np
 
 from datasets.sim.blur import motion_blur
 from datasets.sim.camera import CameraProfile
-from datasets.sim.sensor import unit_noise
+from datasets.sim.sensor import jpeg_round_trip, unit_noise
 
 
 @lru_cache(maxsize=8)
@@ -144,8 +144,5 @@ def develop(
             noisy += cv2.resize(quads, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)[:h, :w]
         out = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
     if profile.jpeg_quality > 0:
-        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, profile.jpeg_quality])
-        if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image
-            raise RuntimeError("JPEG encoding failed")
-        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+        out = jpeg_round_trip(out, profile.jpeg_quality)
     return out

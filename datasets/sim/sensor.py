@@ -76,11 +76,17 @@ def expose(radiance: np.ndarray, params: SensorParams, rng: np.random.Generator)
         noisy += np.rint(sigma).astype(np.int16)[..., None]
         out = np.clip(noisy, 0, 255).astype(np.uint8)
     if params.jpeg_quality > 0:
-        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, params.jpeg_quality])
-        if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image
-            raise RuntimeError("JPEG encoding failed")
-        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+        out = jpeg_round_trip(out, params.jpeg_quality)
     return out
+
+
+def jpeg_round_trip(image: np.ndarray, quality: int) -> np.ndarray:
+    """``image`` (H, W, 3) uint8 BGR encoded as JPEG at ``quality`` (1-100) and
+    decoded again: the compression artefacts a recorded frame carries."""
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:  # pragma: no cover - OpenCV always encodes a uint8 BGR image
+        raise RuntimeError("JPEG encoding failed")
+    return cv2.imdecode(buf, cv2.IMREAD_COLOR)
 
 
 def jitter_series(params: SensorParams, n_frames: int, rng: np.random.Generator) -> np.ndarray:
