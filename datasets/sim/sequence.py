@@ -51,6 +51,7 @@ from datasets.sim.params import (
     SimParams,
 )
 from datasets.sim.scene import (
+    IntruderState,
     Pose,
     Scene,
     camera_pose,
@@ -366,10 +367,7 @@ class SimSequence(Sequence):
             raise ValueError(f"sequence {self.id!r}: frame {k} is not in [0, {self.n_frames})")
         scene = self.scene
         pose = self.pose(k)
-        state = None
-        enc = self.encounter
-        if enc.intruder is not None:
-            state = scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
+        state = self._intruder_state(pose)
         rng = np.random.default_rng(derive_seed(self.seed, "sensor", self.id, str(k)))
         if not self.params.camera_profile:
             radiance = scene.render(pose, state)
@@ -389,11 +387,14 @@ class SimSequence(Sequence):
     def radiance(self, k: int) -> np.ndarray:
         """Scene radiance of frame ``k`` in the real camera, (H, W, 3) float32."""
         pose = self.pose(k)
-        enc = self.encounter
-        state = None
-        if enc.intruder is not None:
-            state = self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
-        return self.scene.render(pose, state)
+        return self.scene.render(pose, self._intruder_state(pose))
+
+    def _intruder_state(self, pose: Pose) -> IntruderState | None:
+        """The scene's intruder state at the time of ``pose`` (None without one)."""
+        intruder = self.encounter.intruder
+        if intruder is None:
+            return None
+        return self.scene.intruder_state(intruder.position(pose.t), intruder.velocity)
 
     def exposure_gain(self, k: int, profile: CameraProfile) -> float:
         """Auto-exposure gain of frame ``k`` (`datasets.sim.exposure.ae_gain`):
