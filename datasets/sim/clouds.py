@@ -239,13 +239,19 @@ class Clouds:
         self.k = view.k
 
     # -- the layer -------------------------------------------------------------
-    def layer(self, camera_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def layer(self, camera_xy: np.ndarray, heading: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Alpha (rows, W) and hazed colour (rows, W, 3) of the layer over the
-        top `rows` rows of the canvas."""
+        top `rows` rows of the canvas; ``heading`` (radians) turns the view the
+        layer was built for about the vertical (its per-pixel distances and
+        haze do not change, the hits' world offsets turn with it)."""
         tex = self.textures
         tile = tex.density.tile_m
-        x = self._offset_x + np.float32(np.mod(camera_xy[0], tile))
-        y = self._offset_y + np.float32(np.mod(camera_xy[1], tile))
+        ox, oy = self._offset_x, self._offset_y
+        if heading != 0.0:
+            c, s = np.float32(math.cos(heading)), np.float32(math.sin(heading))
+            ox, oy = c * ox - s * oy, s * ox + c * oy
+        x = ox + np.float32(np.mod(camera_xy[0], tile))
+        y = oy + np.float32(np.mod(camera_xy[1], tile))
         dens = self._plan.sample(tex.density, x, y)
         excess = (dens - np.float32(tex.threshold)) * np.float32(1.0 / tex.softness)
         half = np.empty((*dens.shape, 4), np.float32)
@@ -256,11 +262,14 @@ class Clouds:
         full = cv2.resize(half, (self.view.width, self.rows), interpolation=cv2.INTER_LINEAR)
         return full[..., 0], full[..., 1:]
 
-    def composite_layer(self, canvas: np.ndarray, depth: np.ndarray, camera: np.ndarray) -> None:
-        """Draw the layer over ``canvas`` (H, W, 3) where nothing nearer is drawn."""
+    def composite_layer(
+        self, canvas: np.ndarray, depth: np.ndarray, camera: np.ndarray, heading: float = 0.0
+    ) -> None:
+        """Draw the layer over ``canvas`` (H, W, 3) where nothing nearer is drawn
+        (``heading``: see `layer`)."""
         if self.rows == 0:
             return
-        alpha, colour = self.layer(camera[:2])
+        alpha, colour = self.layer(camera[:2], heading)
         alpha *= depth[: self.rows] > self.layer_distance
         a = alpha[..., None]
         region = canvas[: self.rows]

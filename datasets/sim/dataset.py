@@ -7,8 +7,18 @@ from dataclasses import replace
 from datasets.model import Sequence
 from datasets.registry import register
 from datasets.sim.encounter import daa_visible
-from datasets.sim.params import NONE_SCENARIO, SimParams
+from datasets.sim.params import NONE_MANOEUVRES, NONE_SCENARIO, SimParams
 from datasets.sim.sequence import SimSequence
+
+
+def none_manoeuvre(params: SimParams, flight: int, environment: str, clouds: str) -> dict:
+    """`OwnshipParams` overrides of intruder-free flight ``flight`` of the ``daa``
+    grid (`SimParams.none_manoeuvres`; a constant turn away from the clear
+    ocean becomes S-turns with a climb or descent)."""
+    name = params.none_manoeuvres[flight % len(params.none_manoeuvres)]
+    if name.startswith("turn-") and (environment != "ocean" or clouds == "yes"):
+        name = "weave-left+climb" if name == "turn-left" else "weave-right+descent"
+    return dict(NONE_MANOEUVRES[name])
 
 
 @register("sim")
@@ -83,6 +93,7 @@ class SimDataset:
                             p.ownship,
                             speed_kt=speeds[i % len(speeds)],
                             height_ft=heights[(i // len(speeds)) % len(heights)],
+                            **none_manoeuvre(p, i, env, clouds),
                         )
                         q = replace(p, ownship=own)
                         out.append(

@@ -20,26 +20,142 @@ import numpy as np
 
 from datasets.sim.params import FT, KT, NONE_SCENARIO, OVERTAKING_SCENARIO, SimParams
 
+#: Standard gravity, m/s^2 (the bank of a coordinated turn).
+G = 9.80665
+
 
 @dataclass(frozen=True)
 class Track:
-    """A straight, constant-speed flight path: ``position(t) = start + velocity t``.
+    """A flight path: straight and level by default, ``position(t) = start +
+    velocity t``; optionally with a horizontal manoeuvre and a vertical one.
+
+    Horizontal (``turn_rate`` rad/s, positive to the left, i.e. counter-clockwise
+    seen from above):
+
+    * ``weave_period_s = 0``: a constant-rate turn, a circle of radius
+      ``V / turn_rate`` flown at the horizontal speed ``V = |velocity_xy|``;
+    * ``weave_period_s = T > 0``: S-turns about the initial track, the lateral
+      offset ``A sin(2 pi t / T)`` (to the left for ``turn_rate > 0``) with
+      ``A = |turn_rate| V / w^2``, ``w = 2 pi / T``, at the along-track speed
+      ``V``; the heading rate ``V y'' / (V^2 + y'^2)`` peaks at ``|turn_rate|``
+      where the offset does (turning back towards the track). The flight
+      starts crossing the track, heading ``atan(A w / V)`` off it.
+
+    Vertical (``climb_mps``, positive up; the z component of ``velocity`` is
+    then ignored): ``climb_period_s = 0`` a constant climb (or descent) rate;
+    ``climb_period_s = T > 0`` a smooth climb and return, ``vz = climb_mps sin(2 pi t
+    / T)``, height ``climb_mps T (1 - cos(2 pi t / T)) / 2 pi``.
+
+    All are closed forms, so every frame's (and every row's) pose is exact.
 
     Attributes
     ----------
     start : (3,) tuple of float
         World position at ``t = 0``, metres.
     velocity : (3,) tuple of float
-        World velocity, m/s.
+        World velocity at ``t = 0``, m/s (the constant velocity of a straight track).
+    turn_rate : float
+        Heading rate of a constant turn, or peak heading rate of the S-turns, rad/s.
+    weave_period_s : float
+        Period of the S-turns, s (0: a constant turn).
+    climb_mps : float
+        Vertical speed (constant) or its peak (sinusoidal), m/s.
+    climb_period_s : float
+        Period of the sinusoidal climb, s (0: constant rate).
     """
 
     start: tuple[float, float, float]
     velocity: tuple[float, float, float]
+    turn_rate: float = 0.0
+    weave_period_s: float = 0.0
+    climb_mps: float = 0.0
+    climb_period_s: float = 0.0
+
+    @property
+    def straight(self) -> bool:
+        """True for a straight line at constant velocity (the paper's tracks)."""
+        return self.turn_rate == 0.0 and self.climb_mps == 0.0
+
+    def _horizontal(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Horizontal offset from the start, velocity and acceleration (x, y)."""
+        vx, vy = self.velocity[0], self.velocity[1]
+        speed = math.hypot(vx, vy)
+        psi0 = math.atan2(vy, vx)
+        zero = np.zeros_like(t)
+        if self.turn_rate == 0.0:
+            return t * vx, t * vy, vx + zero, vy + zero, zero, zero
+        w = self.turn_rate
+        if self.weave_period_s == 0.0:
+            psi = psi0 + w * t
+            r = speed / w
+            c, s = np.cos(psi), np.sin(psi)
+            ox = r * (s - math.sin(psi0))
+            oy = -r * (c - math.cos(psi0))
+            return ox, oy, speed * c, speed * s, -speed * w * s, speed * w * c
+        om = 2 * math.pi / self.weave_period_s
+        amp = w * speed / om**2  # signed: positive to the left
+        nx, ny = -math.sin(psi0), math.cos(psi0)  # unit left of the initial track
+        lat, dlat, ddlat = (
+            amp * np.sin(om * t),
+            amp * om * np.cos(om * t),
+            -amp * om**2 * np.sin(om * t),
+        )
+        return (
+            t * vx + nx * lat,
+            t * vy + ny * lat,
+            vx + nx * dlat,
+            vy + ny * dlat,
+            nx * ddlat,
+            ny * ddlat,
+        )
+
+    def _vertical(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Height offset from the start and vertical speed."""
+        if self.climb_mps == 0.0:
+            return t * self.velocity[2], self.velocity[2] + np.zeros_like(t)
+        c = self.climb_mps
+        if self.climb_period_s == 0.0:
+            return c * t, c + np.zeros_like(t)
+        om = 2 * math.pi / self.climb_period_s
+        return c / om * (1.0 - np.cos(om * t)), c * np.sin(om * t)
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
         """Position at time(s) ``t`` (s): shape (3,) or (N, 3)."""
         t = np.asarray(t, float)
-        return np.asarray(self.start) + np.multiply.outer(t, np.asarray(self.velocity))
+        if self.straight:
+            return np.asarray(self.start) + np.multiply.outer(t, np.asarray(self.velocity))
+        ox, oy, *_ = self._horizontal(t)
+        oz, _ = self._vertical(t)
+        return np.asarray(self.start) + np.stack([ox, oy, oz], axis=-1)
+
+    def velocity_at(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity at time(s) ``t``, m/s: (3,) or (N, 3)."""
+        t = np.asarray(t, float)
+        if self.straight:
+            return np.asarray(self.velocity, float) + np.zeros((*t.shape, 3))
+        _, _, vx, vy, _, _ = self._horizontal(t)
+        _, vz = self._vertical(t)
+        return np.stack([vx, vy, vz], axis=-1)
+
+    def attitude_at(self, t: float | np.ndarray) -> np.ndarray:
+        """Roll, pitch, yaw (radians, `datasets.sim.geometry.body_rotation`) of an
+        aircraft flying this path in coordinated flight: yaw along the
+        horizontal velocity, pitch the flight-path angle ``atan2(vz, V)`` (no
+        angle of attack), roll the bank of a coordinated turn, ``tan(phi) = V
+        psi' / g`` (right wing down, positive, in a right turn, ``psi' < 0``).
+        Shape (3,) or (N, 3)."""
+        t = np.asarray(t, float)
+        if self.straight:
+            v = self.velocity
+            yaw = math.atan2(v[1], v[0])
+            pitch = math.atan2(v[2], math.hypot(v[0], v[1])) if v[2] != 0.0 else 0.0
+            return np.array([0.0, pitch, yaw]) + np.zeros((*t.shape, 3))
+        _, _, vx, vy, ax, ay = self._horizontal(t)
+        _, vz = self._vertical(t)
+        v2 = vx * vx + vy * vy
+        rate = (vx * ay - vy * ax) / v2  # heading rate, rad/s (left positive)
+        roll = -np.arctan(np.sqrt(v2) * rate / G)
+        return np.stack([roll, np.arctan2(vz, np.sqrt(v2)), np.arctan2(vy, vx)], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -114,6 +230,42 @@ def altitude_offset(altitude: str, params: SimParams) -> float:
     return sign[altitude] * params.intruder.altitude_offset_ft * FT
 
 
+def ownship_track(params: SimParams, start: tuple[float, float, float] | None = None) -> Track:
+    """The ownship's path: along ``+x`` from ``start`` (default: the origin at
+    its height), with the manoeuvre of `OwnshipParams` (straight and level by
+    default, exactly the paper's track)."""
+    own = params.ownship
+    v_own = own.speed_kt * KT
+    if start is None:
+        start = (0.0, 0.0, own.height_ft * FT)
+    if not own.manoeuvring:
+        return Track(start, (v_own, 0.0, 0.0))
+    return Track(
+        start,
+        (v_own, 0.0, 0.0),
+        turn_rate=math.radians(own.turn_rate_dps),
+        weave_period_s=own.weave_period_s,
+        climb_mps=own.climb_mps,
+        climb_period_s=own.climb_period_s,
+    )
+
+
+def _sampled_approach(ownship: Track, intruder: Track, t_max: float) -> tuple[float, float]:
+    """Time and distance of closest approach over ``[0, t_max]`` (1 ms grid,
+    refined to the parabola through the best sample and its neighbours) for
+    paths that are not both straight."""
+    t = np.arange(0.0, t_max + 5e-4, 1e-3)
+    d = np.linalg.norm(intruder.position(t) - ownship.position(t), axis=-1)
+    i = int(np.argmin(d))
+    if 0 < i < len(t) - 1:
+        a, b, c = d[i - 1], d[i], d[i + 1]
+        den = a - 2 * b + c
+        shift = 0.5 * (a - c) / den if den > 0 else 0.0
+        tc = float(t[i] + shift * 1e-3)
+        return tc, float(np.linalg.norm(intruder.position(tc) - ownship.position(tc)))
+    return float(t[i]), float(d[i])
+
+
 def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter:
     """Build the encounter of ``scenario`` at ``altitude`` (see `EncounterParams`).
 
@@ -125,7 +277,7 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
     enc = params.encounter
     v_own = params.ownship.speed_kt * KT
     z_own = params.ownship.height_ft * FT
-    ownship = Track((0.0, 0.0, z_own), (v_own, 0.0, 0.0))
+    ownship = ownship_track(params)
     if scenario == NONE_SCENARIO:
         return Encounter(
             scenario, "", ownship, None, enc.none_duration_s, math.nan, math.nan, False
@@ -163,6 +315,23 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
     rel0 = np.subtract(intruder.start, ownship.start)
     w = np.subtract(intruder.velocity, ownship.velocity)
     t_cpa, cpa = closest_approach(rel0, w)
+    if not ownship.straight:
+        # A manoeuvring ownship: the closest approach within the straight
+        # encounter's span (its window), sampled; the manoeuvre then ends the
+        # sequence at that approach rather than at first contact.
+        span = t_cpa if duration is None else duration
+        t_cpa, cpa = _sampled_approach(ownship, intruder, max(span, 0.0) * 1.5)
+        collision = bool(cpa < enc.collision_distance_m)
+        return Encounter(
+            scenario,
+            altitude,
+            ownship,
+            intruder,
+            float(duration if duration is not None else t_cpa),
+            t_cpa,
+            cpa,
+            collision,
+        )
     collision = bool(cpa < enc.collision_distance_m)
     if duration is None:
         # Head-on and close-in end at the closest approach; on a collision
@@ -255,6 +424,12 @@ def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encou
     """
     if scenario not in DAA_KINDS:
         raise ValueError(f"scenario {scenario!r} is not one of {', '.join(DAA_KINDS)}")
+    if params.ownship.manoeuvring:
+        raise ValueError(
+            "DAA encounters are collision courses at constant bearing, flown straight: "
+            "ownship.turn_rate_dps and ownship.climb_mps apply to the intruder-free flights "
+            "(scenario 'none') and the paper encounters only"
+        )
     why = daa_visible(scenario, params)
     if why is not None:
         raise ValueError(

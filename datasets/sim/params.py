@@ -137,9 +137,53 @@ class CameraParams:
         _in_range("CameraParams", "yaw_deg", self.yaw_deg, -90.0, 90.0)
 
 
+#: Largest bank of an ownship manoeuvre, degrees (gentle turns: the rendering
+#: margin of the level canvas grows with it).
+MAX_BANK_DEG = 30.0
+
+
+#: Ownship manoeuvres of the ``daa`` grid's intruder-free flights, by name:
+#: `OwnshipParams` overrides. S-turns (``weave``) at the standard rate of
+#: 3 deg/s with a 20 s period stay within 37 m of the track at 136 kt (inside
+#: the scattered clouds' 40 m clearance); climbs and descents are a smooth
+#: climb and return of 2.5-3 m/s peak over 120 s (95-115 m).
+NONE_MANOEUVRES: dict[str, dict[str, float]] = {
+    "level": {},
+    "weave-left": {"turn_rate_dps": 3.0, "weave_period_s": 20.0},
+    "weave-right": {"turn_rate_dps": -3.0, "weave_period_s": 20.0},
+    "climb": {"climb_mps": 3.0, "climb_period_s": 120.0},
+    "descent": {"climb_mps": -2.5, "climb_period_s": 120.0},
+    "weave-left+climb": {
+        "turn_rate_dps": 3.0,
+        "weave_period_s": 20.0,
+        "climb_mps": 3.0,
+        "climb_period_s": 120.0,
+    },
+    "weave-right+descent": {
+        "turn_rate_dps": -3.0,
+        "weave_period_s": 20.0,
+        "climb_mps": -2.5,
+        "climb_period_s": 120.0,
+    },
+    "turn-left": {"turn_rate_dps": 3.0},
+    "turn-right": {"turn_rate_dps": -3.0},
+}
+#: The default mix, flight ``i`` taking entry ``i mod 6``.
+NONE_MANOEUVRE_MIX: tuple[str, ...] = (
+    "level",
+    "weave-left",
+    "climb",
+    "weave-right+descent",
+    "turn-left",
+    "descent",
+)
+
+
 @dataclass(frozen=True)
 class OwnshipParams:
-    """The camera-carrying aircraft: straight and level along world ``+x``.
+    """The camera-carrying aircraft: straight and level along world ``+x`` by
+    default, optionally turning, climbing or descending (issues 13 and 16;
+    `datasets.sim.encounter.Track` has the closed forms).
 
     Attributes
     ----------
@@ -149,15 +193,59 @@ class OwnshipParams:
         mountains it is measured from the valley floor the track follows.
     speed_kt : float
         True airspeed in knots, default 108 kt (the Cessna 172's cruise, paper).
+    turn_rate_dps : float
+        Heading rate of a coordinated turn, deg/s, positive to the left; default
+        0 (straight). 3 deg/s is the standard rate (a 2-minute full circle),
+        banked ``atan(V rate / g)``: 16.6 deg at 108 kt. At most 6 deg/s and a
+        bank of `MAX_BANK_DEG`.
+    weave_period_s : float
+        0 (default): a constant turn at `turn_rate_dps`. ``T > 0``: S-turns about
+        the initial track of period ``T`` (10-600 s) whose heading rate peaks at
+        `turn_rate_dps`, so the flight stays within ``rate V / (2 pi / T)^2`` of
+        its track (118 m for 3 deg/s, 40 s, 108 kt).
+    climb_mps : float
+        Vertical speed, m/s, positive up, at most 10; default 0 (level). With
+        `climb_period_s` the peak of a smooth climb and return.
+    climb_period_s : float
+        0 (default): a constant climb or descent rate. ``T > 0`` (10-3600 s):
+        ``vz = climb_mps sin(2 pi t / T)``, which starts and ends level.
     """
 
     height_ft: float = 1000.0
     speed_kt: float = 108.0
+    turn_rate_dps: float = 0.0
+    weave_period_s: float = 0.0
+    climb_mps: float = 0.0
+    climb_period_s: float = 0.0
 
     def __post_init__(self) -> None:
         _in_range("OwnshipParams", "height_ft", self.height_ft, 50.0, 20000.0)
         _positive("OwnshipParams", "speed_kt", self.speed_kt)
         _in_range("OwnshipParams", "speed_kt", self.speed_kt, 1.0, 1000.0)
+        _in_range("OwnshipParams", "turn_rate_dps", self.turn_rate_dps, -6.0, 6.0)
+        _in_range("OwnshipParams", "climb_mps", self.climb_mps, -10.0, 10.0)
+        for name, hi in (("weave_period_s", 600.0), ("climb_period_s", 3600.0)):
+            value = getattr(self, name)
+            _finite("OwnshipParams", name, value)
+            if value != 0.0 and not 10.0 <= value <= hi:
+                raise ValueError(
+                    f"OwnshipParams: field '{name}' must be 0 (constant rate) or in "
+                    f"[10, {hi:g}] s, got {value!r}"
+                )
+        bank = math.degrees(
+            math.atan(self.speed_kt * KT * math.radians(self.turn_rate_dps) / 9.80665)
+        )
+        if abs(bank) > MAX_BANK_DEG:
+            raise ValueError(
+                f"OwnshipParams: field 'turn_rate_dps' {self.turn_rate_dps:g} deg/s at "
+                f"{self.speed_kt:g} kt banks {abs(bank):.1f} deg; a gentle turn banks at most "
+                f"{MAX_BANK_DEG:g} deg (lower the rate)"
+            )
+
+    @property
+    def manoeuvring(self) -> bool:
+        """True when the ownship turns, climbs or descends."""
+        return self.turn_rate_dps != 0.0 or self.climb_mps != 0.0
 
 
 @dataclass(frozen=True)
@@ -772,6 +860,15 @@ class SimParams:
     none_heights_ft : tuple of float
         Heights of the ``daa`` grid's intruder-free flights, default empty (the
         ownship's height).
+    none_manoeuvres : tuple of str
+        ``daa``: the ownship manoeuvre of flight ``i`` is entry ``i mod n``
+        (names of `NONE_MANOEUVRES`); default `NONE_MANOEUVRE_MIX`: level,
+        S-turns, a climb, S-turns descending, a standard-rate turn, a descent.
+        Constant turns (``turn-*``) are flown over the clear ocean only (over the
+        mountains they would leave the valley, under clouds meet the scattered
+        cumulus); elsewhere the flight flies ``weave-left+climb`` /
+        ``weave-right+descent`` instead. ``["level"]``: level flights only
+        (before issue 16).
     none_spacing_m : float
         ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 20 km`` along the
         track (the scattered clouds span the first 45 km: a 300 s flight at 70 m/s
@@ -800,6 +897,7 @@ class SimParams:
     ownship_speeds_kt: tuple[float, ...] = ()
     none_flights: int = 1
     none_heights_ft: tuple[float, ...] = ()
+    none_manoeuvres: tuple[str, ...] = NONE_MANOEUVRE_MIX
     none_spacing_m: float = 7919.0
     camera: CameraParams = CameraParams()
     ownship: OwnshipParams = OwnshipParams()
@@ -869,6 +967,17 @@ class SimParams:
                 '"daa"'
             )
         _in_range("SimParams", "none_spacing_m", self.none_spacing_m, 0.0, 20000.0)
+        if not self.none_manoeuvres:
+            raise ValueError(
+                "SimParams: field 'none_manoeuvres' must not be empty; valid values: "
+                f"{', '.join(NONE_MANOEUVRES)}"
+            )
+        for name in self.none_manoeuvres:
+            if name not in NONE_MANOEUVRES:
+                raise ValueError(
+                    f"SimParams: field 'none_manoeuvres' has the unknown value {name!r}; valid "
+                    f"values: {', '.join(NONE_MANOEUVRES)}"
+                )
         # (In the daa grid the dataset leaves out a close-in faster than the ownship.)
         if not daa and self.intruder.overtaken_speed_kt >= self.ownship.speed_kt:
             raise ValueError(

@@ -232,25 +232,57 @@ class Sea:
         )
         self._horizon = horizon.astype(np.float32)
 
-    def texture_coords(self, camera_xy: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Coordinates, in the drifting wave pattern, of the block's hits."""
+    def texture_coords(
+        self, camera_xy: np.ndarray, t: float, heading: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Coordinates, in the drifting wave pattern, of the block's hits
+        (``heading``: see `shade`)."""
         g = self.geometry
         shift = np.asarray(camera_xy, float) - self._drift * t
         # Reduce the camera offset modulo the tile in float64 before the float32
         # per-pixel add, so precision does not decay along the flight.
         tile = self.texture.tile_m
+        ox, oy = g.offset_x, g.offset_y
+        if heading != 0.0:
+            c, s = np.float32(math.cos(heading)), np.float32(math.sin(heading))
+            ox, oy = c * ox - s * oy, s * ox + c * oy
         return (
-            g.offset_x + np.float32(np.mod(shift[0], tile)),
-            g.offset_y + np.float32(np.mod(shift[1], tile)),
+            ox + np.float32(np.mod(shift[0], tile)),
+            oy + np.float32(np.mod(shift[1], tile)),
         )
 
-    def shade(self, camera_xy: np.ndarray, t: float) -> np.ndarray:
-        """BGR radiance (after haze) of the block ``row0:``: (h, W, 3) float32."""
+    def half_vectors(self, heading: float) -> np.ndarray:
+        """Unit half vectors between each hit's view direction and the sun, in
+        the frame of the geometry's view turned by ``heading`` (radians, about
+        the vertical): (3, h, W) float32."""
+        if heading == 0.0:
+            return self.geometry.half
+        c, s = math.cos(heading), math.sin(heading)
+        sun = self.sky.sun
+        # The sun in the geometry's frame: R_z(-heading) sun.
+        local = np.array([c * sun[0] + s * sun[1], -s * sun[0] + c * sun[1], sun[2]], np.float32)
+        h = self.geometry.view + local[:, None, None]
+        h *= 1.0 / np.sqrt(np.sum(h * h, axis=0))
+        return h
+
+    def shade(self, camera_xy: np.ndarray, t: float, heading: float = 0.0) -> np.ndarray:
+        """BGR radiance (after haze) of the block ``row0:``: (h, W, 3) float32.
+
+        ``heading`` (radians) turns the view the geometry was built for about
+        the vertical: the hits' distances, incidence and mip levels do not
+        change, their world offsets turn with it, and the wave slopes and the
+        sun are turned into the geometry's frame (exact: a level camera's rays
+        at another heading are the same rays turned about the vertical).
+        """
         g = self.geometry
-        x, y = self.texture_coords(camera_xy, t)
+        x, y = self.texture_coords(camera_xy, t, heading)
         tex = g.plan.sample(self.texture, x, y)
-        nx = g.normal[0] - tex[..., 0]
-        ny = g.normal[1] - tex[..., 1]
+        sx, sy = tex[..., 0], tex[..., 1]
+        if heading != 0.0:
+            c, s = np.float32(math.cos(heading)), np.float32(math.sin(heading))
+            sx, sy = c * sx + s * sy, c * sy - s * sx
+        nx = g.normal[0] - sx
+        ny = g.normal[1] - sy
         nz = g.normal[2]
         inv = 1.0 / np.sqrt(nx * nx + ny * ny + nz * nz)
         vx, vy, vz = g.view
@@ -259,7 +291,7 @@ class Sea:
         c = 1.0 - cos_v
         c2 = c * c
         fresnel = WATER_F0 + (1.0 - WATER_F0) * (c2 * c2 * c)
-        hx, hy, hz = g.half
+        hx, hy, hz = self.half_vectors(heading)
         cos_h = np.clip((nx * hx + ny * hy + nz * hz) * inv, 1e-6, 1.0)
         # Floor the exponent: glints below 1e-26 are invisible, and denormal
         # floats would slow every later operation.

@@ -140,6 +140,82 @@ def _fov_entry(enc: Encounter, hfov_deg: float, params: SimParams) -> float:
     return float(t[np.argmax(inside)]) if inside.any() else 0.0
 
 
+def scene_params(params: SimParams) -> SimParams:
+    """The parameters a scene depends on: those of the sequence without the
+    ownship's manoeuvre (a manoeuvring frame builds its own view state, so the
+    flights of an environment share one scene)."""
+    own = params.ownship
+    if not own.manoeuvring:
+        return params
+    level = replace(own, turn_rate_dps=0.0, weave_period_s=0.0, climb_mps=0.0, climb_period_s=0.0)
+    return replace(params, ownship=level)
+
+
+def manoeuvre_name(own) -> str:
+    """A short name of an `OwnshipParams` manoeuvre (``level``, ``turn-left``,
+    ``weave-right``, ``climb``, ``descent``, joined by ``+``)."""
+    parts = []
+    if own.turn_rate_dps:
+        side = "left" if own.turn_rate_dps > 0 else "right"
+        parts.append(f"{'weave' if own.weave_period_s else 'turn'}-{side}")
+    if own.climb_mps:
+        parts.append("climb" if own.climb_mps > 0 else "descent")
+    return "+".join(parts) or "level"
+
+
+def check_flight(
+    ident: str, track: Track, params: SimParams, environment: str, clouds: str, window: Window
+) -> None:
+    """Refuse a manoeuvre that leaves the world the renderer models exactly:
+    below 30 m above the surface datum, into the cloud layer (which must stay
+    above the flight level), out of the mountain valley, or, with clouds, wider
+    than the scattered clouds' clearance from the track.
+
+    Raises
+    ------
+    ValueError
+        Naming the sequence, the ``ownship`` fields and the limit.
+    """
+    t = window.start_s + np.linspace(0.0, (window.n_frames - 1) / params.camera.fps, 400)
+    pos = track.position(t)
+    z_lo, z_hi = float(pos[:, 2].min()), float(pos[:, 2].max())
+    lateral = float(np.abs(pos[:, 1] - track.start[1]).max())
+    world = params.world
+    c = world.clouds
+    ceiling = (
+        c.layer_height_m
+        - max(
+            params.intruder.altitude_offset_ft * FT, c.scattered_band_m[1] + c.scattered_radius_m[1]
+        )
+        - 10.0
+    )
+    limits = [(z_lo < 30.0, f"descends to {z_lo:.0f} m, below 30 m above the surface")]
+    limits.append(
+        (z_hi > ceiling, f"climbs to {z_hi:.0f} m, above {ceiling:.0f} m (the cloud layer)")
+    )
+    if environment == "mountains":
+        room = world.terrain.valley_half_width_m - 250.0
+        limits.append(
+            (lateral > room, f"strays {lateral:.0f} m from the valley's track (> {room:.0f} m)")
+        )
+    if clouds == "yes":
+        room = c.track_clearance_m
+        limits.append(
+            (
+                lateral > room,
+                f"strays {lateral:.0f} m from the track, into the scattered clouds "
+                f"(> {room:.0f} m)",
+            )
+        )
+    for bad, why in limits:
+        if bad:
+            raise ValueError(
+                f"sim sequence {ident!r}: the ownship manoeuvre (ownship.turn_rate_dps, "
+                f"weave_period_s, climb_mps, climb_period_s) {why}; choose a gentler or "
+                "shorter manoeuvre (S-turns: weave_period_s, a climb and return: climb_period_s)"
+            )
+
+
 class SimSequence(Sequence):
     """One encounter of the simulator.
 
@@ -194,7 +270,7 @@ class SimSequence(Sequence):
             enc = make_encounter(scenario, "same", params)
             start = (flight * params.none_spacing_m) % 20000.0
             own = enc.ownship
-            enc = replace(enc, ownship=Track((start, *own.start[1:]), own.velocity))
+            enc = replace(enc, ownship=replace(own, start=(start, *own.start[1:])))
             ident += f"-{flight:02d}"
         elif daa:
             enc = make_daa_encounter(scenario, altitude, params)
@@ -213,6 +289,8 @@ class SimSequence(Sequence):
         self.encounter = enc
         self.window = sequence_window(self.encounter, params, params.camera.hfov_deg)
         self.n_frames = self.window.n_frames
+        if params.ownship.manoeuvring:
+            check_flight(self.id, enc.ownship, params, environment, clouds, self.window)
         enc = self.encounter
         t_cpa = enc.t_cpa - self.window.start_s
         self.meta = {
@@ -245,7 +323,12 @@ class SimSequence(Sequence):
         end = self.window.start_s + (self.n_frames - 1) / self.camera.fps
         meta = {"grid": "daa", "camera_yaw_deg": f"{p.camera.yaw_deg:.2f}"}
         if enc.intruder is None:
-            meta.update(flight=str(flight), manoeuvre="level", visible_from_s="", max_warning_s="")
+            meta.update(
+                flight=str(flight),
+                manoeuvre=manoeuvre_name(p.ownship),
+                visible_from_s="",
+                max_warning_s="",
+            )
             meta.update(horizon="")
             return meta
         seen = earliest_visible_s(enc, p, p.camera.yaw_deg, self.window.start_s, end)
@@ -271,7 +354,7 @@ class SimSequence(Sequence):
         """The environment's scene (built, or taken from the process cache, on use)."""
         scene = self.__dict__.get("_scene")
         if scene is None:
-            scene = scene_for(self.params, self.environment, self.clouds, self.seed)
+            scene = scene_for(scene_params(self.params), self.environment, self.clouds, self.seed)
             self.__dict__["_scene"] = scene
         return scene
 
@@ -334,12 +417,42 @@ class SimSequence(Sequence):
         jitter = self.jitter[k] if self.params.sensor.jitter_deg_rms > 0 else None
         aj = self.attitude_jitter
         body = None if aj is None else aj.at(t)
-        return camera_pose(self.params, t, own.position(t), own.velocity, jitter, body)
+        if own.straight:
+            return camera_pose(self.params, t, own.position(t), own.velocity, jitter, body)
+        return camera_pose(
+            self.params,
+            t,
+            own.position(t),
+            own.velocity_at(t),
+            jitter,
+            body,
+            flight=own.attitude_at(t),
+            envelope=self.envelope,
+        )
+
+    @property
+    def envelope(self) -> tuple[float, float]:
+        """Largest ``|roll|`` and ``|pitch|`` of a manoeuvring flight over the
+        sequence (1000 samples plus its ends), rounded up to 0.5 deg."""
+        found = self.__dict__.get("_envelope")
+        if found is None:
+            fps = self.camera.fps
+            t = self.window.start_s + np.linspace(-1.0, self.n_frames, 1002) / fps
+            att = np.abs(self.encounter.ownship.attitude_at(t))
+            step = math.radians(0.5)
+            found = tuple(float(math.ceil(a / step) * step) for a in att[:, :2].max(axis=0))
+            self.__dict__["_envelope"] = found
+        return found
 
     def attitude_at(self, t: float) -> np.ndarray:
-        """The ownship's body attitude (roll, pitch, yaw radians) at time ``t``."""
-        vx, vy, _ = self.encounter.ownship.velocity
-        attitude = np.array([0.0, 0.0, math.atan2(vy, vx)])
+        """The ownship's body attitude (roll, pitch, yaw radians) at time ``t``:
+        its flight attitude (`Track.attitude_at`) plus the attitude jitter."""
+        own = self.encounter.ownship
+        if own.straight:
+            vx, vy, _ = own.velocity
+            attitude = np.array([0.0, 0.0, math.atan2(vy, vx)])
+        else:
+            attitude = own.attitude_at(t)
         aj = self.attitude_jitter
         return attitude if aj is None else attitude + aj.at(t)
 

@@ -84,6 +84,26 @@ class Sky:
             out[disc] = 4.0
         return out.astype(np.float32)
 
+    def base(self, directions: np.ndarray) -> np.ndarray:
+        """The horizon-to-zenith gradient of `colour` (no sun): (..., 3) float32."""
+        return self.reflected(np.asarray(directions, np.float32)[..., 2])
+
+    def colour_turned(self, rays: np.ndarray, base: np.ndarray, heading: float) -> np.ndarray:
+        """`colour` of the float32 ``rays`` (..., 3) of a level view turned by
+        ``heading`` (radians, about the vertical), from its gradient ``base``
+        (`base`, which a turn does not change): the sun is turned into the
+        rays' frame instead of turning every ray."""
+        c, s = math.cos(heading), math.sin(heading)
+        sun = self.sun
+        local = np.array([c * sun[0] + s * sun[1], -s * sun[0] + c * sun[1], sun[2]], np.float32)
+        cos_sun = rays @ local
+        one_minus = np.maximum(np.float32(1.0) - cos_sun, np.float32(0.0))
+        glow = np.float32(0.30) * np.exp(one_minus * np.float32(-1 / 0.012))
+        glow += np.float32(0.10) * np.exp(one_minus * np.float32(-1 / 0.2))
+        out = base + glow[..., None] * self.sun_colour.astype(np.float32)
+        out[cos_sun > math.cos(SUN_RADIUS)] = 4.0
+        return out
+
     def reflected(self, dz: np.ndarray) -> np.ndarray:
         """Sky radiance (without the sun) against the sine of elevation ``dz``,
         for reflections: (...,) -> (..., 3) float32."""
