@@ -86,6 +86,42 @@ def displacement(
     return np.stack([dx, dy])
 
 
+def displacement_rows(
+    rays: np.ndarray, inv_depth: np.ndarray, k: np.ndarray, m: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """`displacement` with a pose b of its own for every image row (a rolling
+    shutter): ``m[i] = R_b^T R_a`` and ``c[i] = R_b^T (p_a - p_b)`` of row ``i``.
+
+    Parameters
+    ----------
+    rays : (3, H, W) float32
+    inv_depth : (H, W) float32
+    k : (3, 3) ndarray
+    m : (H, 3, 3) ndarray
+    c : (H, 3) ndarray
+
+    Returns
+    -------
+    (2, H, W) float32
+    """
+    mm = m.astype(np.float32)[..., None]  # (H, 3, 3, 1): broadcasts along the row
+    cc = c.astype(np.float32)[..., None]
+    q = [
+        mm[:, i, 0] * rays[0] + mm[:, i, 1] * rays[1] + mm[:, i, 2] * rays[2] + cc[:, i] * inv_depth
+        for i in range(3)
+    ]
+    z = np.maximum(q[2], np.float32(1e-6))
+    dx = np.float32(k[0, 0]) * (q[0] / z - rays[0] / rays[2])
+    dy = np.float32(k[1, 1]) * (q[1] / z - rays[1] / rays[2])
+    return np.stack([dx, dy])
+
+
+def row_offsets(readout_s: float, rows: np.ndarray, height: int) -> np.ndarray:
+    """Exposure instant of image ``rows`` relative to the frame time, seconds:
+    ``((row + 0.5) / height - 0.5) readout_s`` (top row first, centred)."""
+    return ((np.asarray(rows, float) + 0.5) / height - 0.5) * readout_s
+
+
 def intruder_displacement(
     points: tuple[np.ndarray, np.ndarray],
     k: np.ndarray,

@@ -35,7 +35,13 @@ paper: noise-free, only the lens blur, no compression.
   linear light, encoded) through a first-order lag of 0.5 s (consumer cameras
   settle in 0.5-2 s; ``harsh``: 1 s), see `datasets.sim.exposure.ae_weights`.
 
-Not modelled (yet): rolling shutter.
+* rolling shutter (``realistic-rs``, the ``realistic`` camera with a CMOS
+  rolling shutter): the rows are read out one after the other over
+  ``readout_s`` = 25 ms, top first, centred on the frame time (small CMOS
+  sensors read a 640x480 window out in 15-33 ms; at 30 frames/s at most the
+  frame interval), so each row sees the scene at its own instant
+  (`datasets.sim.sequence.SimSequence.exposure_flows`): under a yaw rate ``w``
+  a vertical edge leans by ``readout_s w fx`` pixels over the frame height.
 """
 
 from __future__ import annotations
@@ -81,6 +87,10 @@ class CameraProfile:
         Auto-exposure time constant, seconds; 0 = a fixed exposure (gain 1).
     ae_target : float
         Mean luma (fraction of full scale) the auto-exposure steers to.
+    readout_s : float
+        Rolling-shutter readout time, seconds (0-0.1): row ``i`` of ``H`` is
+        exposed at ``((i + 0.5) / H - 0.5) readout_s`` after the frame time;
+        0 = a global shutter.
     """
 
     name: str
@@ -94,8 +104,10 @@ class CameraProfile:
     jpeg_quality: int = 0
     ae_lag_s: float = 0.0
     ae_target: float = 0.45
+    readout_s: float = 0.0
 
     def __post_init__(self) -> None:
+        _check("readout_s", self.readout_s, 0.0, 0.1, "seconds")
         _check("ae_lag_s", self.ae_lag_s, 0.0, 10.0, "seconds")
         _check("ae_target", self.ae_target, 0.05, 0.95, "(mean luma, fraction of full scale)")
         _check("read_noise", self.read_noise, 0.0, 100.0, "gray levels RMS")
@@ -139,6 +151,18 @@ PROFILES: dict[str, CameraProfile] = {
         vignetting=0.4,
         jpeg_quality=50,
         ae_lag_s=1.0,
+    ),
+    "realistic-rs": CameraProfile(
+        "realistic-rs",
+        read_noise=2.0,
+        shot_noise=0.12,
+        chroma_noise=0.5,
+        exposure_s=0.004,
+        blur_sigma_px=0.9,
+        vignetting=0.25,
+        jpeg_quality=85,
+        ae_lag_s=0.5,
+        readout_s=0.025,
     ),
 }
 

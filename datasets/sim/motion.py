@@ -36,12 +36,13 @@ def surface_points(sequence: SimSequence, k: int) -> tuple[np.ndarray, np.ndarra
         helper does not resample it.
     """
     scene = sequence.scene
-    if scene.needs_warp:
+    pose = sequence.pose(k)
+    if scene.needs_warp or scene.state(pose).needs_warp:
         raise ValueError(
             f"sequence {sequence.id!r}: surface_points needs a level camera (camera roll_deg "
-            "and pitch_deg 0, sensor jitter_deg_rms 0, no attitude_jitter)"
+            "and pitch_deg 0, sensor jitter_deg_rms 0, no attitude_jitter, no ownship "
+            "manoeuvre)"
         )
-    pose = sequence.pose(k)
     view = scene.view
     rays = view.rays
     if scene.sea is not None:

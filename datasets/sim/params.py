@@ -877,9 +877,10 @@ class SimParams:
         See their classes.
     camera_profile : str
         A named camera (`datasets.sim.camera.PROFILES`: ``ideal``,
-        ``realistic``, ``harsh``) that replaces `sensor`'s blur, noise and
+        ``realistic``, ``harsh``, ``realistic-rs``) that replaces `sensor`'s blur, noise and
         compression by its full pipeline (motion blur, vignetting, chroma noise,
-        JPEG, auto-exposure); default ``""``, none (the `sensor` rendering, unchanged).
+        JPEG, auto-exposure; ``realistic-rs``: with a 25 ms rolling shutter);
+        default ``""``, none (the `sensor` rendering, unchanged).
     attitude_jitter : JitterParams
         The ownship's attitude disturbance (airframe motion plus engine
         vibration, `datasets.sim.jitter`); default off.

@@ -19,8 +19,10 @@ from datasets.model import Frame, Ownship, Sequence, validate_sequence_id
 from datasets.sim.blur import (
     camera_rays,
     displacement,
+    displacement_rows,
     intruder_displacement,
     intruder_patch,
+    row_offsets,
     sample_offsets,
 )
 from datasets.sim.camera import CameraProfile, camera_profile
@@ -62,6 +64,9 @@ from datasets.sim.scene import (
 )
 from datasets.sim.sensor import expose, jitter_series
 from datasets.tables import truth_frame
+
+#: Poses per frame between which a rolling shutter's row poses are interpolated.
+RS_KNOTS = 17
 
 #: Columns of `SimSequence.frame_truth`.
 FRAME_TRUTH_COLUMNS = (
@@ -487,7 +492,9 @@ class SimSequence(Sequence):
             image = expose(radiance, self.params.sensor, rng)
         else:
             profile = camera_profile(self.params.camera_profile)
-            radiance, inv_depth = scene.render_layers(pose, state, profile.exposure_s > 0)
+            radiance, inv_depth = scene.render_layers(
+                pose, state, profile.exposure_s > 0 or profile.readout_s > 0
+            )
             flows = self.exposure_flows(k, pose, inv_depth, profile)
             gain = 1.0
             if profile.ae_lag_s > 0:
@@ -529,64 +536,94 @@ class SimSequence(Sequence):
     ) -> list[np.ndarray]:
         """Displacement of every pixel at each sub-exposure instant of frame ``k``
         (`datasets.sim.blur`): (2, H, W) float32 each; empty when the image moves
-        less than a quarter pixel during the exposure.
+        less than a quarter pixel during the exposure and there is no rolling
+        shutter.
 
         The number of instants is the motion's largest extent in pixels plus one
         (so consecutive samples are at most about a pixel apart), at most
         ``profile.blur_samples``; the extent is measured on a coarse grid at the
         exposure's ends and middle.
+
+        With a rolling shutter (``profile.readout_s > 0``) every row's
+        instants are shifted by its readout time (`datasets.sim.blur.row_offsets`):
+        its displacement is to the poses of its own exposure, interpolated per
+        row between `RS_KNOTS` poses spread over the readout (the relative
+        rotation over 25 ms is a small angle; the knots follow a vibration of
+        up to ~300 Hz). Without an exposure time that is the rolling-shutter warp alone.
+        The intruder's pixels take its own displacement at its box's centre row.
         """
-        if profile.exposure_s <= 0 or inv_depth is None:
+        readout = profile.readout_s
+        if inv_depth is None or (profile.exposure_s <= 0 and readout <= 0):
             return []
         rays = self.__dict__.get("_rays")
         if rays is None:
             rays = camera_rays(self.camera.K, self.camera.width, self.camera.height)
             self.__dict__["_rays"] = rays
         k_mat = self.camera.K
+        height = self.camera.height
         enc = self.encounter
         state_box = None
+        tau_intruder = 0.0
         if enc.intruder is not None:
             # The box of the projected mesh only (occlusion does not matter here).
             state = self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
             proj = self.scene.project(state, pose.r_wc, pose.position, k_mat)
             state_box = proj.clipped_bounds(float(self.camera.width), float(self.camera.height))
+            if state_box is not None and readout > 0:
+                centre = 0.5 * (state_box[1] + state_box[3]) - 0.5
+                tau_intruder = float(row_offsets(readout, np.array([centre]), height)[0])
 
-        def intruder_d(b: Pose) -> np.ndarray | None:
+        def intruder_d(s: float) -> np.ndarray | None:
             if state_box is None:
                 return None
+            b = self.pose_at(pose.t + s + tau_intruder, k)
             pts = (enc.intruder.position(pose.t), enc.intruder.position(b.t))
             return intruder_displacement(
                 pts, k_mat, ((pose.r_wc, pose.position), (b.r_wc, b.position))
             )
 
+        def relative(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """``R_b^T R_a`` and ``R_b^T (p_a - p_b)`` of the poses at ``times``."""
+            m, c = [], []
+            for t in times:
+                b = self.pose_at(float(t), k)
+                m.append(b.r_wc.T @ pose.r_wc)
+                c.append(b.r_wc.T @ (pose.position - b.position))
+            return np.stack(m), np.stack(c)
+
         def flow_at(s: float, stride: int = 1) -> np.ndarray:
-            b = self.pose_at(pose.t + s, k)
-            d = displacement(
-                rays[:, ::stride, ::stride],
-                inv_depth[::stride, ::stride],
-                k_mat,
-                pose.r_wc,
-                pose.position,
-                b.r_wc,
-                b.position,
-            )
+            r, inv = rays[:, ::stride, ::stride], inv_depth[::stride, ::stride]
+            if readout <= 0:
+                b = self.pose_at(pose.t + s, k)
+                d = displacement(r, inv, k_mat, pose.r_wc, pose.position, b.r_wc, b.position)
+            else:
+                tau = row_offsets(readout, np.arange(0, height, stride), height)
+                knots = np.linspace(-readout / 2, readout / 2, RS_KNOTS)
+                m, c = relative(pose.t + s + knots)
+                m_rows = np.stack(
+                    [np.interp(tau, knots, m[:, i, j]) for i in range(3) for j in range(3)], axis=1
+                ).reshape(-1, 3, 3)
+                c_rows = np.stack([np.interp(tau, knots, c[:, i]) for i in range(3)], axis=1)
+                d = displacement_rows(r, inv, k_mat, m_rows, c_rows)
             if stride == 1:  # the coarse extent takes the intruder's track apart
-                di = intruder_d(b)
+                di = intruder_d(s)
                 if di is not None:
                     intruder_patch(d, state_box, di)
             return d
 
+        if profile.exposure_s <= 0:
+            return [flow_at(0.0)]
         # The motion's extent over the exposure, from its ends and middle on a
         # coarse grid (a vibration can turn back within the exposure).
         probes = np.linspace(-profile.exposure_s / 2, profile.exposure_s / 2, 3)
         coarse = np.stack([flow_at(float(s), 8) for s in probes])
         extent = float((coarse.max(axis=0) - coarse.min(axis=0)).max())
-        tracks = [intruder_d(self.pose_at(pose.t + float(s), k)) for s in probes]
+        tracks = [intruder_d(float(s)) for s in probes]
         if all(d is not None for d in tracks):
             tracks = np.stack(tracks)
             extent = max(extent, float((tracks.max(axis=0) - tracks.min(axis=0)).max()))
         if extent < 0.25:
-            return []
+            return [flow_at(0.0)] if readout > 0 else []
         n = int(min(profile.blur_samples, max(2, math.ceil(extent) + 1)))
         return [flow_at(float(s)) for s in sample_offsets(profile.exposure_s, n)]
 
@@ -604,6 +641,23 @@ class SimSequence(Sequence):
         scene = self.scene
         state = scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
         found = scene.intruder_truth(pose, state)
+        readout = (
+            camera_profile(self.params.camera_profile).readout_s
+            if self.params.camera_profile
+            else 0.0
+        )
+        for _ in range(2 if readout > 0 and found is not None else 0):
+            # A rolling shutter shows the intruder at the readout time of its
+            # rows: the box of the pose and intruder at its centre row's instant
+            # (twice: the row moves with the box; a box spans a few rows, whose
+            # times differ by readout / height each).
+            centre = 0.5 * (found.box[1] + found.box[3]) - 0.5
+            tau = float(row_offsets(readout, np.array([centre]), self.camera.height)[0])
+            at = self.pose_at(pose.t + tau, k)
+            state = scene.intruder_state(enc.intruder.position(at.t), enc.intruder.velocity)
+            found = scene.intruder_truth(at, state)
+            if found is None:
+                break
         if found is None or found.visible <= 0:
             return []
         x0, y0, x1, y1 = found.box

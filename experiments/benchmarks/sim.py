@@ -15,7 +15,13 @@ matters on shared machines whose speed varies by a factor of two.
 At 640x480 each environment is also rendered with the ``realistic`` camera
 profile (issue 16: motion blur, vignetting, chroma noise, JPEG 85,
 auto-exposure), column ``camera`` (``-`` is the default `SensorParams`
-rendering).
+rendering); ``realistic-rs`` adds its 25 ms rolling shutter (issue 16).
+
+Column ``ownship``: ``level`` is the paper's straight and level flight; at
+640x480 without a profile each environment is also rendered with the ownship
+flying S-turns while climbing (``weave-left+climb`` of
+`datasets.sim.params.NONE_MANOEUVRES`), whose every frame has its own heading,
+height and bank (per-frame view state).
 """
 
 from __future__ import annotations
@@ -24,15 +30,18 @@ import time
 
 from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
+from datasets.sim.params import NONE_MANOEUVRES
 from experiments.bench import BenchOptions, Row, benchmark
 from experiments.benchmarks.detectors import time_flow
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 #: Camera profiles timed per size ("" = no profile).
 PROFILES: dict[tuple[int, int], tuple[str, ...]] = {
-    (640, 480): ("", "realistic"),
+    (640, 480): ("", "realistic", "realistic-rs"),
     (1280, 720): ("",),
 }
+#: The manoeuvre timed at 640x480 (column ``ownship``).
+MANOEUVRE = "weave-left+climb"
 ENVIRONMENTS: tuple[tuple[str, str], ...] = (
     ("ocean", "no"),
     ("ocean", "yes"),
@@ -46,10 +55,12 @@ def bench_sim(options: BenchOptions) -> list[Row]:
     n_frames = 3 if options.quick else 30
     repeat = 1 if options.quick else options.repeat
     rows: list[Row] = []
-    for (width, height), profile in (
-        (size, profile) for size in SIZES for profile in PROFILES[size]
-    ):
+    runs = [(size, profile, "level") for size in SIZES for profile in PROFILES[size]]
+    runs.append(((640, 480), "", MANOEUVRE))
+    for (width, height), profile, ownship in runs:
         table = {"camera": {"width": width, "height": height}, "camera_profile": profile}
+        if ownship != "level":
+            table["ownship"] = NONE_MANOEUVRES[ownship]
         params = make_params(SimParams, table, "bench")
         for environment, clouds in ENVIRONMENTS:
             seq = SimSequence(params, environment, clouds, "head-on", "lower")
@@ -73,6 +84,7 @@ def bench_sim(options: BenchOptions) -> list[Row]:
                     "environment": f"{environment}-{'clouds' if clouds == 'yes' else 'clear'}",
                     "size": f"{width}x{height}",
                     "camera": profile or "-",
+                    "ownship": ownship,
                     "frames_per_s": 1.0 / best,
                     "ms_per_frame": 1e3 * best,
                     "flow_ratio": best / flow,

@@ -341,3 +341,61 @@ def test_a_manoeuvre_that_leaves_the_modelled_world_is_refused():
     daa = {"encounters": "daa", "scenarios": ["head-on"], "ownship": TURN}
     with pytest.raises(ValueError, match="intruder-free"):
         SimSequence(make_params(SimParams, daa, "test"), "ocean", "no", "head-on", "same")
+
+
+# -- rolling shutter ----------------------------------------------------------------
+
+
+def edge_columns(image: np.ndarray, level: float = 0.5) -> np.ndarray:
+    """Per row, the sub-pixel column (corner origin) where a dark-to-bright
+    vertical edge crosses ``level``."""
+    out = []
+    for row in image:
+        i = int(np.argmax(row >= level))
+        a, b = row[i - 1], row[i]
+        out.append(i - 0.5 + (level - a) / (b - a) + 0.5)
+    return np.array(out)
+
+
+def test_rolling_shutter_slants_a_vertical_edge_by_readout_rate_fx():
+    """A far vertical edge (at infinity: no parallax) seen in a standard-rate
+    turn: each row is read at its own time, so the edge leans by readout x
+    yaw rate x fx pixels over the frame height (times cos(bank): the turn is
+    about the vertical, the camera is banked)."""
+    from datasets.sim.blur import motion_blur
+    from datasets.sim.camera import CameraProfile
+
+    seq = SimSequence(manoeuvring(TURN, include_none=True), "ocean", "no", "none", "")
+    cam = seq.camera
+    profile = CameraProfile("rs-test", readout_s=0.025)
+    pose = seq.pose(10)
+    far = np.zeros((cam.height, cam.width), np.float32)
+    (flow,) = seq.exposure_flows(10, pose, far, profile)
+    # A 12 px linear ramp: bilinear resampling moves it exactly.
+    ramp = np.clip((np.arange(cam.width) + 0.5 - cam.width / 2) / 12.0 + 0.5, 0.0, 1.0)
+    edge = np.repeat(np.tile(ramp.astype(np.float32), (cam.height, 1))[..., None], 3, axis=2)
+    slanted = motion_blur(edge, [flow])[..., 0]
+    bank = math.atan(V * W / G)
+    span = 0.025 * (cam.height - 1) / cam.height  # readout between the first and last rows
+    expected = span * W * cam.fx * math.cos(bank)  # 0.44 px at 320 px; a left turn: to the right
+    cols = edge_columns(slanted)
+    lean = np.polyfit(np.arange(cam.height), cols, 1)[0] * (cam.height - 1)
+    assert lean == pytest.approx(expected, rel=0.03)
+    # Faster: a 30 deg/s yaw rate (the flow of a known rotation, same helper).
+    from datasets.sim.blur import camera_rays, displacement_rows, row_offsets
+
+    rays = camera_rays(cam.K, cam.width, cam.height)
+    tau = row_offsets(0.025, np.arange(cam.height), cam.height)
+    rate = math.radians(30.0)
+    # Yaw to the left: the camera turns about its -y axis (y points down).
+    m = np.stack([np.linalg.inv(_rot_y_cam(-rate * t)) for t in tau])
+    d = displacement_rows(rays, far, cam.K, m, np.zeros((cam.height, 3)))
+    cols = edge_columns(motion_blur(edge, [d])[..., 0])
+    lean = np.polyfit(np.arange(cam.height), cols, 1)[0] * (cam.height - 1)
+    assert lean == pytest.approx(span * rate * cam.fx, rel=0.01)  # 4.49 px
+
+
+def _rot_y_cam(a: float) -> np.ndarray:
+    """Rotation by ``a`` about the camera's +y axis (camera b from camera a)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
