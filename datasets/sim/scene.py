@@ -392,7 +392,9 @@ class Scene:
             world, er = self.params.world, self._earth_radius
             sea = clouds = sea_depth = None
             if self.environment == "ocean":
-                sea = Sea(world.sea, self.sky, view, height, er, self.visibility, self._waves)
+                sea = Sea(
+                    world.sea, self.sky, view, height, er, self.visibility, self._waves, fast=True
+                )
                 g = sea.geometry
                 sea_depth = np.full((view.height, view.width), np.inf, np.float32)
                 sea_depth[g.row0 :] = g.distance

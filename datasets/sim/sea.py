@@ -105,7 +105,8 @@ class SeaGeometry:
     offset_x, offset_y : (h, W) float32
         World offset of the hit from the camera, metres.
     view, half, normal : (3, h, W) float32
-        Unit vectors: hit to camera, half vector to the sun, sphere normal.
+        Unit vectors: hit to camera, half vector to the sun (None: built per
+        heading by `Sea.half_vectors`), sphere normal.
     haze : (h, W) float32
         Koschmieder transmittance of the distance.
     plan : RowPlan
@@ -180,6 +181,56 @@ def sea_geometry(
     )
 
 
+def sea_geometry_fast(
+    view: LevelView,
+    height: float,
+    earth_radius: float,
+    visibility_m: float,
+    texture: TiledTexture,
+    texture_footprint: str = "larger",
+) -> SeaGeometry:
+    """`sea_geometry` for a manoeuvring frame, whose height changes every frame:
+    the same quantities, mostly in float32, without the per-pixel vector
+    norms (the sphere normal at a hit is ``(o + t d) / R`` exactly, ``|o + t d|
+    = R``) and without the half vectors (`Sea.half_vectors` builds those for
+    each heading). The distance itself is float64 (its discriminant cancels
+    near the horizon). Agrees with `sea_geometry` to float32 rounding (test)."""
+    rays = view.rays
+    t_all = sea_distance(rays, height, earth_radius)
+    hit_all = np.isfinite(t_all)
+    rows = np.flatnonzero(hit_all.any(axis=1))
+    row0 = int(rows[0]) if rows.size else view.height
+    d = np.moveaxis(rays[row0:], -1, 0).astype(np.float32)  # (3, h, W)
+    hit = hit_all[row0:]
+    tt = np.where(hit, t_all[row0:], 0.0).astype(np.float32)
+    inv_r = np.float32(1.0 / earth_radius)
+    normal = np.empty_like(d)
+    np.multiply(d[0], tt * inv_r, out=normal[0])
+    np.multiply(d[1], tt * inv_r, out=normal[1])
+    normal[2] = (d[2] * tt + np.float32(earth_radius + height)) * inv_r
+    cos_in = np.clip(-(d[0] * normal[0] + d[1] * normal[1] + d[2] * normal[2]), 1e-3, 1.0)
+    stretch = 1.0 / cos_in if texture_footprint == "larger" else 1.0 / np.sqrt(cos_in)
+    footprint = tt * np.float32(1.0 / view.fx) * stretch
+    level = texture.level_of(np.where(hit, footprint, np.inf))
+    # Mean level of each row's hits (as `sea_geometry`), without a Python loop.
+    counts = hit.sum(axis=1)
+    sums = np.where(hit, level, 0.0).sum(axis=1)
+    row_level = np.where(counts > 0, sums / np.maximum(counts, 1), texture.n_levels - 1)
+    haze = np.where(hit, transmittance(tt, visibility_m), np.float32(0.0))
+    return SeaGeometry(
+        row0=row0,
+        hit=hit,
+        distance=np.where(hit, tt, np.float32(np.inf)),
+        offset_x=d[0] * tt,
+        offset_y=d[1] * tt,
+        view=-d,
+        half=None,
+        normal=normal,
+        haze=haze.astype(np.float32),
+        plan=RowPlan.build(row_level),
+    )
+
+
 class Sea:
     """Renders the sea into a level canvas.
 
@@ -197,6 +248,8 @@ class Sea:
         World constants.
     texture : TiledTexture
         The wave texture (`wave_texture`), shared between sequences.
+    fast : bool
+        Build the geometry with `sea_geometry_fast` (a manoeuvring frame's).
     """
 
     def __init__(
@@ -208,13 +261,19 @@ class Sea:
         earth_radius: float,
         visibility_m: float,
         texture: TiledTexture,
+        fast: bool = False,
     ) -> None:
         self.params = params
         self.sky = sky
         self.texture = texture
-        self.geometry = sea_geometry(
-            view, height, earth_radius, visibility_m, sky.sun, texture, params.mip_footprint
-        )
+        if fast:
+            self.geometry = sea_geometry_fast(
+                view, height, earth_radius, visibility_m, texture, params.mip_footprint
+            )
+        else:
+            self.geometry = sea_geometry(
+                view, height, earth_radius, visibility_m, sky.sun, texture, params.mip_footprint
+            )
         wind = math.radians(params.wind_deg)
         self._drift = np.array([math.cos(wind), math.sin(wind)]) * params.drift_mps
         light = sky.ambient * 0.9 + sky.sun_colour * 0.25 * max(sky.sun[2], 0.0)
@@ -255,7 +314,7 @@ class Sea:
         """Unit half vectors between each hit's view direction and the sun, in
         the frame of the geometry's view turned by ``heading`` (radians, about
         the vertical): (3, h, W) float32."""
-        if heading == 0.0:
+        if heading == 0.0 and self.geometry.half is not None:
             return self.geometry.half
         c, s = math.cos(heading), math.sin(heading)
         sun = self.sky.sun

@@ -399,3 +399,48 @@ def _rot_y_cam(a: float) -> np.ndarray:
     """Rotation by ``a`` about the camera's +y axis (camera b from camera a)."""
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def test_fast_sea_geometry_of_a_manoeuvring_frame_agrees_with_the_level_one():
+    from datasets.sim.sea import sea_geometry, sea_geometry_fast
+
+    seq = SimSequence(SimParams(profile="quick"), "ocean", "no", "head-on", "lower")
+    scene = seq.scene
+    view, texture, sun = scene.view, scene.sea.texture, scene.sky.sun
+    for height in (304.8, 431.0):
+        a = sea_geometry(view, height, 6371000.0, 30000.0, sun, texture)
+        b = sea_geometry_fast(view, height, 6371000.0, 30000.0, texture)
+        assert a.row0 == b.row0 and np.array_equal(a.hit, b.hit)
+        f = a.hit
+        for name in ("distance", "offset_x", "offset_y", "haze"):
+            assert np.allclose(getattr(a, name)[f], getattr(b, name)[f], rtol=1e-6, atol=1e-2)
+        assert np.allclose(a.normal[:, f], b.normal[:, f], atol=1e-6)
+        assert np.allclose(a.view[:, f], b.view[:, f], atol=1e-6)
+        assert [x[:3] for x in a.plan.bands] == [x[:3] for x in b.plan.bands]
+
+
+@pytest.mark.parametrize("environment", ["ocean", "mountains"])
+def test_a_turned_view_renders_what_a_camera_yawed_on_a_level_track_sees(environment):
+    """The same camera pose two ways: a level flight along +x with the camera
+    yawed 10 deg (the level view built at that heading, the paper grid's
+    path) and a flight heading 10 deg (the heading-free geometry turned by
+    10 deg when shaded: sea offsets, wave slopes, sun, sky, cloud layer,
+    terrain columns). Same radiance, to float32 rounding of the texture
+    coordinates."""
+    from datasets.sim.scene import camera_pose, scene_for
+
+    psi = math.radians(10.0)
+    yawed = make_params(SimParams, {"profile": "quick", "camera": {"yaw_deg": 10.0}}, "test")
+    plain = SimParams(profile="quick")
+    position, t = np.array([1234.0, 56.0, 304.8]), 7.0
+    a = scene_for(yawed, environment, "yes", 0)
+    pose_a = camera_pose(yawed, t, position, (V, 0.0, 0.0))
+    b = scene_for(plain, environment, "yes", 0)
+    pose_b = camera_pose(
+        plain, t, position, (V * math.cos(psi), V * math.sin(psi), 0.0), flight=(0.0, 0.0, psi)
+    )
+    assert np.allclose(pose_a.r_wc, pose_b.r_wc)
+    assert a.state(pose_a) is a.default and b.state(pose_b) is not b.default
+    ra, rb = a.render(pose_a, None), b.render(pose_b, None)
+    diff = np.abs(ra - rb)
+    assert np.percentile(diff, 99.5) < 2e-3 and diff.mean() < 2e-4, (diff.mean(), diff.max())
