@@ -646,9 +646,14 @@ class Scene:
 
 
 def _remember(cache: dict, key, value, size: int = 2) -> None:
-    """Keep ``value`` under ``key`` in a small cache of the last ``size`` entries."""
-    if len(cache) >= size:
-        cache.pop(next(iter(cache)))
+    """Keep ``value`` under ``key`` in a small cache of the last ``size`` entries
+    (entries are immutable once built; a race between threads can only build
+    one twice)."""
+    while len(cache) >= size:
+        try:
+            cache.pop(next(iter(cache)), None)
+        except (RuntimeError, StopIteration):
+            break
     cache[key] = value
 
 

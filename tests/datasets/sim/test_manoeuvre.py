@@ -444,3 +444,20 @@ def test_a_turned_view_renders_what_a_camera_yawed_on_a_level_track_sees(environ
     ra, rb = a.render(pose_a, None), b.render(pose_b, None)
     diff = np.abs(ra - rb)
     assert np.percentile(diff, 99.5) < 2e-3 and diff.mean() < 2e-4, (diff.mean(), diff.max())
+
+
+def test_a_manoeuvring_rolling_shutter_frame_renders_alone_to_its_stream_bytes():
+    p = make_params(
+        SimParams,
+        {
+            "profile": "quick",
+            "camera_profile": "realistic-rs",
+            "ownship": WEAVE,
+        },
+        "test",
+    )
+    stream = SimSequence(p, "ocean", "no", "head-on", "same")
+    frames = [f.image for _, f in zip(range(3), stream.frames())]
+    alone = SimSequence(p, "ocean", "no", "head-on", "same").render(2).image
+    assert np.array_equal(alone, frames[2])
+    assert not np.array_equal(frames[1], frames[2])
