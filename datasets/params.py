@@ -31,6 +31,7 @@ import math
 import types
 import typing
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 
@@ -194,3 +195,252 @@ def _type_name(annotation: Any) -> str:
     if isinstance(annotation, type):
         return annotation.__name__
     return str(annotation).replace("typing.", "")
+
+
+# --- Search spaces ---------------------------------------------------------------
+#
+# A field's search space (for `python -m experiments tune`) is declared beside its
+# default, in the field's metadata, so that the range and the validity checks live
+# in one place::
+#
+#     threshold: float = field(default=18.0, metadata=search(10.0, 30.0))
+#     box: str = field(default="silhouette", metadata=search_choices("silhouette", "cmo"))
+#
+# Third-party plugins do the same on their own frozen dataclasses.
+
+#: The key of a field's metadata that holds its search space.
+SEARCH_KEY = "airprox.search"
+
+
+@dataclass(frozen=True)
+class SearchRange:
+    """A numeric search range of one parameter: ``[low, high]``, both included.
+
+    Attributes
+    ----------
+    low, high : float
+        The ends; ``low < high``. On an ``int`` field both must be integers.
+    log : bool
+        Sample on a log scale (for scales such as a probability or a rate);
+        needs ``low > 0``.
+    step : float or None
+        Discretisation step (None: continuous for floats, 1 for ints).
+    """
+
+    low: float
+    high: float
+    log: bool = False
+    step: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("low", "high"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ParamError(f"search range: {name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ParamError(f"search range: {name} must be finite, got {value!r}")
+        if not self.low < self.high:
+            raise ParamError(f"search range: low must be < high, got [{self.low}, {self.high}]")
+        if self.log and self.low <= 0:
+            raise ParamError(f"search range: log scale needs low > 0, got {self.low}")
+        if self.step is not None and not (self.step > 0 and not self.log):
+            raise ParamError(
+                f"search range: step must be > 0 and not on a log scale, got {self.step}"
+            )
+
+    def ends(self) -> tuple[float, float]:
+        return (self.low, self.high)
+
+    def describe(self) -> str:
+        return f"[{self.low:g}, {self.high:g}]" + (" (log)" if self.log else "")
+
+
+@dataclass(frozen=True)
+class SearchChoices:
+    """A categorical search space of one parameter: one of ``choices``.
+
+    Attributes
+    ----------
+    choices : tuple
+        At least two distinct values, each a bool, int, float or str (what a
+        sampler can store).
+    """
+
+    choices: tuple[Any, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.choices) < 2 or len(set(self.choices)) != len(self.choices):
+            raise ParamError(
+                f"search choices: need at least two distinct values, got {list(self.choices)!r}"
+            )
+        bad = [c for c in self.choices if not isinstance(c, bool | int | float | str)]
+        if bad:
+            raise ParamError(f"search choices: {bad[0]!r} is not a bool, number or string")
+
+    def ends(self) -> tuple[Any, ...]:
+        return self.choices
+
+    def describe(self) -> str:
+        return "{" + ", ".join(map(repr, self.choices)) + "}"
+
+
+Space = SearchRange | SearchChoices
+
+
+def search(
+    low: float, high: float, *, log: bool = False, step: float | None = None
+) -> dict[str, Space]:
+    """Field metadata declaring a numeric search range ``[low, high]``.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass, field
+    >>> @dataclass(frozen=True)
+    ... class P:
+    ...     jump: float = field(default=1e-3, metadata=search(1e-5, 1e-1, log=True))
+    >>> search_space(P)
+    {'jump': SearchRange(low=1e-05, high=0.1, log=True, step=None)}
+    """
+    return {SEARCH_KEY: SearchRange(low, high, log=log, step=step)}
+
+
+def search_choices(*choices: Any) -> dict[str, Space]:
+    """Field metadata declaring a categorical search space: one of ``choices``."""
+    return {SEARCH_KEY: SearchChoices(tuple(choices))}
+
+
+def search_space(params_cls: type, *, check: bool = True) -> dict[str, Space]:
+    """The search space declared on ``params_cls``: dotted field name to its space.
+
+    Nested Params (a field whose type is a dataclass) contribute their own fields
+    as ``"stage.field"``. With ``check`` (default) every range is checked against
+    the fields' validators (`check_search_space`).
+
+    Raises
+    ------
+    ParamError
+        A declared range outside its parameter's valid range (see `check_search_space`).
+    """
+    space = dict(_declared(params_cls, prefix=""))
+    if check:
+        check_search_space(params_cls, space)
+    return space
+
+
+def _declared(cls: type, prefix: str) -> typing.Iterator[tuple[str, Space]]:
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        declared = f.metadata.get(SEARCH_KEY)
+        if declared is not None:
+            if not isinstance(declared, SearchRange | SearchChoices):
+                raise ParamError(
+                    f"{cls.__name__}: field '{f.name}' has search metadata {declared!r}; "
+                    "declare it with datasets.params.search() or search_choices()"
+                )
+            yield name, declared
+        if dataclasses.is_dataclass(hints[f.name]):
+            yield from _declared(hints[f.name], prefix=f"{name}.")
+
+
+def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted names to nested override tables: ``{"a.b": 1}`` -> ``{"a": {"b": 1}}``."""
+    out: dict[str, Any] = {}
+    for dotted, value in flat.items():
+        *parents, leaf = dotted.split(".")
+        table = out
+        for part in parents:
+            table = table.setdefault(part, {})
+        table[leaf] = value
+    return out
+
+
+def field_type(params_cls: type, dotted: str) -> Any:
+    """The annotation of the field named ``dotted`` ("stage.field") of ``params_cls``.
+
+    Raises
+    ------
+    ParamError
+        No such field; the message names the class and lists its valid names.
+    """
+    cls = params_cls
+    parts = dotted.split(".")
+    for i, part in enumerate(parts):
+        hints = get_type_hints(cls) if dataclasses.is_dataclass(cls) else {}
+        if part not in hints:
+            where = ".".join(parts[:i]) or params_cls.__name__
+            valid = ", ".join(sorted(hints)) or "(none: not a Params dataclass)"
+            raise ParamError(
+                f"{params_cls.__name__}: search space names unknown parameter {dotted!r} "
+                f"('{part}' is not a field of {where}); valid names: {valid}"
+            )
+        cls = hints[part]
+    return cls
+
+
+def check_search_space(params_cls: type, space: Mapping[str, Space]) -> None:
+    """Check every entry of ``space`` against ``params_cls``'s own validators.
+
+    Each range's ends (each choice) are set, one parameter at a time, through
+    `make_params`: the field's type check and the dataclass's ``__post_init__``
+    then say whether the value is valid. A numeric range needs a numeric field
+    (an integer one needs integer ends).
+
+    Raises
+    ------
+    ParamError
+        Naming the Params class, the field and the range: an unknown parameter, a
+        range on a non-numeric field, or a range whose end is not a valid value.
+    """
+    for name, entry in space.items():
+        annotation = field_type(params_cls, name)
+        what = f"{params_cls.__name__}: search space of field '{name}' {entry.describe()}"
+        if isinstance(entry, SearchRange):
+            if annotation not in (int, float):
+                raise ParamError(f"{what}: a range needs an int or float field, not {annotation!r}")
+            if annotation is int and not all(float(v).is_integer() for v in entry.ends()):
+                raise ParamError(f"{what}: an int field needs integer ends")
+        for value in entry.ends():
+            if annotation is int and isinstance(value, float) and value.is_integer():
+                value = int(value)
+            try:
+                make_params(params_cls, nest({name: value}), where=params_cls.__name__)
+            except ParamError as exc:
+                raise ParamError(
+                    f"{what} is outside the parameter's valid range: {value!r} is refused ({exc})"
+                ) from None
+
+
+def parse_space(table: Mapping[str, Any], where: str) -> dict[str, Space]:
+    """A search space from a config table: ``name = {low, high, log, step}`` or
+    ``name = {choices = [...]}``, dotted names for nested Params.
+
+    Raises
+    ------
+    ParamError
+        An entry that is not such a table, naming ``where`` and the entry.
+    """
+    space: dict[str, Space] = {}
+    for name, entry in table.items():
+        path = f"{where}: search space entry {name!r}"
+        if not isinstance(entry, Mapping):
+            raise ParamError(f"{path} must be a table {{low, high[, log, step]}} or {{choices}}")
+        keys = set(entry)
+        try:
+            if keys == {"choices"}:
+                if not isinstance(entry["choices"], list):
+                    raise ParamError("choices must be a list")
+                space[name] = SearchChoices(tuple(entry["choices"]))
+            elif {"low", "high"} <= keys <= {"low", "high", "log", "step"}:
+                log = entry.get("log", False)
+                if not isinstance(log, bool):
+                    raise ParamError(f"log must be true or false, got {log!r}")
+                step = entry.get("step")
+                space[name] = SearchRange(entry["low"], entry["high"], log=log, step=step)
+            else:
+                raise ParamError(
+                    f"has keys {sorted(keys)}; valid: low, high, log, step, or choices alone"
+                )
+        except ParamError as exc:
+            raise ParamError(f"{path}: {exc}") from None
+    return space

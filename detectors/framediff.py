@@ -21,12 +21,13 @@ Stages, per frame:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from datasets.model import Camera, Frame
+from datasets.params import search
 from detectors.base import Detection
 from detectors.registry import register
 
@@ -50,10 +51,10 @@ class FrameDifferenceParams:
         At most this many detections per frame, the highest scores first.
     """
 
-    threshold: float = 25.0
-    blur_sigma: float = 1.0
-    merge_px: int = 2
-    min_area: int = 16
+    threshold: float = field(default=25.0, metadata=search(8.0, 60.0))
+    blur_sigma: float = field(default=1.0, metadata=search(0.0, 3.0))
+    merge_px: int = field(default=2, metadata=search(0, 6))
+    min_area: int = field(default=16, metadata=search(4, 64, log=True))
     max_detections: int = 20
 
     def __post_init__(self) -> None:

@@ -34,6 +34,17 @@ names the file, the key and the valid choices::
     [run]
     job_timeout_s = 3600.0       # per detector and sequence
 
+    [splits]                     # what `tune` may see (validation) and scores once (test)
+    validation = { seeds = [1, 2, 3] }          # simulator worlds differ by seed
+    test = { seeds = [0] }                      # real footage: sequences = ["V_AIRPLANE_001", ...]
+
+    [tune]                       # `python -m experiments tune DETECTOR` (TuneOptions)
+    trials = 50
+    objective = "f_score"        # or "daa": the DAA figure at the matched false-alarm rate
+    [tune.space.frame-diff]      # replaces the detector's declared search space
+    threshold = { low = 10.0, high = 40.0 }
+    merge_px = { choices = [1, 2, 4] }
+
 Without a config the experiment is the paper's: dataset ``sim`` (the 36-sequence
 paper grid), every registered detector, named ``paper`` (``paper-quick`` with
 ``--quick``); ``run all`` then runs ``experiments/configs/daa.toml`` as well.
@@ -67,6 +78,15 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
     "metrics": {},  # checked against the metrics options by name (see experiments.scoring)
     "run": {"job_timeout_s": "a number"},
+    "splits": {"validation": "a table", "test": "a table"},
+    "tune": {
+        "trials": "an integer",
+        "objective": '"f_score" or "daa"',
+        "daa_metric": '"aot_edr" or "stable_early_rate"',
+        "batch": "an integer",
+        "seed": "an integer",
+        "space": "a table of tables",
+    },
 }
 
 #: What a name that becomes a file or directory name may hold: no separators, no
@@ -80,6 +100,85 @@ def _copy(table: Mapping[str, Any]) -> dict[str, Any]:
 
 class ConfigError(ValueError):
     """A config file or option is invalid; the message names what and where."""
+
+
+@dataclass(frozen=True)
+class Split:
+    """The sequences of one split: the dataset made with each seed, optionally only
+    the listed sequence ids (real footage, whose clips do not change with the seed).
+
+    Attributes
+    ----------
+    seeds : tuple of int
+        Dataset seeds (on the simulator each seed is another world).
+    sequences : tuple of str or None
+        Sequence ids to keep; None keeps every sequence of the dataset.
+    """
+
+    seeds: tuple[int, ...]
+    sequences: tuple[str, ...] | None = None
+
+    def describe(self) -> str:
+        text = f"seeds {', '.join(map(str, self.seeds))}"
+        if self.sequences is not None:
+            text += f", sequences {', '.join(self.sequences)}"
+        return text
+
+    def overlap(self, other: Split) -> list[str]:
+        """What this split shares with ``other``: ``"seed S"`` or ``"seed S sequence X"``."""
+        shared = []
+        for seed in sorted(set(self.seeds) & set(other.seeds)):
+            if self.sequences is None or other.sequences is None:
+                shared.append(f"seed {seed}")
+            else:
+                common = sorted(set(self.sequences) & set(other.sequences))
+                shared += [f"seed {seed} sequence {s}" for s in common]
+        return shared
+
+
+@dataclass(frozen=True)
+class Splits:
+    """Validation (what `tune` sees) and test (scored once, after tuning) splits.
+
+    Defaults: simulator seeds 1-3 for validation and seed 0 for test (issue 15).
+    """
+
+    validation: Split = Split((1, 2, 3))
+    test: Split = Split((0,))
+
+
+@dataclass(frozen=True)
+class TuneOptions:
+    """The config's ``[tune]`` table (``python -m experiments tune``).
+
+    Attributes
+    ----------
+    trials : int
+        Finished trials the study aims at (``--trials`` overrides), default 50.
+    objective : {"f_score", "daa"}
+        ``f_score``: F on the paper protocol (Eq. 8, counts pooled over the
+        validation split, the config's ``[metrics.match]``); ``daa``: the
+        ``daa_metric`` of the detect-and-avoid evaluation at the matched
+        false-alarm rate (``[metrics.daa]``; needs intruder-free footage).
+    daa_metric : {"aot_edr", "stable_early_rate"}
+        The DAA figure maximised with ``objective = "daa"``.
+    batch : int
+        Trials asked of the sampler at once and run together (each rendered
+        sequence is given to every trial of the batch), default 2. The trials of a
+        study depend on the seed and on the batch.
+    seed : int
+        Seed of the TPE sampler, default 0.
+    space : dict of str to dict
+        Per detector, a search space replacing the declared one
+        (`datasets.params.parse_space`).
+    """
+
+    trials: int = 50
+    objective: str = "f_score"
+    daa_metric: str = "aot_edr"
+    batch: int = 2
+    seed: int = 0
+    space: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -110,6 +209,11 @@ class ExperimentConfig:
         Time limit of one detector on one sequence, seconds.
     source : str
         Where the config came from (a file name, or "defaults"), for messages.
+    splits : Splits
+        Validation and test splits (``[splits]``); ``run`` uses ``seed``, ``tune``
+        the splits.
+    tune : TuneOptions
+        The ``[tune]`` table.
     """
 
     name: str = DEFAULT_NAME
@@ -122,6 +226,11 @@ class ExperimentConfig:
     metrics: dict[str, Any] = field(default_factory=lambda: _copy(DEFAULT_METRICS))
     job_timeout_s: float = 3600.0
     source: str = "defaults"
+    splits: Splits = field(default_factory=Splits)
+    tune: TuneOptions = field(default_factory=TuneOptions)
+    #: The raw ``[splits]`` and ``[tune]`` tables as written (None when absent),
+    #: so that a written-out config (``best.toml``) keeps them.
+    raw_tables: dict[str, Any] = field(default_factory=dict)
 
     def with_options(
         self,
@@ -221,7 +330,12 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
     timeout = _typed(run, "job_timeout_s", (int, float), 3600.0, source, "run")
     if not timeout > 0:
         raise ConfigError(f"{source}: [run] job_timeout_s must be > 0, got {timeout!r}")
+    splits = parse_splits(data.get("splits", {}), source)
+    tune = parse_tune(data.get("tune", {}), source)
     return ExperimentConfig(
+        splits=splits,
+        tune=tune,
+        raw_tables={k: _copy(data[k]) for k in ("splits", "tune") if k in data},
         name=name,
         seed=seed,
         dataset=dataset_name,
@@ -232,6 +346,94 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
         metrics=dict(data.get("metrics", {})),
         job_timeout_s=float(timeout),
         source=source,
+    )
+
+
+def parse_splits(table: Mapping[str, Any], source: str) -> Splits:
+    """`Splits` from a ``[splits]`` table; missing splits keep their defaults.
+
+    Raises
+    ------
+    ConfigError
+        A split that is not ``{seeds = [...], sequences = [...]}``, or a validation
+        split that overlaps the test split (the message names both).
+    """
+    default = Splits()
+    splits = {}
+    for name in ("validation", "test"):
+        where = f"{source}: [splits] {name}"
+        if name not in table:
+            splits[name] = getattr(default, name)
+            continue
+        entry = table[name]
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{where} must be a table {{seeds = [...], sequences = [...]}}")
+        _check_keys(entry, {"seeds", "sequences"}, source, f"[splits] {name}")
+        seeds = entry.get("seeds", getattr(default, name).seeds)
+        if (
+            not isinstance(seeds, list | tuple)
+            or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
+            or len(set(seeds)) != len(seeds)
+        ):
+            raise ConfigError(
+                f"{where}: seeds must be a non-empty list of distinct integers, got {seeds!r}"
+            )
+        sequences = entry.get("sequences")
+        if sequences is not None and (
+            not isinstance(sequences, list)
+            or not sequences
+            or not all(isinstance(s, str) for s in sequences)
+            or len(set(sequences)) != len(sequences)
+        ):
+            raise ConfigError(
+                f"{where}: sequences must be a non-empty list of distinct sequence ids, "
+                f"got {sequences!r}"
+            )
+        splits[name] = Split(tuple(seeds), None if sequences is None else tuple(sequences))
+    shared = splits["validation"].overlap(splits["test"])
+    if shared:
+        raise ConfigError(
+            f"{source}: [splits] validation ({splits['validation'].describe()}) overlaps "
+            f"[splits] test ({splits['test'].describe()}): both hold {', '.join(shared)}; "
+            "tuning must not see the test split"
+        )
+    return Splits(**splits)
+
+
+def parse_tune(table: Mapping[str, Any], source: str) -> TuneOptions:
+    """`TuneOptions` from a ``[tune]`` table, checked by key, type and value."""
+    if not table:
+        return TuneOptions()
+    trials = _typed(table, "trials", int, 50, source, "tune")
+    batch = _typed(table, "batch", int, 2, source, "tune")
+    seed = _typed(table, "seed", int, 0, source, "tune")
+    objective = _typed(table, "objective", str, "f_score", source, "tune")
+    daa_metric = _typed(table, "daa_metric", str, "aot_edr", source, "tune")
+    space = _typed(table, "space", Mapping, {}, source, "tune")
+    for key, value, valid in (
+        ("objective", objective, ("f_score", "daa")),
+        ("daa_metric", daa_metric, ("aot_edr", "stable_early_rate")),
+    ):
+        if value not in valid:
+            raise ConfigError(
+                f"{source}: [tune] {key} {value!r} is not one of {', '.join(map(repr, valid))}"
+            )
+    for key, value in (("trials", trials), ("batch", batch)):
+        if value < 1:
+            raise ConfigError(f"{source}: [tune] {key} must be >= 1, got {value}")
+    for det, entries in space.items():
+        if not isinstance(entries, Mapping):
+            raise ConfigError(
+                f"{source}: [tune.space.{det}] must be a table of search ranges, got {entries!r}"
+            )
+    return TuneOptions(
+        trials=trials,
+        objective=objective,
+        daa_metric=daa_metric,
+        batch=batch,
+        seed=seed,
+        space={k: _copy(v) for k, v in space.items()},
     )
 
 

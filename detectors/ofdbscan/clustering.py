@@ -14,13 +14,14 @@ stands for its grid cell, so a cluster's box is the union of its cells.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
+from datasets.params import search
 from detectors.base import Detection
 
 ScoreRule = Literal["count", "mean_deviation", "mean_residual"]
@@ -64,10 +65,10 @@ class ClusterParams:
         by 7-13 points at the same recall).
     """
 
-    eps_px: float = 12.0
-    min_samples: int = 3
+    eps_px: float = field(default=12.0, metadata=search(4.0, 24.0))
+    min_samples: int = field(default=3, metadata=search(2, 8))
     flow_weight: float = 0.0
-    min_width_px: float = 32.0
+    min_width_px: float = field(default=32.0, metadata=search(8.0, 48.0))
     min_height_px: float = 0.0
     score: ScoreRule = "count"
     max_detections: int = 1

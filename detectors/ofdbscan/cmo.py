@@ -9,12 +9,13 @@ input scene" (section 3.1). The morphology itself is `detectors.morphology`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import cv2
 import numpy as np
 
+from datasets.params import search
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
 
 CMOShape = Literal["rect", "ellipse", "cross", "lines"]
@@ -46,7 +47,7 @@ class CMOParams:
     """
 
     shape: CMOShape = "rect"
-    size: int = 11
+    size: int = field(default=11, metadata=search(5, 21))
 
     def __post_init__(self) -> None:
         if self.shape not in ("rect", "ellipse", "cross", "lines"):

@@ -15,10 +15,12 @@ it points away from the FOE, along the ray from the FOE through its position.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+
+from datasets.params import search
 
 
 @dataclass(frozen=True)
@@ -62,8 +64,8 @@ class VectorParams:
     grid_step: int = 8
     min_magnitude: float = 0.1
     min_texture: float = 0.0
-    max_deviation_deg: float = 20.0
-    min_candidate_magnitude: float = 1.5
+    max_deviation_deg: float = field(default=20.0, metadata=search(5.0, 45.0))
+    min_candidate_magnitude: float = field(default=1.5, metadata=search(0.5, 4.0))
 
     def __post_init__(self) -> None:
         if not isinstance(self.grid_step, int) or self.grid_step < 1:

@@ -16,11 +16,12 @@ the top-left corner of the top-left pixel, so pixel ``(i, j)`` covers
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
+from datasets.params import search
 from detectors.registration import warp_previous
 
 
@@ -82,8 +83,8 @@ class CandidateParams:
     """
 
     blur_sigma: float = 1.0
-    threshold_sigma: float = 4.0
-    min_threshold: float = 12.0
+    threshold_sigma: float = field(default=4.0, metadata=search(2.0, 8.0))
+    min_threshold: float = field(default=12.0, metadata=search(4.0, 30.0))
     merge_px: int = 4
     min_pixels: int = 3
     max_area_fraction: float = 0.05

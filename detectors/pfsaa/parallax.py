@@ -29,11 +29,12 @@ it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
+from datasets.params import search
 from detectors.pfsaa.candidates import Candidates
 
 
@@ -96,7 +97,7 @@ class ParallaxParams:
     min_texture: float = 0.5
     min_shift_px: float = 0.5
     max_shift_px: float = 4.0
-    explained_fraction: float = 0.3
+    explained_fraction: float = field(default=0.3, metadata=search(0.1, 0.6))
     iterations: int = 4
     max_tested: int = 40
 

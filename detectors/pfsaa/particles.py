@@ -31,9 +31,11 @@ Everything is vectorised over particles; randomness comes only from the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from datasets.params import search
 
 
 @dataclass(frozen=True)
@@ -104,11 +106,11 @@ class FilterParams:
     acceleration_sigma: float = 0.5
     position_sigma: float = 1.0
     survival_probability: float = 0.98
-    detection_probability: float = 0.8
-    clutter_rate: float = 5.0
+    detection_probability: float = field(default=0.8, metadata=search(0.5, 0.99))
+    clutter_rate: float = field(default=5.0, metadata=search(0.5, 50.0, log=True))
     likelihood_sigma: float = 4.0
     ess_fraction: float = 0.5
-    extraction_threshold: float = 0.5
+    extraction_threshold: float = field(default=0.5, metadata=search(0.2, 0.9))
     prune_mass: float = 1e-3
 
     def __post_init__(self) -> None:

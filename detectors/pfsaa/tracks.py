@@ -25,10 +25,11 @@ most ``max_coast_frames``), and then keeps one track id for as long as it lives:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from datasets.params import search
 from detectors.base import Detection
 from detectors.pfsaa.candidates import Candidates
 from detectors.pfsaa.particles import ParticleSet, label_summary
@@ -65,7 +66,7 @@ class TrackParams:
         side by side overlap far less.
     """
 
-    confirm_frames: int = 3
+    confirm_frames: int = field(default=3, metadata=search(1, 6))
     max_coast_frames: int = 5
     report_coast_frames: int = 2
     trim_motion: bool = True

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from datasets.model import Camera, Frame
+from datasets.params import search
 from detectors.base import Detection
 from detectors.registration import RegistrationParams, estimate_homography
 from detectors.registry import register
@@ -175,10 +176,10 @@ class TbdParams:
     """
 
     cmo: Literal["lines", "square"] = "lines"
-    cmo_length: int = 5
+    cmo_length: int = field(default=5, metadata=search(3, 9))
     measurement: Literal["gaussian", "ratio"] = "gaussian"
     epsilon: float = 1.0 / 255.0
-    snr: float = 2.0
+    snr: float = field(default=2.0, metadata=search(1.0, 4.0))
     z_max: float = 20.0
     z_norm: float = 6.0
     n_filters: int = 4
@@ -188,9 +189,9 @@ class TbdParams:
     fast_filters: int = 8
     fast_speed: float = 6.0
     fast_radius: int = 3
-    jump: float = 1e-3
-    forgetting: float = 0.9
-    threshold: float = 18.0
+    jump: float = field(default=1e-3, metadata=search(1e-5, 1e-1, log=True))
+    forgetting: float = field(default=0.9, metadata=search(0.5, 0.99))
+    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
     warmup: int = 15
     max_detections: int = 1
     min_separation: float = 10.0
@@ -300,7 +301,7 @@ class CmoHmmParams(TbdParams):
     at a lower recall. See ``README.md``.
     """
 
-    threshold: float = 18.0
+    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
 
 
 @dataclass(frozen=True)
@@ -318,7 +319,7 @@ class CmoViterbiParams(TbdParams):
     plateau; the same 23 % of seed 1's intruder-free frames exceed it.
     """
 
-    threshold: float = 18.0
+    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
     method: Literal["grouped", "shifts", "scipy"] = "grouped"
 
     def __post_init__(self) -> None:
