@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.bench",
     "experiments.sim_cmd",
     "experiments.jitter_cmd",
+    "experiments.tune_cmd",
 )
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
