@@ -83,3 +83,80 @@ def test_bad_configs_name_the_file_and_key(tmp_path, text, fragment):
 def test_missing_file_is_named(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path / "nope.toml")
+
+
+# --- [splits] and [tune] -----------------------------------------------------------
+
+
+def test_default_splits_are_seeds_1_to_3_and_seed_0():
+    from experiments.config import Split
+
+    config = parse_config({}, "x.toml")
+    assert config.splits.validation == Split((1, 2, 3))
+    assert config.splits.test == Split((0,))
+
+
+def test_splits_with_seeds_and_sequences():
+    from experiments.config import Split
+
+    config = parse_config(
+        {
+            "splits": {
+                "validation": {"seeds": [0], "sequences": ["clip-a", "clip-b"]},
+                "test": {"seeds": [0], "sequences": ["clip-c"]},
+            }
+        },
+        "x.toml",
+    )
+    assert config.splits.validation == Split((0,), ("clip-a", "clip-b"))
+    assert config.splits.test == Split((0,), ("clip-c",))
+
+
+def test_overlapping_seed_splits_name_both():
+    with pytest.raises(ConfigError) as info:
+        parse_config({"splits": {"validation": {"seeds": [0, 1]}}}, "x.toml")
+    message = str(info.value)
+    assert "[splits] validation (seeds 0, 1) overlaps [splits] test (seeds 0)" in message
+    assert "seed 0" in message
+
+
+def test_overlapping_sequence_splits_name_the_shared_sequence():
+    with pytest.raises(ConfigError, match="both hold seed 0 sequence clip-b"):
+        parse_config(
+            {
+                "splits": {
+                    "validation": {"seeds": [0], "sequences": ["clip-a", "clip-b"]},
+                    "test": {"seeds": [0], "sequences": ["clip-b"]},
+                }
+            },
+            "x.toml",
+        )
+    # a test split of every sequence overlaps any validation list on its seed
+    with pytest.raises(ConfigError, match="overlaps"):
+        parse_config({"splits": {"validation": {"seeds": [0], "sequences": ["a"]}}}, "x.toml")
+
+
+@pytest.mark.parametrize(
+    "splits, message",
+    [
+        ({"validation": {"seeds": []}}, "seeds must be a non-empty list"),
+        ({"validation": {"seeds": [1, 1]}}, "distinct integers"),
+        ({"validation": {"seed": [1]}}, "unknown key 'seed' in \\[splits\\] validation"),
+        ({"test": {"sequences": "a"}}, "sequences must be a non-empty list"),
+        ({"train": {"seeds": [4]}}, "unknown key 'train' in \\[splits\\]"),
+    ],
+)
+def test_bad_splits(splits, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"splits": splits}, "x.toml")
+
+
+def test_tune_table_is_checked():
+    config = parse_config({"tune": {"trials": 7, "objective": "daa", "batch": 3}}, "x.toml")
+    assert (config.tune.trials, config.tune.objective, config.tune.batch) == (7, "daa", 3)
+    with pytest.raises(ConfigError, match="objective 'fscore' is not one of 'f_score', 'daa'"):
+        parse_config({"tune": {"objective": "fscore"}}, "x.toml")
+    with pytest.raises(ConfigError, match="trials must be >= 1"):
+        parse_config({"tune": {"trials": 0}}, "x.toml")
+    with pytest.raises(ConfigError, match="unknown key 'trails' in \\[tune\\]"):
+        parse_config({"tune": {"trails": 3}}, "x.toml")
