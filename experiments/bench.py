@@ -29,6 +29,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.runner",
     "experiments.benchmarks.sim",
     "experiments.benchmarks.tbd",
+    "experiments.benchmarks.tune",
 )
 
 Row = dict[str, Any]

@@ -35,7 +35,12 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_local(jobs: Iterable[Job], n_workers: int, grace_s: float = GRACE_S) -> Iterator[JobResult]:
+def run_local(
+    jobs: Iterable[Job],
+    n_workers: int,
+    grace_s: float = GRACE_S,
+    keep: list[WorkerProcess] | None = None,
+) -> Iterator[JobResult]:
     """Run ``jobs`` on ``n_workers`` local worker processes; yield results as they
     finish.
 
@@ -45,9 +50,14 @@ def run_local(jobs: Iterable[Job], n_workers: int, grace_s: float = GRACE_S) -> 
     only its own job. The worker is replaced, a lost job with several detectors is
     run again one detector at a time, and a lost single-detector job is yielded as
     that detector's failure.
+
+    With ``keep`` (a list, empty at first), idle workers are taken from it and
+    left in it at the end instead of being closed, so that successive calls (the
+    trial batches of `experiments.tune`) reuse the interpreters and their caches;
+    the caller closes them (`close_workers`).
     """
     queue = deque(jobs)
-    idle: list[WorkerProcess] = []
+    idle: list[WorkerProcess] = keep if keep is not None else []
     busy: list[WorkerProcess] = []
     try:
         while queue or busy:
@@ -85,8 +95,14 @@ def run_local(jobs: Iterable[Job], n_workers: int, grace_s: float = GRACE_S) -> 
     finally:
         for worker in busy:
             worker.kill()
-        for worker in idle:
-            worker.close()
+        if keep is None:
+            close_workers(idle)
+
+
+def close_workers(workers: list[WorkerProcess]) -> None:
+    """Close the idle workers kept by `run_local` (``keep``) and empty the list."""
+    while workers:
+        workers.pop().close()
 
 
 def run_dask(

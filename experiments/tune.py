@@ -86,6 +86,32 @@ class TuneError(ValueError):
     """A tune cannot start or go on; the message names what and where."""
 
 
+class LocalPool:
+    """The local executor (`experiments.executors.run_local`) with its worker
+    processes kept from one batch of trials to the next: no interpreter start-up
+    per batch, and each worker keeps its caches (the simulator's scenes)."""
+
+    def __init__(self, n_workers: int) -> None:
+        self.n_workers = n_workers
+        self.idle: list[Any] = []
+
+    def __call__(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+        from experiments.executors import run_local
+
+        return run_local(jobs, self.n_workers, keep=self.idle)
+
+    def close(self) -> None:
+        from experiments.executors import close_workers
+
+        close_workers(self.idle)
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 @dataclass
 class SplitData:
     """One split resolved: per seed, the sequences the detector runs on."""

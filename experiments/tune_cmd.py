@@ -9,6 +9,7 @@ import argparse
 import shlex
 import sys
 import time
+from contextlib import nullcontext
 from functools import partial
 from pathlib import Path
 
@@ -53,13 +54,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def executor_for(jobs: int | None, scheduler: str | None):
-    """The executor of ``--jobs`` / ``--scheduler`` and a description of it."""
-    from experiments.executors import default_jobs, run_dask, run_local
+    """The executor of ``--jobs`` / ``--scheduler`` (a context manager) and a
+    description of it."""
+    from experiments.executors import default_jobs, run_dask
+    from experiments.tune import LocalPool
 
     if scheduler:
-        return partial(run_dask, address=scheduler), f"Dask scheduler {scheduler}"
+        return nullcontext(partial(run_dask, address=scheduler)), f"Dask scheduler {scheduler}"
     n = jobs or default_jobs()
-    return partial(run_local, n_workers=n), f"{n} local worker{'s' * (n > 1)}"
+    return LocalPool(n), f"{n} local worker{'s' * (n > 1)}"
 
 
 def tune_command(args: argparse.Namespace) -> int:
@@ -80,7 +83,7 @@ def tune_command(args: argparse.Namespace) -> int:
     except (ConfigError, tune.TuneError) as exc:
         raise UsageError(str(exc)) from exc
     n_trials = args.trials or config.tune.trials
-    executor, where = executor_for(args.jobs, args.scheduler)
+    pool, where = executor_for(args.jobs, args.scheduler)
     done = len(tune.completed(study))
     n_val = sum(len(s) for s in spec.validation.sequences.values())
     print(
@@ -92,22 +95,21 @@ def tune_command(args: argparse.Namespace) -> int:
     )
     start = time.perf_counter()
     log = partial(print, file=sys.stderr, flush=True)
-    try:
-        study = tune.run_study(spec, n_trials, executor, log=log)
-    except KeyboardInterrupt:
-        print(
-            f"interrupted: the finished trials are kept in {out}/study.db; run the same "
-            "command again to go on",
-            file=sys.stderr,
-        )
-        return 130
-    except RuntimeError as exc:  # executor set-up, e.g. no scheduler
-        raise CommandFailed(str(exc)) from exc
-    except tune.TuneError as exc:
-        raise CommandFailed(str(exc)) from exc
-    seconds = time.perf_counter() - start
-    command = "python -m experiments " + shlex.join(sys.argv[1:] if sys.argv[1:] else ["tune"])
-    paths = tune.write_outputs(spec, study, executor, command)
+    with pool as executor:
+        try:
+            study = tune.run_study(spec, n_trials, executor, log=log)
+        except KeyboardInterrupt:
+            print(
+                f"interrupted: the finished trials are kept in {out}/study.db; run the same "
+                "command again to go on",
+                file=sys.stderr,
+            )
+            return 130
+        except (RuntimeError, tune.TuneError) as exc:  # e.g. no scheduler
+            raise CommandFailed(str(exc)) from exc
+        seconds = time.perf_counter() - start
+        command = "python -m experiments " + shlex.join(sys.argv[1:] or ["tune"])
+        paths = tune.write_outputs(spec, study, executor, command)
     print(
         f"{len(tune.completed(study)) - done} trials in {seconds:.1f} s; best trial "
         f"{study.best_trial.number}, validation objective {study.best_value:.4f}",
