@@ -17,6 +17,10 @@ Stages, per frame:
 4. connected components (8-connectivity) with an area of at least ``min_area``
    pixels become detections; the score is the blob's mean absolute difference
    divided by 255, and at most ``max_detections`` of the highest-scoring are kept.
+
+The defaults are hand-tuned (seed 1) until an equal-budget tune (``python -m
+experiments tune frame-diff``, README "Tuning") replaces them; the search space is
+declared on the fields of `FrameDifferenceParams`.
 """
 
 from __future__ import annotations
