@@ -538,7 +538,7 @@ def best_config(spec: TuneSpec, study: optuna.Study) -> dict[str, Any]:
         "experiment": {"name": f"{c.name}-{spec.detector}-tuned", "seed": c.splits.test.seeds[0]},
         "dataset": {"name": c.dataset, "params": _jsonable(c.dataset_params)},
         "detectors": {"names": [spec.detector], "params": {spec.detector: _jsonable(params)}},
-        "metrics": _jsonable({k: v for k, v in c.metrics.items() if k != "daa"}),
+        "metrics": _jsonable(c.metrics),
         "run": {"job_timeout_s": c.job_timeout_s},
         "splits": {
             name: {
