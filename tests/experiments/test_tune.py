@@ -236,3 +236,22 @@ def test_best_params_merge_over_the_config_overrides(tmp_path):
     params = trial_params(spec, {"threshold": 30.0})
     assert (params.threshold, params.max_detections) == (30.0, 3)
     assert replace(params, threshold=25.0) == trial_params(spec, {})
+
+
+def test_bench_tune_quick_times_both_worker_counts():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    result = subprocess.run(
+        [sys.executable, "-m", "experiments", "bench", "tune", "--quick", "--json"],
+        cwd=Path(__file__).resolve().parents[2],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(result.stdout)
+    assert [r["workers"] for r in rows] == [1, 2]
+    for row in rows:
+        assert row["trials_per_minute"] == pytest.approx(60 * row["trials"] / row["seconds"])
+    assert rows[1]["speedup"] == pytest.approx(rows[0]["seconds"] / rows[1]["seconds"])
