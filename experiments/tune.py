@@ -277,6 +277,8 @@ def evaluate(
     data: SplitData,
     param_sets: Sequence[Any],
     executor: Executor,
+    progress: bool = False,
+    desc: str = "tune",
 ) -> list[dict[str, Any]]:
     """Run ``param_sets`` (Params instances) on every sequence of ``data``; score each.
 
@@ -304,7 +306,14 @@ def evaluate(
     truth, frames, meta = [], [], []
     detections: dict[int, list[pd.DataFrame]] = {i: [] for i in first.values()}
     errors: dict[int, str] = {}
-    for result in executor(jobs):
+    from experiments.progress import progress as make_progress
+
+    bar = make_progress(len(jobs), desc, "jobs", enabled=progress, heartbeat=True)
+    try:
+        results = list(_collect(executor(jobs), bar))
+    finally:
+        bar.close()
+    for result in results:
         if result.error:
             raise TuneError(f"tune: {result.error}")
         seeds = {keys[o.key][1] for o in result.outcomes}
@@ -336,6 +345,12 @@ def evaluate(
         i = first[params_hash(params)]
         out.append({"error": errors[i]} if i in errors else scored[i])
     return out
+
+
+def _collect(results: Iterator[JobResult], bar: Any) -> Iterator[JobResult]:
+    for result in results:
+        bar.update(1)
+        yield result
 
 
 def score(
@@ -447,6 +462,7 @@ def run_study(
     executor: Executor,
     callbacks: Sequence[Callback] = (),
     log: Callable[[str], None] | None = None,
+    progress: bool = False,
 ) -> optuna.Study:
     """Run trials until the study has ``n_trials`` finished trials.
 
@@ -481,7 +497,11 @@ def run_study(
                     study.tell(trial, state=TrialState.FAIL)
                     if log:
                         log(f"trial {trial.number}: refused: {exc}")
-            results = evaluate(spec, spec.validation, sets, executor) if sets else []
+            first = asked[0].number
+            desc = f"trials {first}-{first + len(asked) - 1}"
+            results = (
+                evaluate(spec, spec.validation, sets, executor, progress, desc) if sets else []
+            )
             for trial, result in zip(valid, results, strict=True):
                 for key, value in result.items():
                     trial.set_user_attr(key, value)
@@ -641,7 +661,9 @@ def summary_table(spec: TuneSpec, study: optuna.Study, test: dict[str, Any]) -> 
     return pd.DataFrame(rows)
 
 
-def score_test(spec: TuneSpec, study: optuna.Study, executor: Executor) -> dict[str, Any]:
+def score_test(
+    spec: TuneSpec, study: optuna.Study, executor: Executor, progress: bool = False
+) -> dict[str, Any]:
     """The test split scored once with the best parameters (kept in ``test.json``:
     scored again only when the best parameters change)."""
     params = trial_params(spec, study.best_trial.params)
@@ -651,7 +673,7 @@ def score_test(spec: TuneSpec, study: optuna.Study, executor: Executor) -> dict[
         stored = json.loads(path.read_text())
         if stored.get("params_hash") == key:
             return stored["scores"]
-    (result,) = evaluate(spec, spec.test, [params], executor)
+    (result,) = evaluate(spec, spec.test, [params], executor, progress, "test split")
     if "error" in result:
         raise TuneError(f"tune: the best parameters failed on the test split: {result['error']}")
     path.write_text(json.dumps({"params_hash": key, "scores": result}, indent=1) + "\n")
@@ -659,7 +681,7 @@ def score_test(spec: TuneSpec, study: optuna.Study, executor: Executor) -> dict[
 
 
 def write_outputs(
-    spec: TuneSpec, study: optuna.Study, executor: Executor, command: str
+    spec: TuneSpec, study: optuna.Study, executor: Executor, command: str, progress: bool = False
 ) -> dict[str, Path]:
     """best.toml, history.csv/.png, importances.csv, test.json, summary.md/.csv."""
     out = spec.out
@@ -671,7 +693,7 @@ def write_outputs(
     figure = history_figure(study, importance, f"{spec.detector}: {spec.config.tune.objective}")
     figure.savefig(out / "history.png", dpi=120)
     paths["figure"] = out / "history.png"
-    test = score_test(spec, study, executor)
+    test = score_test(spec, study, executor, progress)
     table = summary_table(spec, study, test)
     table.to_csv(out / "summary.csv", index=False)
     best = study.best_trial

@@ -97,7 +97,7 @@ def tune_command(args: argparse.Namespace) -> int:
     log = partial(print, file=sys.stderr, flush=True)
     with pool as executor:
         try:
-            study = tune.run_study(spec, n_trials, executor, log=log)
+            study = tune.run_study(spec, n_trials, executor, log=log, progress=True)
         except KeyboardInterrupt:
             print(
                 f"interrupted: the finished trials are kept in {out}/study.db; run the same "
@@ -109,7 +109,7 @@ def tune_command(args: argparse.Namespace) -> int:
             raise CommandFailed(str(exc)) from exc
         seconds = time.perf_counter() - start
         command = "python -m experiments " + shlex.join(sys.argv[1:] or ["tune"])
-        paths = tune.write_outputs(spec, study, executor, command)
+        paths = tune.write_outputs(spec, study, executor, command, progress=True)
     print(
         f"{len(tune.completed(study)) - done} trials in {seconds:.1f} s; best trial "
         f"{study.best_trial.number}, validation objective {study.best_value:.4f}",
