@@ -119,7 +119,7 @@ class Split:
     sequences: tuple[str, ...] | None = None
 
     def describe(self) -> str:
-        text = f"seeds {', '.join(map(str, self.seeds))}"
+        text = f"seed{'s' * (len(self.seeds) > 1)} {', '.join(map(str, self.seeds))}"
         if self.sequences is not None:
             text += f", sequences {', '.join(self.sequences)}"
         return text

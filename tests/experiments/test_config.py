@@ -116,7 +116,7 @@ def test_overlapping_seed_splits_name_both():
     with pytest.raises(ConfigError) as info:
         parse_config({"splits": {"validation": {"seeds": [0, 1]}}}, "x.toml")
     message = str(info.value)
-    assert "[splits] validation (seeds 0, 1) overlaps [splits] test (seeds 0)" in message
+    assert "[splits] validation (seeds 0, 1) overlaps [splits] test (seed 0)" in message
     assert "seed 0" in message
 
 

@@ -86,3 +86,4 @@ def test_paper_config_is_what_run_all_runs_without_a_config():
     ours = metrics_options(written.metrics, "paper.toml")
     assert ours == metrics_options(default.metrics, "defaults")
     assert ours.match.min_target_px == 8.0
+    assert written.splits == default.splits  # validation seeds 1-3, test seed 0
