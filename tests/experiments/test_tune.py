@@ -255,3 +255,19 @@ def test_bench_tune_quick_times_both_worker_counts():
     for row in rows:
         assert row["trials_per_minute"] == pytest.approx(60 * row["trials"] / row["seconds"])
     assert rows[1]["speedup"] == pytest.approx(rows[0]["seconds"] / rows[1]["seconds"])
+
+
+def test_trials_on_a_dask_cluster_equal_the_local_ones(tmp_path):
+    from functools import partial
+
+    from distributed import LocalCluster
+
+    from experiments.executors import run_dask
+
+    local = trials_of(run_study(spec_for(tmp_path, "local"), 2, Serial()))
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        executor = partial(run_dask, address=cluster.scheduler_address)
+        remote = trials_of(run_study(spec_for(tmp_path, "dask"), 2, executor))
+    assert remote == local
