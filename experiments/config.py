@@ -228,9 +228,6 @@ class ExperimentConfig:
     source: str = "defaults"
     splits: Splits = field(default_factory=Splits)
     tune: TuneOptions = field(default_factory=TuneOptions)
-    #: The raw ``[splits]`` and ``[tune]`` tables as written (None when absent),
-    #: so that a written-out config (``best.toml``) keeps them.
-    raw_tables: dict[str, Any] = field(default_factory=dict)
 
     def with_options(
         self,
@@ -335,7 +332,6 @@ def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
     return ExperimentConfig(
         splits=splits,
         tune=tune,
-        raw_tables={k: _copy(data[k]) for k in ("splits", "tune") if k in data},
         name=name,
         seed=seed,
         dataset=dataset_name,
