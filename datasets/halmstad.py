@@ -4,8 +4,13 @@ Svanström, Alonso-Fernandez and Englund (2021), "A Dataset for Multi-Sensor Dro
 Detection", Data in Brief (CC0; DOI 10.5281/zenodo.5500576). The dataset has 285
 visible-light clips ``V_<LABEL>_<NNN>.mp4`` (640x512, 30 fps) of airplanes,
 helicopters, drones and birds, filmed from the ground by a camera on a pan/tilt
-mount, with per-frame boxes. Three airplane clips are bundled in
-``datasets/data/halmstad/`` (see the README there) and are the default ``root``.
+mount, with per-frame boxes. Nine clips are bundled in ``datasets/data/halmstad/``
+(see the README there), the default ``root``, in two splits (``split``):
+
+- ``test``: the three airplane clips bundled first (`TEST_CLIPS`), the ones every
+  earlier report was made on; reported on, never tuned on;
+- ``validation``: four airplane clips, a bird clip and a helicopter clip
+  (`VALIDATION_CLIPS`), for tuning and for false alarms on real backgrounds.
 
 Layout read
     ``root/V_<LABEL>_<NNN>.mp4`` and, in ``labels_root`` (default: ``root``),
@@ -44,6 +49,7 @@ import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -62,8 +68,23 @@ LABELS: dict[str, str] = {
     "BIRD": "bird",
 }
 
-#: Where the three bundled clips are, relative to the checkout.
+#: Where the bundled clips are, relative to the checkout.
 BUNDLED_ROOT = "datasets/data/halmstad"
+
+#: The bundled test split: the three airplane clips of the first reports.
+TEST_CLIPS: tuple[str, ...] = ("V_AIRPLANE_001", "V_AIRPLANE_004", "V_AIRPLANE_006")
+#: The bundled validation split (shared/data/halmstad-validation): four airplane
+#: clips, a bird clip and a helicopter clip.
+VALIDATION_CLIPS: tuple[str, ...] = (
+    "V_AIRPLANE_010",
+    "V_AIRPLANE_021",
+    "V_AIRPLANE_030",
+    "V_AIRPLANE_044",
+    "V_BIRD_010",
+    "V_HELICOPTER_010",
+)
+#: Named splits of the bundled clips.
+SPLITS: dict[str, tuple[str, ...]] = {"test": TEST_CLIPS, "validation": VALIDATION_CLIPS}
 
 _CLIP = re.compile(r"V_([A-Z]+)_(\d+)")
 
@@ -99,7 +120,7 @@ class HalmstadParams:
     Attributes
     ----------
     root : str
-        Folder of the ``V_*.mp4`` clips. Default: the three bundled airplane clips
+        Folder of the ``V_*.mp4`` clips. Default: the bundled clips
         (``datasets/data/halmstad``, relative to the working directory: airprox is
         run from its checkout).
     labels_root : str
@@ -108,8 +129,15 @@ class HalmstadParams:
         Classes of clips to read, from AIRPLANE, HELICOPTER, DRONE, BIRD (default:
         all four).
     clips : tuple of str
-        Clip names to read (``"V_AIRPLANE_001"``); empty (default) reads every clip
-        of the selected classes.
+        Clip names to read (``"V_AIRPLANE_001"``); empty (default): see ``split``.
+    split : {"auto", "test", "validation", "all"}
+        Which clips of ``root`` to read. ``"test"`` and ``"validation"`` are the
+        bundled splits (`TEST_CLIPS`, `VALIDATION_CLIPS`; every one must be in
+        ``root``), ``"all"`` every clip of ``root`` (or those of ``clips``).
+        ``"auto"`` (default) keeps the behaviour from before the validation clips
+        were bundled: ``clips`` if given, else the test split when ``root`` is the
+        bundled folder (its three original clips), else every clip of ``root``.
+        A named split cannot be combined with ``clips``.
     hfov_deg : float
         Horizontal field of view of the nominal camera, degrees (default 60: the
         true one varies with the zoom and is not given).
@@ -121,6 +149,7 @@ class HalmstadParams:
     labels_root: str = ""
     labels: tuple[str, ...] = tuple(LABELS)
     clips: tuple[str, ...] = ()
+    split: Literal["auto", "test", "validation", "all"] = "auto"
     hfov_deg: float = 60.0
     max_bad_frames: int = 5
 
@@ -129,6 +158,14 @@ class HalmstadParams:
         if unknown or not self.labels:
             raise ValueError(
                 f"labels must be a non-empty list of {', '.join(LABELS)}; got {list(self.labels)}"
+            )
+        if self.split not in ("auto", "all", *SPLITS):
+            raise ValueError(
+                f"split must be one of auto, all, {', '.join(SPLITS)}; got {self.split!r}"
+            )
+        if self.split in SPLITS and self.clips:
+            raise ValueError(
+                f"give either clips ({list(self.clips)}) or split = {self.split!r}, not both"
             )
         if not 0 < self.hfov_deg < 180:
             raise ValueError(f"hfov_deg must be in (0, 180) degrees, got {self.hfov_deg}")
@@ -147,6 +184,17 @@ class HalmstadDataset:
         self.params = params if params is not None else HalmstadParams()
         self.seed = seed
 
+    def selected_clips(self) -> tuple[str, ...]:
+        """The clip names ``split`` and ``clips`` select; empty for every clip of ``root``."""
+        p = self.params
+        if p.split in SPLITS:
+            return SPLITS[p.split]
+        if p.clips or p.split == "all":
+            return p.clips
+        # The bundled folder beside this module, wherever airprox is run from.
+        bundled = (Path(__file__).parent / "data" / "halmstad").resolve()
+        return TEST_CLIPS if Path(p.root).resolve() == bundled else ()
+
     def sequences(self) -> list[Sequence]:
         """One sequence per clip with a CSV label file, sorted by clip name.
 
@@ -162,10 +210,12 @@ class HalmstadDataset:
         if not root.is_dir():
             raise ValueError(f"dataset 'halmstad': root folder {p.root!r} does not exist")
         videos = {v.stem: v for v in root.glob("V_*.mp4")}
-        missing = [c for c in p.clips if c not in videos]
+        chosen = self.selected_clips()
+        missing = [c for c in chosen if c not in videos]
         if missing:
+            which = f"split {p.split!r}: " if p.split in SPLITS else ""
             raise ValueError(
-                f"dataset 'halmstad': clips {missing} are not in {p.root!r}; found "
+                f"dataset 'halmstad': {which}clips {missing} are not in {p.root!r}; found "
                 f"{', '.join(sorted(videos)) or 'no V_*.mp4 clips'}"
             )
         sequences: list[Sequence] = []
@@ -180,7 +230,7 @@ class HalmstadDataset:
                     stacklevel=2,
                 )
                 continue
-            if match.group(1) not in p.labels or (p.clips and name not in p.clips):
+            if match.group(1) not in p.labels or (chosen and name not in chosen):
                 continue
             csv_path = labels_root / f"{name}_LABELS.csv"
             if not csv_path.is_file():

@@ -159,6 +159,67 @@ def test_config_dataset_section_creates_the_dataset(monkeypatch):
     config = tomllib.loads((CHECKOUT / "experiments/configs/halmstad.toml").read_text())
     section = config["dataset"]
     ds = create(section["name"], seed=config["experiment"]["seed"], **section.get("params", {}))
-    assert ds.params == HalmstadParams()
+    assert ds.params == HalmstadParams(split="test")
     assert [s.id for s in ds.sequences()] == sorted(CLIPS)
     assert config["metrics"]["match"]["rule"] == "paper" and config["detectors"]["names"] == "all"
+
+
+VALIDATION = {
+    "V_AIRPLANE_010": ("airplane", 323),
+    "V_AIRPLANE_021": ("airplane", 319),
+    "V_AIRPLANE_030": ("airplane", 320),
+    "V_AIRPLANE_044": ("airplane", 304),
+    "V_BIRD_010": ("bird", 317),
+    "V_HELICOPTER_010": ("helicopter", 303),
+}
+
+
+def test_validation_split_reads_the_six_validation_clips_with_their_classes():
+    seqs = create("halmstad", root=str(BUNDLED), split="validation").sequences()
+    assert {s.id: (s.meta["label"], s.n_frames) for s in seqs} == VALIDATION
+
+
+def test_test_split_and_the_default_read_the_three_original_clips(monkeypatch):
+    assert [s.id for s in create("halmstad", root=str(BUNDLED), split="test").sequences()] == (
+        sorted(CLIPS)
+    )
+    # "auto" on the bundled folder named absolutely is still the test split.
+    assert [s.id for s in create("halmstad", root=str(BUNDLED)).sequences()] == sorted(CLIPS)
+
+
+def test_split_all_reads_every_bundled_clip_and_auto_elsewhere_reads_every_clip(tmp_path):
+    seqs = create("halmstad", root=str(BUNDLED), split="all").sequences()
+    assert [s.id for s in seqs] == sorted([*CLIPS, *VALIDATION])
+    copy_clip("V_AIRPLANE_004", tmp_path)
+    copy_clip("V_BIRD_010", tmp_path)
+    assert [s.id for s in create("halmstad", root=str(tmp_path)).sequences()] == [
+        "V_AIRPLANE_004",
+        "V_BIRD_010",
+    ]
+
+
+def test_explicit_clips_pick_validation_clips_from_the_bundled_folder():
+    (seq,) = create("halmstad", root=str(BUNDLED), clips=["V_HELICOPTER_010"]).sequences()
+    assert seq.meta["label"] == "helicopter"
+
+
+def test_unknown_clip_name_lists_the_valid_ones():
+    with pytest.raises(ValueError, match=r"clips \['V_BIRD_999'\] are not in") as info:
+        create("halmstad", root=str(BUNDLED), clips=["V_BIRD_999"]).sequences()
+    for name in [*CLIPS, *VALIDATION]:
+        assert name in str(info.value)
+
+
+def test_a_named_split_missing_from_root_names_the_split_and_the_clips(tmp_path):
+    copy_clip("V_AIRPLANE_004", tmp_path)
+    with pytest.raises(
+        ValueError, match=r"split 'validation': clips \['V_AIRPLANE_010'.*found V_AIRPLANE_004"
+    ):
+        create("halmstad", root=str(tmp_path), split="validation").sequences()
+
+
+def test_bad_split_and_split_with_clips_are_errors():
+    with pytest.raises(ParamError, match=r"split"):
+        create("halmstad", split="train")
+    with pytest.raises(ValueError, match=r"either clips .* or split = 'test', not both"):
+        HalmstadParams(clips=("V_AIRPLANE_001",), split="test")
