@@ -59,6 +59,7 @@ from reports.gallery import (
 )
 from reports.html import write_html
 from reports.pdf import table_pages, text_pages, write_pdf
+from reports.real_footage import footage_tables
 from reports.results import Results
 from reports.tables import Table, write_tables
 from reports.timeline import timeline_pages
@@ -352,6 +353,7 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
     tables += detector_tables(results, scored)
     tables += published_tables(results, scored)
     tables += encounter_tables(results, scored)
+    tables += footage_tables(results)
     tables.append(
         Table(
             "pr_curves",

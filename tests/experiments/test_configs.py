@@ -65,10 +65,18 @@ def test_halmstad_clip_runs_end_to_end_grouped_by_label_and_clip(tmp_path):
         "false_alarms",
         "detection_probability_size",
         "timing",
+        "clips",
+        "clip_summary",
+        "false_alarms_by_class",
     ):
         assert (out / "tables" / f"{name}.csv").is_file(), name
     by_clip = pd.read_csv(out / "tables" / "frame-diff" / "by_clip.csv")
     assert list(by_clip["clip"]) == ["V_AIRPLANE_004"] and by_clip["frames"].iloc[0] == 319
+    # An airplane clip has no ignored class: the class-aware counts are the plain ones.
+    clips = pd.read_csv(out / "tables" / "clips.csv").set_index("detector")
+    assert clips.loc["frame-diff", "label"] == "airplane"
+    for column in ("tp", "fp", "fn"):
+        assert clips.loc["frame-diff", column] == by_clip[column].iloc[0], column
     assert (out / "figures" / "f_score_by_label.png").is_file()
     assert (out / "figures" / "examples.png").is_file()
     assert (out / "report.pdf").is_file()
