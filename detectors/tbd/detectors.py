@@ -28,6 +28,7 @@ from datasets.model import Camera, Frame
 from detectors.base import Detection
 from detectors.registration import RegistrationParams, estimate_homography
 from detectors.registry import register
+from detectors.stationary import StationaryFilter, StationaryParams
 from detectors.tbd.bank import HmmFilterBank, ViterbiFilterBank
 from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
@@ -172,6 +173,18 @@ class TbdParams:
         off by default (the paper relies on a slowly moving sky background).
     registration : RegistrationParams
         Feature tracking and RANSAC parameters of the registration.
+    stationary : bool
+        Suppress candidates fixed to the textured background they sit on
+        (`detectors.stationary`): each frame the ``stationary_candidates``
+        largest CMO blobs and the last reported peaks are tested, the CMO
+        response of the attached ones is zeroed before the bank's update (so the
+        filters do not accumulate a bush or a sign for the whole clip), and a
+        peak inside an attached blob is not reported. Off by default (see
+        ``README.md`` for the measurement).
+    stationary_candidates : int
+        CMO blobs tested per frame by the stationary stage (8).
+    stationary_params : StationaryParams
+        Parameters of the stationary-feature test.
     """
 
     cmo: Literal["lines", "square"] = "lines"
@@ -207,6 +220,9 @@ class TbdParams:
     track_memory: int = 5
     register: bool = False
     registration: RegistrationParams = field(default_factory=RegistrationParams)
+    stationary: bool = False
+    stationary_candidates: int = 8
+    stationary_params: StationaryParams = field(default_factory=StationaryParams)
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -258,6 +274,11 @@ class TbdParams:
             raise ValueError(f"{name}: field 'register' must be true or false")
         if not isinstance(self.registration, RegistrationParams):
             raise ValueError(f"{name}: field 'registration' must be a RegistrationParams")
+        if not isinstance(self.stationary, bool):
+            raise ValueError(f"{name}: field 'stationary' must be true or false")
+        _check(name, "stationary_candidates", self.stationary_candidates, 1, 64, integer=True)
+        if not isinstance(self.stationary_params, StationaryParams):
+            raise ValueError(f"{name}: field 'stationary_params' must be a StationaryParams")
 
 
 def _check(
@@ -359,6 +380,11 @@ class _TbdDetector:
         self.increment = 0.0
         self.n_frames = 0
         self.n_registered = 0
+        self.stage = StationaryFilter(p.stationary_params) if p.stationary else None
+        #: Peaks reported in the last frame, (row, col): tested again by the stage.
+        self.last_peaks: list[tuple[int, int]] = []
+        #: Candidates the stationary stage suppressed, summed over the sequence.
+        self.n_suppressed = 0
 
     def _make_bank(
         self, patches: tuple[np.ndarray, ...], shifts: tuple[tuple[int, int], ...]
@@ -391,6 +417,9 @@ class _TbdDetector:
                     self.bank.warp(found.homography)
                     self.n_registered += 1
             self.previous_gray = gray
+        attached = np.zeros((0, 4))
+        if self.stage is not None:
+            response, attached = self._suppress_stationary(gray, response)
         statistics = self.bank.step(self._measure(response))
         winner = int(np.argmax(statistics))
         self.statistic = float(statistics[winner])
@@ -400,10 +429,14 @@ class _TbdDetector:
             return []
         peaks = find_peaks(
             self.bank.maps[winner],
-            p.max_detections,
+            p.max_detections + len(attached),
             p.min_separation,
             self._min_peak_value(winner),
         )
+        if len(attached):
+            # The filter's state still holds an attached blob for a few frames.
+            peaks = [rc for rc in peaks if not _inside(rc, attached)][: p.max_detections]
+        self.last_peaks = list(peaks)
         boxes, scores = [], []
         for row, col in peaks:
             if p.box == "silhouette":
@@ -433,6 +466,52 @@ class _TbdDetector:
             Detection(*box, score=score, track=track)
             for box, score, track in zip(boxes, scores, ids)
         ]
+
+    def _suppress_stationary(
+        self, gray: np.ndarray, response: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Zero the CMO response of blobs fixed to the background; their boxes (K, 4)."""
+        p = self.params
+        assert self.stage is not None
+        self.stage.push(gray)
+        if len(self.stage.history) <= p.stationary_params.baseline:
+            return response, np.zeros((0, 4))
+        peaks = find_peaks(response, p.stationary_candidates, p.min_separation, 0.0)
+        peaks += [rc for rc in self.last_peaks if rc not in peaks]
+        boxes = np.array(
+            [
+                blob_box(
+                    response, r, c, min_size=p.min_box, fraction=p.blob_fraction,
+                    search_radius=p.blob_radius,
+                )
+                for r, c in peaks
+            ]
+        ).reshape(-1, 4)  # fmt: skip
+        attached = boxes[self.stage.test(boxes).attached]
+        if len(attached):
+            response = response.copy()
+            height, width = response.shape
+            for x0, y0, x1, y1 in attached:
+                # Two pixels more: the blob's CMO skirt.
+                r0, c0 = max(int(y0) - 2, 0), max(int(x0) - 2, 0)
+                response[
+                    r0 : min(int(np.ceil(y1)) + 2, height), c0 : min(int(np.ceil(x1)) + 2, width)
+                ] = 0
+            self.n_suppressed += len(attached)
+        return response, attached
+
+
+def _inside(rc: tuple[int, int], boxes: np.ndarray) -> bool:
+    """Whether pixel (row, col) lies in one of ``boxes`` (x0, y0, x1, y1)."""
+    row, col = rc[0] + 0.5, rc[1] + 0.5
+    return bool(
+        (
+            (boxes[:, 0] <= col)
+            & (col <= boxes[:, 2])
+            & (boxes[:, 1] <= row)
+            & (row <= boxes[:, 3])
+        ).any()
+    )
 
 
 @register("cmo-hmm")
