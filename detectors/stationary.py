@@ -67,8 +67,8 @@ class StationaryParams:
     fb_max_error : float
         Largest forward-backward error of a measured ring point, pixels (1).
     min_textured : float
-        Fraction of ring points that must be measured for the test to decide, in
-        (0, 1] (0.75).
+        Fraction of the ring points inside the image that must be measured for the
+        test to decide, in (0, 1] (0.75); at least half the ring must be inside.
     tolerance_px : float
         Largest difference between candidate and background displacement over the
         baseline, pixels, of an attached candidate (1.5).
@@ -210,7 +210,12 @@ class StationaryFilter:
         shift = (back - points).reshape(len(boxes), p.ring_points, 2).astype(float)
         good = good.reshape(len(boxes), p.ring_points)
         shift[~good] = np.nan
-        textured = good.mean(axis=1) >= p.min_textured
+        # Ring points off the image do not count against the texture: a sign at
+        # the frame's edge has half a ring, which must be enough.
+        n_inside = inside.reshape(len(boxes), p.ring_points).sum(axis=1)
+        textured = (2 * n_inside >= p.ring_points) & (
+            good.sum(axis=1) >= p.min_textured * np.maximum(n_inside, 1)
+        )
         median = np.full((len(boxes), 2), np.nan)
         if textured.any():
             median[textured] = np.nanmedian(shift[textured], axis=1)

@@ -107,3 +107,10 @@ def test_no_decision_before_the_baseline_is_filled_and_bad_input():
         stage.push(np.zeros((4, 4, 3), np.uint8))
     with pytest.raises(ValueError, match=r"field 'min_textured'"):
         StationaryParams(min_textured=0.0)
+
+
+def test_blob_fixed_at_the_frame_edge_is_attached():
+    # A sign on a building at the image's left edge: half its ring is off the image.
+    frames = scene((1, 0), 8, lambda k: ("world", 107, 200))
+    out = run(frames, lambda k: image_box(7 - k, 100))
+    assert out.measured[0] and out.attached[0]
