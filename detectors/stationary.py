@@ -68,7 +68,10 @@ class StationaryParams:
         Largest forward-backward error of a measured ring point, pixels (1).
     min_textured : float
         Fraction of the ring points inside the image that must be measured for the
-        test to decide, in (0, 1] (0.75); at least half the ring must be inside.
+        test to decide, in (0, 1]; at least half the ring must be inside. 0.5: on
+        the validation clips a sign on a corrugated wall (whose stripes Lucas-Kanade
+        rejects, the aperture problem) is measured in 121 of 303 frames at 0.5, in
+        none at 0.75; the labelled targets, on sky, in none at either.
     tolerance_px : float
         Largest difference between candidate and background displacement over the
         baseline, pixels, of an attached candidate (1.5).
@@ -84,7 +87,7 @@ class StationaryParams:
     lk_levels: int = 3
     min_eigen: float = 1e-3
     fb_max_error: float = 1.0
-    min_textured: float = 0.75
+    min_textured: float = 0.5
     tolerance_px: float = 1.5
     search_px: int = 32
 
