@@ -19,10 +19,17 @@ frames earlier:
    (``cv2.calcOpticalFlowPyrLK``, with its minimum-eigenvalue texture test and a
    forward-backward check, as `detectors.registration`) of ``ring_points`` points
    on an ellipse ``margin`` pixels outside the box, their median displacement;
-3. *attached* when at least ``min_textured`` of the ring points were measured (the
+3. the ground's displacement ``d_g`` at the candidate: the background homography
+   between the two frames (`detectors.registration.estimate_homography`, RANSAC
+   over the whole frame, so the dominant background rather than what surrounds
+   the candidate);
+4. *attached* when at least ``min_textured`` of the ring points were measured (the
    background is textured: sky and smooth cloud are not, so the test never
-   suppresses a candidate whose surroundings cannot be measured) and
-   ``|d_c - d_b| <= tolerance_px``.
+   suppresses a candidate whose surroundings cannot be measured), a homography
+   was found, ``|d_c - d_b| <= tolerance_px`` (the candidate moves with what
+   surrounds it) and ``|d_b - d_g| <= tolerance_px`` (and that moves with the
+   ground: a small bright part of a large aircraft moves with the aircraft's
+   textured body around it, but the body moves against the ground).
 
 Limit (physics, not the method): with a still camera, a hovering object in front
 of a textured background is indistinguishable from a fixed one and is attached.
@@ -36,10 +43,12 @@ onto them).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+
+from detectors.registration import RegistrationParams, estimate_homography
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,9 @@ class StationaryParams:
     search_px : int
         Largest displacement of the candidate over the baseline searched for,
         pixels (32).
+    registration : RegistrationParams
+        Corner tracking and RANSAC of the ground homography (the defaults of
+        `detectors.registration`).
     """
 
     baseline: int = 10
@@ -90,6 +102,7 @@ class StationaryParams:
     min_textured: float = 0.5
     tolerance_px: float = 1.5
     search_px: int = 32
+    registration: RegistrationParams = field(default_factory=RegistrationParams)
 
     def __post_init__(self) -> None:
         checks = {
@@ -104,6 +117,8 @@ class StationaryParams:
             "tolerance_px": self.tolerance_px >= 0,
             "search_px": self.search_px >= 1 and float(self.search_px).is_integer(),
         }
+        if not isinstance(self.registration, RegistrationParams):
+            raise ValueError("StationaryParams: field 'registration' must be a RegistrationParams")
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise ValueError(
@@ -129,12 +144,16 @@ class Attachment:
         pixels (NaN where not measured).
     background : (N, 2) ndarray of float
         Median ring displacement, same convention.
+    ground : (N, 2) ndarray of float
+        Displacement the ground homography predicts at the box's centre, same
+        convention (NaN without a homography).
     """
 
     attached: np.ndarray
     measured: np.ndarray
     candidate: np.ndarray
     background: np.ndarray
+    ground: np.ndarray
 
 
 class StationaryFilter:
@@ -162,12 +181,21 @@ class StationaryFilter:
         boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
         n = len(boxes)
         nan2 = np.full((n, 2), np.nan)
-        out = Attachment(np.zeros(n, bool), np.zeros(n, bool), nan2.copy(), nan2.copy())
+        out = Attachment(
+            np.zeros(n, bool), np.zeros(n, bool), nan2.copy(), nan2.copy(), nan2.copy()
+        )
         if n == 0 or len(self.history) <= self.params.baseline:
             return out
         current, earlier = self.history[-1], self.history[0]
+        found = estimate_homography(current, earlier, self.params.registration)
+        if found.homography is None:
+            return out  # the ground's motion is unknown: nothing can be called fixed
+        centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
+        moved = cv2.perspectiveTransform(centres.reshape(-1, 1, 2), found.homography)
+        out.ground[:] = moved.reshape(-1, 2) - centres
         background, textured = self._ring_motion(current, earlier, boxes)
         out.background[:] = background
+        tol = self.params.tolerance_px
         for i, box in enumerate(boxes):
             if not textured[i]:
                 continue
@@ -176,7 +204,10 @@ class StationaryFilter:
                 continue
             out.candidate[i] = d
             out.measured[i] = True
-            out.attached[i] = bool(np.hypot(*(d - background[i])) <= self.params.tolerance_px)
+            out.attached[i] = bool(
+                np.hypot(*(d - background[i])) <= tol
+                and np.hypot(*(background[i] - out.ground[i])) <= tol
+            )
         return out
 
     def _ring_motion(

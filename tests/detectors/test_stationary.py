@@ -114,3 +114,22 @@ def test_blob_fixed_at_the_frame_edge_is_attached():
     frames = scene((1, 0), 8, lambda k: ("world", 107, 200))
     out = run(frames, lambda k: image_box(7 - k, 100))
     assert out.measured[0] and out.attached[0]
+
+
+def test_blob_on_a_large_moving_textured_object_is_kept():
+    # A bright part of a large aircraft: its ring lies on the aircraft's textured
+    # body, which moves with it (2 px per frame), but against the still ground.
+    world = texture(np.random.default_rng(7))[:SIZE, :SIZE]
+    body = texture(np.random.default_rng(8), 64)
+    frames = []
+    for k in range(8):
+        frame = world.copy()
+        x = 40 + 2 * k
+        frame[90:154, x : x + 64] = body
+        blob(frame, x + 28, 118)
+        frames.append(frame)
+    out = run(frames, lambda k: image_box(40 + 2 * k + 28, 118))
+    assert out.measured[0] and not out.attached[0]
+    np.testing.assert_allclose(out.candidate[0], (-10, 0), atol=0.5)
+    np.testing.assert_allclose(out.background[0], (-10, 0), atol=0.5)
+    np.testing.assert_allclose(out.ground[0], (0, 0), atol=0.3)
