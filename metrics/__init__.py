@@ -63,6 +63,13 @@ Encounters and safety (`metrics.encounters`, `metrics.aot`)::
     aot.scores(truth, detections, frames, params=None, score_threshold=None,
                detectors=None, fps=None) -> DataFrame   # edr hfar fppi afdr
 
+Real footage by label class (`metrics.classes`: bird labels don't care)::
+
+    class_counts(truth, detections, frames, classes, params=None,
+                 ignored=("bird",), detectors=None) -> (counts, status)
+    clip_table(counts, frames, classes, fps=None) -> DataFrame   # P/R/F, FA/h + interval
+    class_false_alarms(counts, frames, classes, fps=None) -> DataFrame
+
 Detect-and-avoid at a matched false-alarm rate (`metrics.rates`,
 `metrics.false_tracks`, `metrics.operating_point`, `metrics.daa`)::
 
