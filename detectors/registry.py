@@ -19,6 +19,7 @@ from detectors.base import validate_detector_class
 #: The project's own detector modules, imported on first discovery.
 BUILTIN_MODULES: tuple[str, ...] = (
     "detectors.framediff",
+    "detectors.fusion.detector",
     "detectors.ofdbscan.detector",
     "detectors.pfsaa.detector",
     "detectors.tbd",

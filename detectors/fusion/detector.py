@@ -1,0 +1,319 @@
+"""`fusion`: track-before-detect far out, registered differencing close in,
+fused per track by a Kalman filter over position, size and growth rate.
+
+Per frame:
+
+1. the TBD source: the `cmo-hmm` detector of `detectors.tbd` run as a component
+   (CMO pre-filter, HMM filter bank, test statistic, silhouette box); a report is
+   a measurement with evidence ``1 + (statistic - threshold) / |threshold|``;
+2. the differencing source: blobs of the registered frame difference
+   (`evidence.DifferenceEvidence`), evidence = mean difference over its threshold;
+3. a TBD report inside a blob's box (grown by ``merge_px``) is one measurement
+   seen by both sources;
+4. each measurement's centre and size are read from the gray frame by the TBD
+   package's silhouette (`detectors.tbd.extraction.silhouette_box` with a one
+   pixel minimum), the same way for either source, so a track that passes from
+   one source to the other sees no jump in size (which would read as looming);
+   measurements whose silhouettes overlap by half (IoU) are one object (the
+   leading and trailing rims of a moving or growing target are two blobs);
+5. the tracks (`tracks.FusionTracker`): association, a Kalman filter
+   (`kalman`), confirmation by either source, the score rising with the growth
+   rate; the ``max_detections`` best confirmed tracks updated in the frame are
+   reported, their track id naming the confirming source (`sources`).
+
+``README.md`` beside this file has the method and the measured results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import cv2
+import numpy as np
+
+from datasets.model import Camera, Frame
+from detectors.base import Detection
+from detectors.explain import Explanation
+from detectors.fusion.evidence import Blob, DifferenceEvidence, DifferenceParams
+from detectors.fusion.kalman import KalmanParams
+from detectors.fusion.sources import DIFF, TBD
+from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
+from detectors.registry import register
+from detectors.tbd import CmoHmmDetector, CmoHmmParams
+from detectors.tbd.extraction import silhouette_box
+
+Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """Parameters of `FusionDetector`.
+
+    Attributes
+    ----------
+    tbd : CmoHmmParams
+        The TBD source: every parameter of `cmo-hmm` (its defaults, tuned on the
+        simulator's seed 1; ``README.md`` of `detectors.tbd`).
+    difference : DifferenceParams
+        The differencing source (`evidence.DifferenceParams`).
+    kalman : KalmanParams
+        The track filter's noise model (`kalman.KalmanParams`).
+    tracking : TrackParams
+        Association, confirmation and score (`tracks.TrackParams`).
+    use_tbd, use_difference : bool
+        Switch a source off (both on by default; the ablations of ``README.md``).
+        At least one must be on.
+    merge_px : float
+        A TBD report within this many pixels of a blob's box is the same object
+        (4).
+    max_detections : int
+        At most this many confirmed tracks reported per frame, the best scores
+        first (1: as `cmo-hmm`; the paper evaluates one intruder).
+    """
+
+    tbd: CmoHmmParams = field(default_factory=CmoHmmParams)
+    difference: DifferenceParams = field(default_factory=DifferenceParams)
+    kalman: KalmanParams = field(default_factory=KalmanParams)
+    tracking: TrackParams = field(default_factory=TrackParams)
+    use_tbd: bool = True
+    use_difference: bool = True
+    merge_px: float = 4.0
+    max_detections: int = 1
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("tbd", CmoHmmParams),
+            ("difference", DifferenceParams),
+            ("kalman", KalmanParams),
+            ("tracking", TrackParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"FusionParams: field '{name}' must be a {cls.__name__}")
+        for name in ("use_tbd", "use_difference"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"FusionParams: field '{name}' must be true or false")
+        if not (self.use_tbd or self.use_difference):
+            raise ValueError("FusionParams: fields 'use_tbd' and 'use_difference' are both false")
+        if not (
+            isinstance(self.merge_px, int | float)
+            and math.isfinite(self.merge_px)
+            and self.merge_px >= 0
+        ):
+            raise ValueError(f"FusionParams: field 'merge_px' must be >= 0, got {self.merge_px!r}")
+        if (
+            isinstance(self.max_detections, bool)
+            or not isinstance(self.max_detections, int)
+            or self.max_detections < 1
+        ):
+            raise ValueError(
+                f"FusionParams: field 'max_detections' must be an integer >= 1, "
+                f"got {self.max_detections!r}"
+            )
+
+
+@register("fusion")
+class FusionDetector:
+    """TBD + registered differencing, fused per track (the module docstring).
+
+    Parameters
+    ----------
+    params : FusionParams, optional
+        Defaults to ``FusionParams()``.
+    seed : int
+        Unused (the detector is deterministic); kept for the plugin contract.
+
+    Attributes
+    ----------
+    reports : list of tracks.Report
+        The last frame's reported tracks, with their confirming source, growth
+        rate and time to contact (set by `process`).
+    """
+
+    Params = FusionParams
+
+    def __init__(self, params: FusionParams | None = None, *, seed: int = 0) -> None:
+        self.params = params if params is not None else FusionParams()
+        self.seed = seed
+
+    def reset(self, camera: Camera) -> None:
+        """Start a sequence: fresh sources and no tracks."""
+        p = self.params
+        self.shape = (camera.height, camera.width)
+        self.tbd = CmoHmmDetector(p.tbd, seed=self.seed)
+        self.tbd.reset(camera)
+        self.difference = DifferenceEvidence(p.difference)
+        self.tracker = FusionTracker(p.tracking, p.kalman, 1.0 / camera.fps)
+        self.reports: list[Report] = []
+
+    def process(self, frame: Frame) -> list[Detection]:
+        """Detections of the best confirmed tracks updated in ``frame``."""
+        return self._step(frame)[0]
+
+    def explain(self, frame: Frame) -> Explanation:
+        """`process` plus the difference image and each detection's source."""
+        detections, n_tbd, n_blobs = self._step(frame)
+        diff = self.difference.difference
+        if diff is None or diff.shape != self.shape:
+            diff = np.zeros(self.shape, np.uint8)
+        info: dict[str, float | int | str] = {
+            "tbd_reports": n_tbd,
+            "blobs": n_blobs,
+            "tracks": len(self.tracker.tracks),
+            "tbd_statistic": self.tbd.statistic,
+            "detections": "; ".join(
+                f"{r.track}: confirmed by {r.source}, updated by {r.updated_by}, "
+                f"looming {r.looming:.3g}/s, ttc {r.time_to_contact:.3g} s"
+                for r in self.reports
+            ),
+        }
+        return Explanation(tuple(detections), images={"difference": diff.copy()}, info=info)
+
+    def _step(self, frame: Frame) -> tuple[list[Detection], int, int]:
+        p = self.params
+        if not hasattr(self, "tracker"):
+            raise RuntimeError("FusionDetector: call reset(camera) before process()")
+        if frame.image.shape[:2] != self.shape:
+            raise ValueError(
+                f"FusionDetector: frame {frame.index} is {frame.image.shape[1]}x"
+                f"{frame.image.shape[0]}, but reset() was given a "
+                f"{self.shape[1]}x{self.shape[0]} camera"
+            )
+        gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
+        reports = self.tbd.process(frame) if p.use_tbd else []
+        if p.use_difference:
+            tracked = [tr.box for tr in self.tracker.tracks]
+            blobs = self.difference.step(gray, tracked)
+        else:
+            blobs = []
+        measurements = self._measurements(gray, reports, blobs)
+        found = self.tracker.step(frame.t, measurements)
+        found.sort(key=lambda r: (-r.score, r.track))
+        self.reports = found[: p.max_detections]
+        detections = [Detection(*r.box, score=r.score, track=r.track) for r in self.reports]
+        return detections, len(reports), len(blobs)
+
+    def _measurements(
+        self, gray: np.ndarray, reports: list[Detection], blobs: list[Blob]
+    ) -> list[Measurement]:
+        p = self.params
+        threshold = p.tbd.threshold
+        scale = max(abs(threshold), 1.0)
+        taken: set[int] = set()
+        out: list[tuple[Box, Measurement]] = []
+        for det in reports:
+            evidence = 1.0 + (det.score - threshold) / scale
+            cx, cy = det.center
+            box: Box = (det.x0, det.y0, det.x1, det.y1)
+            sources = TBD
+            radius = p.tbd.silhouette_radius
+            match = self._blob_at(cx, cy, blobs, taken)
+            if match is not None:
+                taken.add(match)
+                blob = blobs[match]
+                sources |= DIFF
+                evidence = max(evidence, blob.evidence)
+                box = _union(box, (blob.x0, blob.y0, blob.x1, blob.y1))
+                radius = max(radius, _half_extent(blob))
+            out.append(self._measure(gray, cx, cy, radius, box, sources, evidence))
+        for i, blob in enumerate(blobs):
+            if i in taken:
+                continue
+            cx, cy = blob.center
+            radius = max(p.tbd.silhouette_radius, _half_extent(blob))
+            box = (blob.x0, blob.y0, blob.x1, blob.y1)
+            out.append(self._measure(gray, cx, cy, radius, box, DIFF, blob.evidence))
+        return _merge_overlapping(out)
+
+    def _blob_at(self, x: float, y: float, blobs: list[Blob], taken: set[int]) -> int | None:
+        m = self.params.merge_px
+        for i, b in enumerate(blobs):  # a few blobs, not pixels
+            if i not in taken and b.x0 - m <= x <= b.x1 + m and b.y0 - m <= y <= b.y1 + m:
+                return i
+        return None
+
+    def _measure(
+        self,
+        gray: np.ndarray,
+        cx: float,
+        cy: float,
+        radius: int,
+        box: Box,
+        sources: int,
+        evidence: float,
+    ) -> tuple[Box, Measurement]:
+        q = self.params.tbd
+        height, width = self.shape
+        row = min(max(int(cy), 0), height - 1)
+        col = min(max(int(cx), 0), width - 1)
+        x0, y0, x1, y1 = silhouette_box(
+            gray,
+            row,
+            col,
+            min_size=1.0,
+            fraction=q.silhouette_fraction,
+            search_radius=radius,
+            gap=q.silhouette_gap,
+            sigmas=q.silhouette_sigmas,
+        )
+        size = math.sqrt((x1 - x0) * (y1 - y0))
+        shown = _grow_box(box, q.min_box, width, height)
+        centre = ((x0 + x1) / 2, (y0 + y1) / 2)
+        return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence)
+
+
+def _merge_overlapping(found: list[tuple[Box, Measurement]]) -> list[Measurement]:
+    """One measurement per object: a measurement whose silhouette overlaps an
+    earlier one's by IoU >= 0.5 joins it (sources or-ed, the larger evidence, the
+    union of the boxes; the earlier one's centre and size, TBD reports first)."""
+    kept: list[tuple[Box, Measurement]] = []
+    for box, m in found:  # a few measurements per frame
+        for i, (other_box, other) in enumerate(kept):
+            if _iou(box, other_box) >= 0.5:
+                kept[i] = (
+                    other_box,
+                    replace(
+                        other,
+                        sources=other.sources | m.sources,
+                        evidence=max(other.evidence, m.evidence),
+                        box=_union(other.box, m.box),
+                    ),
+                )
+                break
+        else:
+            kept.append((box, m))
+    return [m for _, m in kept]
+
+
+def _iou(a: Box, b: Box) -> float:
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    if w <= 0 or h <= 0:
+        return 0.0
+    inter = w * h
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+def _half_extent(blob: Blob) -> int:
+    # The silhouette's window must reach past the object to see background.
+    return math.ceil(max(blob.x1 - blob.x0, blob.y1 - blob.y0) / 2.0) + 4
+
+
+def _union(a: Box, b: Box) -> Box:
+    return (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+
+
+def _grow_box(box: Box, min_size: float, width: int, height: int) -> Box:
+    x0, y0, x1, y1 = box
+    x0, x1 = _grow(x0, x1, min_size, float(width))
+    y0, y1 = _grow(y0, y1, min_size, float(height))
+    return (x0, y0, x1, y1)
+
+
+def _grow(lo: float, hi: float, size: float, limit: float) -> tuple[float, float]:
+    """``[lo, hi]`` grown about its centre to at least ``size``, kept in ``[0, limit]``."""
+    lo, hi = max(lo, 0.0), min(hi, limit)
+    span = max(hi - lo, min(size, limit))
+    centre = (lo + hi) / 2.0
+    lo = min(max(centre - span / 2.0, 0.0), limit - span)
+    return lo, lo + span

@@ -1,0 +1,213 @@
+"""The per-track Kalman filter over position, size and growth rate.
+
+The state holds the target's image centre ``(x, y)`` (px), its image velocity
+``(vx, vy)`` (px/s), and its size as the *inverse* size ``w = 1 / s`` (1/px,
+``s`` the geometric mean of the box sides) with its rate ``dw/dt``:
+``[x, y, vx, vy, w, dw/dt]``. This is the state ``[x, y, vx, vy, s, ds/dt]``
+reparametrised, ``s = 1 / w``, ``ds/dt = -(dw/dt) / w^2``, because of what a
+collision course does to the size. For a target of span ``b`` at range ``R``,
+``s = f b / R``, so
+
+    w = R / (f b),     dw/dt = (dR/dt) / (f b),
+
+and at a constant closing speed ``w`` falls *linearly* to 0 at contact while
+``s`` grows as a hyperbola. A constant-velocity model of ``w`` is exact there;
+one of ``s`` lags behind the accelerating growth (on the hyperbola of
+`tests/detectors/fusion/test_kalman.py` it gave a time to contact of 3.8 s
+for 2 s). The growth rate,
+
+    (ds/dt) / s = -(dw/dt) / w = -(dR/dt) / R = 1 / tau,
+
+is the inverse of the time to contact ``tau`` (Lee's tau), the sign of a
+collision course. Each pair ``(x, vx)``, ``(y, vy)``, ``(w, dw/dt)`` follows a
+constant-velocity model with white-noise acceleration (filterpy's
+``Q_discrete_white_noise``); the measurement is ``[x, y, 1 / s]``, the size's
+noise carried over by ``sigma_w = sigma_s / s^2``. `looming` returns
+``(ds/dt) / s``, `time_to_contact` its inverse, and `significant_looming` only
+the part above ``k`` standard deviations of the estimate, so a target of
+constant size (or one too new to tell) scores no looming.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+from scipy.linalg import block_diag
+
+#: Indices of the state vector: position, velocity, inverse size and its rate.
+X, Y, VX, VY, W, DW = range(6)
+
+#: block_diag builds (x, vx, y, vy, w, dw); the state is (x, y, vx, vy, w, dw).
+_ORDER = [0, 2, 1, 3, 4, 5]
+
+
+@dataclass(frozen=True)
+class KalmanParams:
+    """Noise model of the track filter (units: px, s).
+
+    Attributes
+    ----------
+    position_sigma : float
+        Measurement noise of the centre, px (1.0: a box edge is quantised to a
+        pixel and the silhouette of a few-pixel target wobbles by about one).
+    size_sigma : float
+        Least measurement noise of the size, px (1.0, the same quantisation).
+    size_sigma_fraction : float
+        Measurement noise of the size as a fraction of the size, in [0, 1)
+        (0.08): the silhouette of a large aircraft changes with its aspect and
+        lighting; the larger of the two is used.
+    acceleration : float
+        White-noise acceleration of the image position, px/s^2 (60: a
+        crossing target at 15 fps changes its image velocity by a few px/frame
+        over a second; a collision-course one hardly moves).
+    inverse_size_acceleration : float
+        White-noise acceleration of the inverse size, as a fraction of it, 1/s^2
+        (0.05). Zero on a collision course at constant closing speed; a
+        changing closing speed or a miss distance (the growth slows as the
+        target passes) needs some.
+    initial_velocity_sigma : float
+        Prior standard deviation of the image velocity of a new track, px/s
+        (150: up to 10 px/frame at 15 fps, the crossing traffic).
+    initial_looming_sigma : float
+        Prior standard deviation of the growth rate ``(ds/dt) / s`` of a new
+        track, 1/s (0.5: a time to contact of 2 s at one sigma).
+    """
+
+    position_sigma: float = 1.0
+    size_sigma: float = 1.0
+    size_sigma_fraction: float = 0.08
+    acceleration: float = 60.0
+    inverse_size_acceleration: float = 0.05
+    initial_velocity_sigma: float = 150.0
+    initial_looming_sigma: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in (
+            "position_sigma",
+            "size_sigma",
+            "acceleration",
+            "inverse_size_acceleration",
+            "initial_velocity_sigma",
+            "initial_looming_sigma",
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"KalmanParams: field '{name}' must be > 0, got {value!r}")
+        fraction = self.size_sigma_fraction
+        if not (isinstance(fraction, int | float) and 0 <= fraction < 1):
+            raise ValueError(
+                f"KalmanParams: field 'size_sigma_fraction' must be in [0, 1), got {fraction!r}"
+            )
+
+
+def transition(dt: float) -> np.ndarray:
+    """The ``(6, 6)`` constant-velocity transition over ``dt`` seconds."""
+    pair = np.array([[1.0, dt], [0.0, 1.0]])
+    return block_diag(pair, pair, pair)[np.ix_(_ORDER, _ORDER)]
+
+
+def process_noise(dt: float, params: KalmanParams, inverse_size: float = 0.0) -> np.ndarray:
+    """The ``(6, 6)`` discrete white-noise-acceleration covariance over ``dt``
+    for a target of inverse size ``inverse_size`` (1/px)."""
+    position = Q_discrete_white_noise(2, dt=dt, var=params.acceleration**2)
+    growth = params.inverse_size_acceleration * max(inverse_size, 0.0)
+    size_q = Q_discrete_white_noise(2, dt=dt, var=growth**2)
+    return block_diag(position, position, size_q)[np.ix_(_ORDER, _ORDER)]
+
+
+def measurement_noise(size: float, params: KalmanParams) -> np.ndarray:
+    """The ``(3, 3)`` covariance of a measurement ``[x, y, 1 / s]`` of size ``size`` px."""
+    size_sigma = max(params.size_sigma, params.size_sigma_fraction * size)
+    inverse_sigma = size_sigma / size**2
+    return np.diag([params.position_sigma**2, params.position_sigma**2, inverse_sigma**2])
+
+
+def _check_size(size: float) -> float:
+    size = float(size)
+    if not (math.isfinite(size) and size > 0):
+        raise ValueError(f"measured size must be a positive number of pixels, got {size!r}")
+    return size
+
+
+def new_filter(x: float, y: float, size: float, params: KalmanParams) -> KalmanFilter:
+    """A filter started at the measurement ``(x, y, size)`` at rest, not growing."""
+    size = _check_size(size)
+    kf = KalmanFilter(dim_x=6, dim_z=3)
+    kf.x = np.array([x, y, 0.0, 0.0, 1.0 / size, 0.0])
+    kf.H = np.zeros((3, 6))
+    kf.H[0, X] = kf.H[1, Y] = kf.H[2, W] = 1.0
+    r = measurement_noise(size, params)
+    kf.R = r
+    kf.P = np.diag(
+        [
+            r[0, 0],
+            r[1, 1],
+            params.initial_velocity_sigma**2,
+            params.initial_velocity_sigma**2,
+            r[2, 2],
+            (params.initial_looming_sigma / size) ** 2,
+        ]
+    )
+    return kf
+
+
+def predict(kf: KalmanFilter, dt: float, params: KalmanParams) -> None:
+    """Advance ``kf`` by ``dt`` seconds (> 0)."""
+    kf.predict(F=transition(dt), Q=process_noise(dt, params, float(kf.x[W])))
+
+
+def update(kf: KalmanFilter, x: float, y: float, size: float, params: KalmanParams) -> None:
+    """Correct ``kf`` with the measurement ``(x, y, size)``."""
+    size = _check_size(size)
+    kf.update(np.array([x, y, 1.0 / size]), R=measurement_noise(size, params))
+
+
+def innovation_distance(
+    kf: KalmanFilter, measurements: np.ndarray, params: KalmanParams
+) -> np.ndarray:
+    """Squared Mahalanobis distances of the ``(N, 2)`` or ``(N, 3)`` measurements
+    (``x, y[, s]``) to the predicted position of ``kf`` (``(N,)``): position only,
+    since the size of a target seen by two sources differs more than its place."""
+    cov = kf.P[:2, :2] + params.position_sigma**2 * np.eye(2)
+    d = measurements[:, :2] - kf.x[:2]
+    return np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d)
+
+
+def size(kf: KalmanFilter) -> float:
+    """Estimated size ``s = 1 / w``, px (``inf`` if ``w <= 0``)."""
+    w = float(kf.x[W])
+    return 1.0 / w if w > 0 else math.inf
+
+
+def growth_rate(kf: KalmanFilter) -> float:
+    """Estimated ``ds/dt = -(dw/dt) / w^2``, px/s (0 if ``w <= 0``)."""
+    w = float(kf.x[W])
+    return -float(kf.x[DW]) / w**2 if w > 0 else 0.0
+
+
+def looming(kf: KalmanFilter) -> float:
+    """Estimated growth rate ``(ds/dt) / s = -(dw/dt) / w``, 1/s (the inverse time
+    to contact)."""
+    w = float(kf.x[W])
+    return -float(kf.x[DW]) / w if w > 0 else 0.0
+
+
+def significant_looming(kf: KalmanFilter, sigmas: float) -> float:
+    """``max(0, -(dw/dt) - sigmas * std(dw/dt)) / w``, 1/s: the growth rate the
+    filter is sure of at ``sigmas`` standard deviations (0 for a target of
+    constant size, or one too new to tell)."""
+    w = float(kf.x[W])
+    if w <= 0:
+        return 0.0
+    sure = -float(kf.x[DW]) - sigmas * math.sqrt(max(float(kf.P[DW, DW]), 0.0))
+    return max(0.0, sure) / w
+
+
+def time_to_contact(kf: KalmanFilter) -> float:
+    """``s / (ds/dt) = w / -(dw/dt)``, seconds; ``inf`` for a target not growing."""
+    rate = looming(kf)
+    return 1.0 / rate if rate > 0 else math.inf

@@ -1,0 +1,276 @@
+"""Per-track fusion of the two evidence sources: association, confirmation, score.
+
+Every frame brings measurements ``[x, y, s]`` (centre and size, px) from the
+track-before-detect source, the differencing source or both (a TBD estimate
+inside a difference blob is one measurement seen by both). Each track has a
+Kalman filter over position, size and growth rate (`kalman`). Per frame:
+
+1. every track's filter is predicted to the frame's time;
+2. measurements are assigned to tracks one to one by the Hungarian method
+   (``scipy.optimize.linear_sum_assignment``) on the squared Mahalanobis
+   distance of the positions, pairs beyond the ``gate`` (a chi-square quantile
+   with 2 degrees of freedom) excluded: the predicted position, not the last
+   one, so two targets whose paths cross keep their identities;
+3. assigned tracks are updated; each unassigned measurement starts a tentative
+   track; a track with more than ``max_misses`` frames in a row without a
+   measurement is dropped;
+4. a track is confirmed by either source: by ``tbd_hits`` frames with a TBD
+   measurement, or by ``diff_hits`` frames with a difference measurement (the
+   difference is a single-frame test, hence the longer confirmation); the
+   first to reach its count is the track's confirming source ("both" when they
+   reach it on the same frame), and the track id says it (`sources`);
+5. the score of a confirmed track is its evidence (an exponential moving average
+   of its measurements' normalised evidence) plus ``looming_gain`` times the
+   significant growth rate (`kalman.significant_looming`, 1/s): a target that
+   grows, the sign of a collision course, rises in the ranking, one of constant
+   size does not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.optimize import linear_sum_assignment
+from scipy.stats import chi2
+
+from detectors.fusion import kalman
+from detectors.fusion.kalman import KalmanParams
+from detectors.fusion.sources import DIFF, TBD, source_name, track_id
+
+Box = tuple[float, float, float, float]
+
+#: A cost that no gated pair reaches.
+_FORBIDDEN = 1e12
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Association, confirmation and scoring of `FusionTracker`.
+
+    Attributes
+    ----------
+    gate_probability : float
+        A measurement may join a track if its position lies inside this
+        probability region of the track's predicted position (chi-square, 2
+        degrees of freedom; 0.999, a squared distance of 13.8).
+    max_misses : int
+        A track is dropped after this many frames in a row without a
+        measurement (5: the TBD source reports one target per frame, and the
+        difference of a target that does not move or grow can vanish for a
+        few frames).
+    tbd_hits : int
+        Frames with a TBD measurement that confirm a track (2: the TBD
+        statistic already integrates over frames; a second report at the
+        predicted place rejects a jump of the arg-max to clutter).
+    diff_hits : int
+        Frames with a difference measurement that confirm a track (4).
+    evidence_memory : float
+        Weight of the past in the moving average of the evidence, in [0, 1)
+        (0.8, about five frames).
+    looming_gain : float
+        Score per unit of significant growth rate, seconds (20: a target 12.5 s
+        from contact, growth rate 0.08/s, gains 1.6, about the evidence of a
+        TBD report at twice its threshold).
+    looming_sigmas : float
+        Only the growth rate above this many standard deviations of its
+        estimate counts (2).
+    max_tracks : int
+        At most this many tracks at a time (64); further measurements start no
+        track.
+    """
+
+    gate_probability: float = 0.999
+    max_misses: int = 5
+    tbd_hits: int = 2
+    diff_hits: int = 4
+    evidence_memory: float = 0.8
+    looming_gain: float = 20.0
+    looming_sigmas: float = 2.0
+    max_tracks: int = 64
+
+    def __post_init__(self) -> None:
+        if not 0 < self.gate_probability < 1:
+            raise ValueError(
+                "TrackParams: field 'gate_probability' must be in (0, 1), "
+                f"got {self.gate_probability!r}"
+            )
+        for name, low in (("max_misses", 0), ("tbd_hits", 1), ("diff_hits", 1), ("max_tracks", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(
+                    f"TrackParams: field '{name}' must be an integer >= {low}, got {value!r}"
+                )
+        if not 0 <= self.evidence_memory < 1:
+            raise ValueError(
+                "TrackParams: field 'evidence_memory' must be in [0, 1), "
+                f"got {self.evidence_memory!r}"
+            )
+        for name in ("looming_gain", "looming_sigmas"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"TrackParams: field '{name}' must be >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One object seen in one frame.
+
+    Attributes
+    ----------
+    x, y : float
+        Centre, px.
+    size : float
+        Apparent size, px (geometric mean of the object's box sides).
+    box : (x0, y0, x1, y1)
+        The box reported when the measurement updates a confirmed track.
+    sources : int
+        Bit mask of the sources that saw it (`sources.TBD`, `sources.DIFF`).
+    evidence : float
+        Normalised evidence (about 1 at the source's own threshold).
+    """
+
+    x: float
+    y: float
+    size: float
+    box: Box
+    sources: int
+    evidence: float
+
+
+@dataclass
+class Track:
+    """A tracked object (mutable state of `FusionTracker`)."""
+
+    kf: KalmanFilter
+    box: Box
+    evidence: float
+    t: float
+    hits: dict[int, int] = field(default_factory=lambda: {TBD: 0, DIFF: 0})
+    misses: int = 0
+    id: int | None = None
+    source: str | None = None
+    updated_by: int = 0
+
+    @property
+    def confirmed(self) -> bool:
+        return self.id is not None
+
+
+@dataclass(frozen=True)
+class Report:
+    """A confirmed track updated in this frame: its box, score (evidence plus
+    ``looming_score``), id, confirming source, growth rate (1/s), time to contact
+    (s) and the sources of this frame's measurement."""
+
+    box: Box
+    score: float
+    track: int
+    source: str
+    looming_score: float
+    looming: float
+    time_to_contact: float
+    updated_by: str
+
+
+class FusionTracker:
+    """Tracks of one sequence (the module docstring).
+
+    Parameters
+    ----------
+    params : TrackParams
+    kalman_params : KalmanParams
+    frame_interval : float
+        Seconds between frames (``1 / fps``), used when two frames have the same
+        time stamp.
+    """
+
+    def __init__(
+        self, params: TrackParams, kalman_params: KalmanParams, frame_interval: float
+    ) -> None:
+        self.params = params
+        self.kalman_params = kalman_params
+        self.frame_interval = frame_interval
+        self.gate = float(chi2.ppf(params.gate_probability, df=2))
+        self.tracks: list[Track] = []
+        self.n_confirmed = 0
+
+    def step(self, t: float, measurements: list[Measurement]) -> list[Report]:
+        """Predict, associate, update, confirm; the confirmed tracks updated at ``t``."""
+        kp = self.kalman_params
+        for track in self.tracks:
+            dt = t - track.t if t > track.t else self.frame_interval
+            kalman.predict(track.kf, dt, kp)
+            track.t = t
+        assigned = self._associate(measurements)
+        used = set()
+        for ti, mi in assigned:
+            track, m = self.tracks[ti], measurements[mi]
+            used.add(mi)
+            kalman.update(track.kf, m.x, m.y, m.size, kp)
+            track.misses = 0
+            track.box = m.box
+            track.updated_by = m.sources
+            w = self.params.evidence_memory
+            track.evidence = w * track.evidence + (1 - w) * m.evidence
+            for bit in (TBD, DIFF):
+                if m.sources & bit:
+                    track.hits[bit] += 1
+            self._confirm(track)
+        updated = {ti for ti, _ in assigned}
+        for ti, track in enumerate(self.tracks):
+            if ti not in updated:
+                track.misses += 1
+                track.updated_by = 0
+        self.tracks = [tr for tr in self.tracks if tr.misses <= self.params.max_misses]
+        for mi, m in enumerate(measurements):
+            if mi in used or len(self.tracks) >= self.params.max_tracks:
+                continue
+            track = Track(kalman.new_filter(m.x, m.y, m.size, kp), m.box, m.evidence, t)
+            track.updated_by = m.sources
+            for bit in (TBD, DIFF):
+                if m.sources & bit:
+                    track.hits[bit] += 1
+            self._confirm(track)
+            self.tracks.append(track)
+        return [self._report(tr) for tr in self.tracks if tr.confirmed and tr.misses == 0]
+
+    def _associate(self, measurements: list[Measurement]) -> list[tuple[int, int]]:
+        if not self.tracks or not measurements:
+            return []
+        z = np.array([[m.x, m.y, m.size] for m in measurements])
+        cost = np.stack(
+            [kalman.innovation_distance(tr.kf, z, self.kalman_params) for tr in self.tracks]
+        )
+        cost = np.where(cost <= self.gate, cost, _FORBIDDEN)
+        rows, cols = linear_sum_assignment(cost)
+        return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _FORBIDDEN]
+
+    def _confirm(self, track: Track) -> None:
+        if track.confirmed:
+            return
+        p = self.params
+        mask = (TBD if track.hits[TBD] >= p.tbd_hits else 0) | (
+            DIFF if track.hits[DIFF] >= p.diff_hits else 0
+        )
+        if mask:
+            track.source = source_name(mask)
+            track.id = track_id(self.n_confirmed, track.source)
+            self.n_confirmed += 1
+
+    def _report(self, track: Track) -> Report:
+        p = self.params
+        grow = kalman.significant_looming(track.kf, p.looming_sigmas)
+        assert track.id is not None and track.source is not None
+        return Report(
+            box=track.box,
+            score=track.evidence + p.looming_gain * grow,
+            track=track.id,
+            source=track.source,
+            looming_score=p.looming_gain * grow,
+            looming=kalman.looming(track.kf),
+            time_to_contact=kalman.time_to_contact(track.kf),
+            updated_by=source_name(track.updated_by),
+        )

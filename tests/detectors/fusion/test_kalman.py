@@ -1,0 +1,85 @@
+"""The track filter's growth rate and time to contact on measurements with known truth."""
+
+import math
+
+import numpy as np
+import pytest
+
+from detectors.fusion import kalman
+from detectors.fusion.kalman import DW, KalmanParams
+
+FPS = 15.0
+
+
+def _run(sizes, params=None, xs=None):
+    params = KalmanParams() if params is None else params
+    xs = np.zeros_like(sizes) if xs is None else xs
+    kf = kalman.new_filter(float(xs[0]), 0.0, float(sizes[0]), params)
+    for x, s in zip(xs[1:], sizes[1:]):
+        kalman.predict(kf, 1.0 / FPS, params)
+        kalman.update(kf, float(x), 0.0, float(s), params)
+    return kf
+
+
+@pytest.mark.parametrize(("contact_s", "span_px"), [(6.0, 24.0), (10.0, 60.0), (15.0, 30.0)])
+def test_collision_course_growth_rate_and_time_to_contact(contact_s, span_px):
+    # A collision course at constant closing speed: s = f b / (v (T - t)) =
+    # span / (T - t) px, so at t the growth rate is ds/dt = span / (T - t)^2 and
+    # the time to contact T - t. Observed until 2 s before contact, sizes
+    # measured with 4 % (at least 0.3 px) noise.
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, contact_s - 2.0 + 1e-9, 1.0 / FPS)
+    truth = span_px / (contact_s - t)
+    measured = truth + rng.normal(0.0, np.maximum(0.3, 0.04 * truth))
+    exact, noisy = _run(truth), _run(measured)
+    # The inverse size falls linearly on this course: the model is exact.
+    assert kalman.growth_rate(exact) == pytest.approx(span_px / 4.0, rel=1e-3)
+    assert kalman.time_to_contact(exact) == pytest.approx(2.0, rel=1e-3)
+    assert kalman.growth_rate(noisy) == pytest.approx(span_px / 4.0, rel=0.15)
+    assert kalman.time_to_contact(noisy) == pytest.approx(2.0, rel=0.15)
+    assert kalman.looming(noisy) == pytest.approx(0.5, rel=0.15)
+    assert kalman.size(noisy) == pytest.approx(truth[-1], rel=0.1)
+    # Sure of the growth at 2 sigma.
+    assert kalman.significant_looming(noisy, 2.0) > 0.25
+
+
+def test_constant_size_scores_no_looming():
+    rng = np.random.default_rng(5)
+    sizes = 12.0 + rng.normal(0, 1.0, 60)
+    xs = 3.0 * np.arange(60) + rng.normal(0, 1.0, 60)  # moving, not growing
+    kf = _run(sizes, xs=xs)
+    assert kalman.significant_looming(kf, 2.0) == 0.0
+    assert abs(kalman.looming(kf)) < 0.05
+
+
+def test_transition_moves_each_pair():
+    f = kalman.transition(0.5)
+    x = f @ np.array([1.0, 2.0, 4.0, -2.0, 10.0, 2.0])
+    np.testing.assert_allclose(x, [3.0, 1.0, 4.0, -2.0, 11.0, 2.0])
+
+
+def test_inverse_size_noise_scales_with_it():
+    p = KalmanParams(inverse_size_acceleration=0.1)
+    q = kalman.process_noise(1.0, p, inverse_size=0.5)
+    assert q[DW, DW] == pytest.approx(0.05**2)  # var = (0.1 * 0.5)^2, dt = 1
+    r = kalman.measurement_noise(20.0, p)
+    assert r[2, 2] == pytest.approx((1.6 / 400.0) ** 2)  # 8 % of 20 px over s^2
+
+
+def test_a_size_that_is_not_positive_is_refused():
+    kf = kalman.new_filter(0.0, 0.0, 5.0, KalmanParams())
+    with pytest.raises(ValueError, match="size"):
+        kalman.update(kf, 0.0, 0.0, 0.0, KalmanParams())
+
+
+@pytest.mark.parametrize("name", ["position_sigma", "acceleration", "initial_looming_sigma"])
+def test_bad_noise_names_the_field(name):
+    with pytest.raises(ValueError, match=name):
+        KalmanParams(**{name: -1.0})
+
+
+def test_time_to_contact_of_a_shrinking_target_is_infinite():
+    t = np.arange(0, 2.0, 1.0 / FPS)
+    kf = _run(20.0 - 3.0 * t)
+    assert math.isinf(kalman.time_to_contact(kf))
+    assert kalman.significant_looming(kf, 2.0) == 0.0

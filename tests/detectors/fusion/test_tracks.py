@@ -1,0 +1,112 @@
+"""Association, confirmation and the source code of track ids, on exact measurements."""
+
+import numpy as np
+import pytest
+
+from detectors.fusion.kalman import KalmanParams
+from detectors.fusion.sources import DIFF, TBD, confirmed_by, source_name, track_id
+from detectors.fusion.tracks import FusionTracker, Measurement, TrackParams
+
+FPS = 15.0
+
+
+def _m(x, y, size=6.0, sources=DIFF, evidence=1.0):
+    return Measurement(x, y, size, (x - 3, y - 3, x + 3, y + 3), sources, evidence)
+
+
+def test_two_crossing_targets_keep_their_identities():
+    # A moves right along y = 50 + 0.2 k, B left along y = 54 - 0.2 k: their
+    # paths cross at k = 10, where they are 0.0 px apart.
+    tracker = FusionTracker(TrackParams(diff_hits=3), KalmanParams(), 1.0 / FPS)
+    ids = {"A": set(), "B": set()}
+    for k in range(25):
+        a = (100.0 + 4.0 * k, 50.0 + 0.2 * k)
+        b = (180.0 - 4.0 * k, 54.0 - 0.2 * k)
+        reports = tracker.step(k / FPS, [_m(*b), _m(*a)])
+        if abs(a[0] - b[0]) < 1.0:
+            continue  # at the crossing the boxes say nothing about who is who
+        for r in reports:
+            cx = (r.box[0] + r.box[2]) / 2
+            truth_a = abs(cx - a[0]) < 1e-6
+            ids["A" if truth_a else "B"].add(r.track)
+    assert len(ids["A"]) == 1 and len(ids["B"]) == 1
+    assert ids["A"] != ids["B"]
+
+
+def test_confirmed_by_the_first_source_to_reach_its_count():
+    params = TrackParams(tbd_hits=2, diff_hits=4)
+    tracker = FusionTracker(params, KalmanParams(), 1.0 / FPS)
+    # Frames 0-2 difference only, frame 3 both: TBD reaches 2 at frame 4, the
+    # difference 4 at frame 3, so the difference confirms.
+    sources = [DIFF, DIFF, DIFF, TBD | DIFF, TBD]
+    confirmations = []
+    for k, src in enumerate(sources):
+        reports = tracker.step(k / FPS, [_m(50.0, 50.0, sources=src)])
+        confirmations.append([confirmed_by(r.track) for r in reports])
+    assert confirmations == [[], [], [], ["diff"], ["diff"]]
+    # Two TBD reports confirm a TBD-only track.
+    tracker = FusionTracker(params, KalmanParams(), 1.0 / FPS)
+    out = [tracker.step(k / FPS, [_m(50.0, 50.0, sources=TBD)]) for k in range(2)]
+    assert out[0] == [] and confirmed_by(out[1][0].track) == "tbd"
+
+
+def test_both_sources_on_the_same_frame():
+    tracker = FusionTracker(TrackParams(tbd_hits=2, diff_hits=2), KalmanParams(), 1.0 / FPS)
+    out = [tracker.step(k / FPS, [_m(50.0, 50.0, sources=TBD | DIFF)]) for k in range(2)]
+    assert confirmed_by(out[1][0].track) == "both"
+
+
+def test_a_track_is_dropped_after_its_misses():
+    tracker = FusionTracker(TrackParams(max_misses=2, tbd_hits=1), KalmanParams(), 1.0 / FPS)
+    tracker.step(0.0, [_m(50.0, 50.0, sources=TBD)])
+    for k in range(1, 4):
+        tracker.step(k / FPS, [])
+    assert tracker.tracks == []
+
+
+def test_score_rises_with_growth_and_not_without():
+    # Identical evidence; one target grows on a collision course (2 s to
+    # contact at the end), the other keeps its size.
+    params = TrackParams(tbd_hits=1, looming_gain=20.0)
+    growing = FusionTracker(params, KalmanParams(), 1.0 / FPS)
+    steady = FusionTracker(params, KalmanParams(), 1.0 / FPS)
+    for k in range(60):
+        t = k / FPS
+        g = growing.step(t, [_m(50.0, 50.0, size=24.0 / (6.0 - t), sources=TBD)])
+        s = steady.step(t, [_m(50.0, 50.0, size=6.0, sources=TBD)])
+    assert s[0].looming_score == 0.0 and s[0].score == pytest.approx(1.0)
+    assert g[0].looming_score > 20.0 * 0.25  # growth rate 0.5/s, sure of half of it
+    assert g[0].time_to_contact == pytest.approx(2.0, rel=0.05)
+
+
+def test_track_ids_encode_the_source():
+    assert [confirmed_by(track_id(n, s)) for n, s in enumerate(("tbd", "diff", "both"))] == [
+        "tbd",
+        "diff",
+        "both",
+    ]
+    assert len({track_id(n, s) for n in range(50) for s in ("tbd", "diff", "both")}) == 150
+    with pytest.raises(ValueError, match="source must be one of"):
+        track_id(0, "flow")
+    with pytest.raises(ValueError, match="not a fusion track id"):
+        confirmed_by(8)
+    assert source_name(TBD | DIFF) == "both"
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("gate_probability", 1.0), ("tbd_hits", 0), ("evidence_memory", 1.0), ("looming_gain", -1)],
+)
+def test_bad_track_params_name_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        TrackParams(**{field: value})
+
+
+def test_gate_keeps_a_far_measurement_out():
+    tracker = FusionTracker(TrackParams(tbd_hits=1), KalmanParams(), 1.0 / FPS)
+    for k in range(10):
+        tracker.step(k / FPS, [_m(50.0, 50.0, sources=TBD)])
+    tracker.step(10 / FPS, [_m(150.0, 50.0, sources=TBD)])
+    centres = sorted(float(tr.kf.x[0]) for tr in tracker.tracks)
+    assert len(centres) == 2 and centres[0] == pytest.approx(50.0, abs=0.5)
+    assert np.isclose(centres[1], 150.0)
