@@ -186,16 +186,18 @@ class FusionDetector:
             blobs = self.difference.step(gray, tracked)
         else:
             blobs = []
-        measurements = self._measurements(gray, reports, blobs)
+        measurements = self.measurements(gray, reports, blobs)
         found = self.tracker.step(frame.t, measurements)
         found.sort(key=lambda r: (-r.score, r.track))
         self.reports = found[: p.max_detections]
         detections = [Detection(*r.box, score=r.score, track=r.track) for r in self.reports]
         return detections, len(reports), len(blobs)
 
-    def _measurements(
+    def measurements(
         self, gray: np.ndarray, reports: list[Detection], blobs: list[Blob]
     ) -> list[Measurement]:
+        """One measurement per object from the TBD ``reports`` and difference
+        ``blobs`` of the gray frame ``gray`` (steps 3 and 4 of the module docstring)."""
         p = self.params
         threshold = p.tbd.threshold
         scale = max(abs(threshold), 1.0)

@@ -1,0 +1,76 @@
+"""`encounter_sources` on a hand-made run with known tracks."""
+
+import pandas as pd
+import pytest
+
+from datasets.tables import TRUTH_COLUMNS
+from detectors.fusion.confirmations import encounter_sources
+from detectors.fusion.sources import track_id
+from experiments.store import DETECTION_COLUMNS
+from metrics.encounters import EncounterParams
+from metrics.matching import MatchParams, match
+
+
+def _tables(tracks):
+    n = len(tracks)
+    truth = pd.DataFrame(
+        {
+            "sequence": "s",
+            "frame": range(n),
+            "t": [k / 15 for k in range(n)],
+            "target": 0,
+            "x0": 100.0,
+            "y0": 100.0,
+            "x1": 110.0,
+            "y1": 110.0,
+            "range_m": [1000.0 - 10 * k for k in range(n)],
+            "visible": 1.0,
+            "ttc_s": [20.0 - k for k in range(n)],
+            "collision": True,
+        }
+    ).astype(TRUTH_COLUMNS)
+    rows = [
+        ("fusion", "s", k, 100.0, 100.0, 110.0, 110.0, 1.0, track)
+        for k, track in enumerate(tracks)
+        if track is not None
+    ]
+    dets = pd.DataFrame(rows, columns=list(DETECTION_COLUMNS)).astype(DETECTION_COLUMNS)
+    frames = truth[["sequence", "frame", "t"]]
+    return truth, dets, frames
+
+
+def test_the_source_at_the_first_stable_detection():
+    # Hits at frames 0, 1 by a TBD-confirmed track, a miss at 2, then a
+    # diff-confirmed track: 3 hits in 5 frames first at frame 3, a diff track's hit.
+    tbd, diff = track_id(0, "tbd"), track_id(1, "diff")
+    truth, dets, frames = _tables([tbd, tbd, None, diff, diff, diff])
+    result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
+    table = encounter_sources(result, EncounterParams(m=3, n=5))
+    row = table.iloc[0]
+    assert bool(row["detected"]) and int(row["detect_frame"]) == 3
+    assert row["source"] == "diff"
+    assert row["warning_s"] == pytest.approx(17.0)
+    assert (row["hits_tbd"], row["hits_diff"], row["hits_both"]) == (2, 3, 0)
+
+
+def test_an_undetected_target_has_no_source():
+    truth, dets, frames = _tables([track_id(0, "both"), None, None, None])
+    result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
+    row = encounter_sources(result, EncounterParams(m=3, n=5)).iloc[0]
+    assert not row["detected"] and row["source"] == "" and row["hits_both"] == 1
+
+
+def test_detections_without_track_ids_are_refused():
+    truth, dets, frames = _tables([None, None, None])
+    dets = pd.concat(
+        [
+            dets,
+            pd.DataFrame(
+                [("fusion", "s", 0, 100.0, 100.0, 110.0, 110.0, 1.0, None)],
+                columns=list(DETECTION_COLUMNS),
+            ),
+        ]
+    ).astype(DETECTION_COLUMNS)
+    result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
+    with pytest.raises(ValueError, match="without a track id"):
+        encounter_sources(result)
