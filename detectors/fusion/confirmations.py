@@ -7,9 +7,11 @@ the track of the detection matched to it on that frame (`sources.confirmed_by`),
 plus the share of all the target's hits whose tracks each source confirmed.
 
     python -m detectors.fusion.confirmations results/fusion-s0 [--detector fusion]
+        [--threshold SCORE]
 
-prints one row per encounter and the count per source; it reads the stored
-results only (`experiments.scoring.load_results`).
+prints one row per encounter and the count per source, with every stored
+detection or only those scoring at least ``--threshold`` (a DAA operating
+point); it reads the stored results only (`experiments.scoring.load_results`).
 """
 
 from __future__ import annotations
@@ -83,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("results", help="an experiment's result directory")
     parser.add_argument("--detector", default="fusion", help="detector name (default fusion)")
+    parser.add_argument(
+        "--threshold", type=float, default=None, help="keep detections scoring at least this"
+    )
     args = parser.parse_args(argv)
     from experiments.scoring import load_results
 
@@ -92,7 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     truth = results.truth[results.truth["sequence"].isin(set(frames["sequence"]))]
     dets = results.detections[results.detections["detector"] == args.detector]
     every: MatchParams = replace(options.match, min_target_px=0.0)
-    result = match(truth, dets, frames, every, detectors=[args.detector])
+    result = match(
+        truth, dets, frames, every, score_threshold=args.threshold, detectors=[args.detector]
+    )
     table = encounter_sources(result, options.encounter)
     with pd.option_context("display.width", 200, "display.max_rows", 500):
         print(table.to_string(index=False))
