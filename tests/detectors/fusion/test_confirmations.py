@@ -74,3 +74,30 @@ def test_detections_without_track_ids_are_refused():
     result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
     with pytest.raises(ValueError, match="without a track id"):
         encounter_sources(result)
+
+
+def test_the_command_reads_a_stored_run(tmp_path, capsys):
+    from detectors.fusion.confirmations import main as confirmations
+    from experiments.cli import main as experiments
+
+    config = tmp_path / "tiny.toml"
+    config.write_text(
+        '[experiment]\nname = "tiny-fusion"\nseed = 1\n[dataset]\nname = "synthetic"\n'
+        '[dataset.params]\nmotions = ["left-to-right"]\n'
+        "[dataset.params.sequence]\nn_frames = 16\nwidth = 160\nheight = 120\n"
+        "blob_size = [24.0, 16.0]\nblob_speed = 3.0\n"
+        '[detectors]\nnames = ["fusion"]\n'
+    )
+    out = tmp_path / "out"
+    args = ["run", "all", "--config", str(config), "--out", str(out), "--jobs", "1"]
+    assert experiments([*args, "--no-report"]) == 0
+    capsys.readouterr()
+    assert confirmations([str(out)]) == 0
+    printed = capsys.readouterr().out
+    # The 24 x 16 px blob crossing the expanding texture is the difference's:
+    # detected stably at frame 9 (lag 4 + 4 hits + the m-of-n window).
+    row = next(line for line in printed.splitlines() if "synthetic-left-to-right" in line)
+    assert row.split()[2:4] == ["True", "9"] and "diff" in row.split()
+    # A threshold above every score leaves nothing detected.
+    assert confirmations([str(out), "--threshold", "1e9"]) == 0
+    assert "False" in capsys.readouterr().out
