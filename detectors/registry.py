@@ -20,6 +20,7 @@ from detectors.base import validate_detector_class
 BUILTIN_MODULES: tuple[str, ...] = (
     "detectors.framediff",
     "detectors.ofdbscan.detector",
+    "detectors.ofownship.detector",
     "detectors.pfsaa.detector",
     "detectors.tbd",
 )

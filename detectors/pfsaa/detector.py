@@ -25,6 +25,7 @@ import numpy as np
 
 from datasets.model import Camera, Frame
 from detectors.base import Detection
+from detectors.horizon import HorizonParams, below_horizon_mask, estimate_horizon
 from detectors.morphology import close_minus_open_lines
 from detectors.pfsaa.candidates import (
     CandidateParams,
@@ -34,7 +35,6 @@ from detectors.pfsaa.candidates import (
     robust_threshold,
 )
 from detectors.pfsaa.extent import ExtentParams, grow_candidates
-from detectors.pfsaa.horizon import HorizonParams, below_horizon_mask, estimate_horizon
 from detectors.pfsaa.parallax import ParallaxParams, ParallaxResult, explained_by_parallax
 from detectors.pfsaa.particles import (
     FilterParams,
@@ -69,7 +69,7 @@ class PfSaaParams:
     Attributes
     ----------
     horizon : HorizonParams
-        Horizon estimate and below-horizon mask (`detectors.pfsaa.horizon`).
+        Horizon estimate and below-horizon mask (`detectors.horizon`, the shared stage).
     registration : RegistrationParams
         Corners, Lucas-Kanade and RANSAC of the background registration
         (`detectors.registration`); its defaults are the shared ones.

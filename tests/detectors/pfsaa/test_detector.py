@@ -6,9 +6,9 @@ from datasets.memory import InMemorySequence
 from datasets.model import Camera, Frame, Ownship
 from datasets.params import ParamError
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
+from detectors.horizon import HorizonParams
 from detectors.pfsaa.candidates import CandidateParams
 from detectors.pfsaa.detector import PfSaaDetector, PfSaaParams, opencv_to_project
-from detectors.pfsaa.horizon import HorizonParams
 from detectors.registry import create
 from detectors.testing import check_detector, run_detector
 from tests.detectors.pfsaa.scenes import Scene, sequence, target_box

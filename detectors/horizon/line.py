@@ -1,29 +1,38 @@
-"""The horizon, and the mask of the image below it where registration takes its features.
+"""The shared horizon stage: the horizon line of a frame, and masks relative to it.
 
-The paper says of its ref. [54]: it relies on "below-horizon features" (section 4.4,
-on Table A3). Below the horizon lies the terrain or the sea, whose texture moves with
-the ownship's motion and is well described by one homography; above it lie the sky
-(no texture) and clouds (nearer than the horizon, so moving differently). So the
-background registration takes its corners below the horizon.
+Any detector can use it (`pf-saa` takes its registration features below the line,
+`of-foe-ownship` optionally drops flow candidates well below it). Above the
+horizon lie the sky (no texture) and clouds; below it the terrain or the sea,
+whose texture moves with the ownship and is the source of ground clutter. A
+collision-course intruder at the ownship's altitude is seen on the horizon
+itself (its direction is horizontal), so a mask that suppresses ground clutter
+must keep a margin below the line.
 
-Two estimates of the horizon, both as an image line ``l = (a, b, c)`` with
-``a x + b y + c > 0`` on the sky side (pixel coordinates of the project: origin at the
-top-left corner of the image):
+Two estimates, both as an image line ``l = (a, b, c)`` with ``a x + b y + c > 0``
+on the sky side (pixel coordinates of the project: origin at the top-left corner
+of the image):
 
 - `horizon_from_attitude`: the vanishing line of the horizontal plane, from the
-  ownship's roll and pitch and the camera intrinsics (for a forward-looking camera
-  aligned with the airframe). Exact for the sea; it ignores the dip of the visible
-  horizon below the horizontal (0.56 degree at 300 m) and terrain that rises above it.
+  ownship's roll and pitch, the camera mounting and the intrinsics, with the
+  simulator's frames and rotations (`datasets.sim.geometry`: body x forward,
+  y left, z up; `BODY_FROM_CAMERA`; `body_rotation`, Z-Y-X). Exact for a flat
+  earth; it ignores the dip of the visible horizon below the horizontal (0.56
+  degree at 300 m) and terrain that rises above it. `horizon_from_rotation` is
+  the same line from a world-from-camera rotation (the simulator's exact pose:
+  the truth the tests compare the image estimate with).
 - `horizon_from_image`: the sky/ground boundary found in the image alone, so that
-  the detector also works without navigation data. It is Ettinger et al.'s criterion
-  (2003, "Vision-guided flight stability and control for micro air vehicles"): the
-  line that best separates two pixel populations, searched over a grid of roll
-  angles and offsets. Here the separation of a line is the fraction of the variance
-  of two per-pixel features (gray level and local texture energy) explained by the
-  split into above and below (an Otsu criterion along lines); the per-column
-  cumulative sums make every candidate line cost one gather per column. The sky is
-  required to be the smoother side; a frame in which no line separates well enough
-  (all terrain, all sky, a random texture) has no horizon.
+  a detector also works without navigation data. It is Ettinger et al.'s
+  criterion (2003, "Vision-guided flight stability and control for micro air
+  vehicles"): the line that best separates two pixel populations, searched over a
+  grid of roll angles and offsets. Here the separation of a line is the fraction
+  of the variance of two per-pixel features (gray level and local texture energy)
+  explained by the split into above and below (an Otsu criterion along lines);
+  the per-column cumulative sums make every candidate line cost one gather per
+  column. The sky is required to be the smoother side; a frame in which no line
+  separates well enough (all terrain, all sky, a random texture) has no horizon.
+
+`line_errors` measures one line against another (tilt in degrees, offset in
+pixels at the image centre).
 """
 
 from __future__ import annotations
@@ -36,8 +45,9 @@ import cv2
 import numpy as np
 
 from datasets.model import Camera, Ownship
+from datasets.sim.geometry import body_rotation, camera_rotation
 
-HorizonSource = Literal["auto", "image", "attitude", "none"]
+HorizonSource = Literal["auto", "image", "attitude", "none", "attitude-first"]
 
 
 @dataclass(frozen=True)
@@ -46,13 +56,16 @@ class HorizonParams:
 
     Attributes
     ----------
-    source : {"auto", "image", "attitude", "none"}
-        Where the horizon comes from. ``"auto"`` (default): the image estimate when
-        it is confident, else the ownship attitude when the frame has it, else no
-        horizon (features from the whole frame). The image is preferred because it
-        finds the true skyline, with mountains above the geometric horizon counted
-        as ground; the attitude is the fallback because it needs navigation data the
-        detector must be able to do without. ``"none"`` takes features everywhere.
+    source : {"auto", "image", "attitude", "none", "attitude-first"}
+        Where the horizon comes from. ``"auto"`` (default, `pf-saa`'s): the image
+        estimate when it is confident, else the ownship attitude when the frame has
+        it, else no horizon (features from the whole frame). The image is preferred
+        there because it finds the true skyline, with mountains above the geometric
+        horizon counted as ground; the attitude is the fallback because it needs
+        navigation data the detector must be able to do without.
+        ``"attitude-first"``: the attitude when the frame has it (exact for a flat
+        earth, never fooled by a cloud bank), else the image estimate.
+        ``"none"``: no horizon.
     analysis_width : int
         Width in pixels of the downscaled image on which every line of the grid is
         tried. 64 is enough to find a skyline that spans the image and keeps the
@@ -159,39 +172,35 @@ def _normalised(line: np.ndarray) -> tuple[float, float, float]:
     return (float(line[0] / norm), float(line[1] / norm), float(line[2] / norm))
 
 
-def camera_to_world(attitude: tuple[float, float, float]) -> np.ndarray:
+def camera_to_world(
+    attitude: tuple[float, float, float], mount: np.ndarray | None = None
+) -> np.ndarray:
     """Rotation taking camera-frame vectors to the world frame.
 
-    The camera looks along the airframe's nose (camera ``x`` right, ``y`` down,
-    ``z`` forward); the airframe's attitude is ``(roll, pitch, yaw)`` as in
-    `datasets.model.Ownship` (world ``z`` up, yaw counter-clockwise from ``+x``, pitch
-    positive nose up, roll positive right wing down).
+    The simulator's convention (`datasets.sim.geometry.camera_rotation`): the camera
+    (``x`` right, ``y`` down, ``z`` forward) looks along the airframe's nose, or
+    along ``mount`` (body-from-mount rotation) when given; the airframe's attitude
+    is ``(roll, pitch, yaw)`` as in `datasets.model.Ownship` (world ``z`` up, yaw
+    counter-clockwise from ``+x``, pitch positive nose up, roll positive right wing
+    down, Z-Y-X).
 
     Parameters
     ----------
     attitude : (3,) tuple of float
         ``(roll, pitch, yaw)``, radians.
+    mount : (3, 3) ndarray, optional
+        Body-from-mount rotation (the camera's mounting angles); identity if omitted.
 
     Returns
     -------
     (3, 3) ndarray
         ``R`` with ``v_world = R @ v_camera``.
     """
-    roll, pitch, yaw = attitude
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    # Body axes forward-left-up: nose up is a negative rotation about +y (left), right
-    # wing down a positive rotation about +x (forward).
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])  # Ry(-pitch)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    body_from_camera = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    return rz @ ry @ rx @ body_from_camera
+    return camera_rotation(body_rotation(*attitude), mount)
 
 
-def horizon_from_attitude(camera: Camera, ownship: Ownship) -> Horizon:
-    """The vanishing line of the horizontal plane for the ownship's attitude.
+def horizon_from_rotation(camera: Camera, r_wc: np.ndarray, source: str = "attitude") -> Horizon:
+    """The vanishing line of the horizontal plane for a world-from-camera rotation.
 
     A pixel ``p`` (homogeneous) sees the world direction ``R K^-1 p``; it is above the
     horizontal when ``e_z . R K^-1 p > 0``, so the line is ``l = K^-T R^T e_z``.
@@ -200,17 +209,41 @@ def horizon_from_attitude(camera: Camera, ownship: Ownship) -> Horizon:
     ----------
     camera : Camera
         Intrinsics (pixel coordinates with the origin at the image corner).
-    ownship : Ownship
-        Its ``attitude`` is used.
+    r_wc : (3, 3) ndarray
+        World-from-camera rotation (for the simulator's exact pose:
+        ``SimSequence.pose(k).r_wc``, mounting and jitter included).
+    source : str
+        Recorded in the result.
 
     Returns
     -------
     Horizon
-        With ``source="attitude"`` and ``separation=1.0``.
+        With ``separation=1.0``.
     """
-    rotation = camera_to_world(ownship.attitude)
-    line = np.linalg.inv(camera.K).T @ rotation.T @ np.array([0.0, 0.0, 1.0])
-    return Horizon(_normalised(line), 1.0, "attitude")
+    line = np.linalg.inv(camera.K).T @ np.asarray(r_wc, float).T @ np.array([0.0, 0.0, 1.0])
+    return Horizon(_normalised(line), 1.0, source)
+
+
+def horizon_from_attitude(
+    camera: Camera, ownship: Ownship, mount: np.ndarray | None = None
+) -> Horizon:
+    """The vanishing line of the horizontal plane for the ownship's attitude.
+
+    Parameters
+    ----------
+    camera : Camera
+        Intrinsics (pixel coordinates with the origin at the image corner).
+    ownship : Ownship
+        Its ``attitude`` is used.
+    mount : (3, 3) ndarray, optional
+        Body-from-mount rotation of the camera; identity (along the nose) if omitted.
+
+    Returns
+    -------
+    Horizon
+        With ``source="attitude"`` and ``separation=1.0`` (`horizon_from_rotation`).
+    """
+    return horizon_from_rotation(camera, camera_to_world(ownship.attitude, mount))
 
 
 def _features(small: np.ndarray) -> np.ndarray:
@@ -348,16 +381,25 @@ def estimate_horizon(
     camera: Camera,
     ownship: Ownship | None,
     params: HorizonParams = HorizonParams(),
+    mount: np.ndarray | None = None,
 ) -> Horizon | None:
-    """The horizon of one frame by ``params.source`` (see `HorizonParams`)."""
+    """The horizon of one frame by ``params.source`` (see `HorizonParams`).
+
+    ``mount`` (body-from-mount rotation of the camera, identity if omitted) is
+    used by the attitude estimate.
+    """
     if params.source == "none":
         return None
+    if params.source == "attitude-first":
+        if ownship is not None:
+            return horizon_from_attitude(camera, ownship, mount)
+        return horizon_from_image(gray, params)
     if params.source in ("auto", "image"):
         found = horizon_from_image(gray, params)
         if found is not None or params.source == "image":
             return found
     if ownship is not None:
-        return horizon_from_attitude(camera, ownship)
+        return horizon_from_attitude(camera, ownship, mount)
     return None
 
 
@@ -388,3 +430,51 @@ def below_horizon_mask(
     ys = (np.arange(height, dtype=np.float32) + 0.5) * np.float32(b) + np.float32(c + margin_px)
     below = (ys[:, None] + xs[None, :]) < 0
     return below.view(np.uint8) * np.uint8(255)
+
+
+def signed_distance(horizon: Horizon, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Signed distance in pixels of points to the horizon, positive on the sky side.
+
+    Parameters
+    ----------
+    horizon : Horizon
+    x, y : ndarray
+        Pixel coordinates (corner origin), any matching shapes.
+
+    Returns
+    -------
+    ndarray of float64
+        ``a x + b y + c``; negative below the horizon (the ground side).
+    """
+    a, b, c = horizon.line
+    return a * np.asarray(x, float) + b * np.asarray(y, float) + c
+
+
+def line_errors(estimate: Horizon, truth: Horizon, width: int, height: int) -> tuple[float, float]:
+    """Tilt and offset error of a horizon estimate against the true line.
+
+    Parameters
+    ----------
+    estimate, truth : Horizon
+    width, height : int
+        Image size: the offset is measured at the image centre.
+
+    Returns
+    -------
+    angle_deg : float
+        Angle between the two lines, degrees in [0, 90] (the tilt error).
+    offset_px : float
+        Pixels by which the estimate lies above the truth at the image centre
+        (the centre's signed distance to the truth minus its signed distance to
+        the estimate): positive when the estimate is too high, negative when too
+        low.
+    """
+    a1, b1, _ = estimate.line
+    a2, b2, _ = truth.line
+    # Normals of unit length: the angle between the lines, sign-free.
+    cos = min(1.0, abs(a1 * a2 + b1 * b2))
+    angle = math.degrees(math.acos(cos))
+    cx, cy = width / 2.0, height / 2.0
+    # Both lines oriented sky-positive: a centre at -d below a line is d px under it.
+    offset = float(signed_distance(truth, cx, cy)) - float(signed_distance(estimate, cx, cy))
+    return angle, offset

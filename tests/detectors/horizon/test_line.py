@@ -6,7 +6,7 @@ import pytest
 
 from datasets.model import Camera, Ownship
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
-from detectors.pfsaa.horizon import (
+from detectors.horizon import (
     Horizon,
     HorizonParams,
     below_horizon_mask,
