@@ -47,6 +47,11 @@ import numpy as np
 from datasets.model import Camera, Ownship
 from datasets.sim.geometry import body_rotation, camera_rotation
 
+#: Distance (refinement pixels) either side of a line at which `_strongest_edge`
+#: compares the gradient for a brightness ridge: beyond the 1-px smoothing and the
+#: 3-px Sobel support, within the few-pixel brightness peak of a hazy horizon.
+_RIDGE_PX = 2.0
+
 HorizonSource = Literal["auto", "image", "attitude", "none", "attitude-first"]
 
 
@@ -91,6 +96,16 @@ class HorizonParams:
     margin_px : float
         The mask starts this many pixels below the horizon line, so that an error
         of the estimate of a few pixels does not let sky or cloud features in.
+    edge_search_px : float
+        Opt-in second stage of the image estimate (0, the default and `pf-saa`'s,
+        turns it off): within this many full-size pixels either side of the best
+        separating line, and one tilt step either way, the line along which the
+        image has the strongest consistent edge — the largest absolute mean,
+        along the line, of the gray gradient across it — replaces it. The
+        separating line alone splits the haze band below a hazy horizon at its
+        middle (measured on the simulator's sea: 80 px below the true line at
+        640x480); the sky/sea boundary itself is the one straight edge that
+        spans the image, while texture edges cancel in the mean.
     """
 
     source: HorizonSource = "auto"
@@ -101,6 +116,7 @@ class HorizonParams:
     min_separation: float = 0.3
     min_fraction: float = 0.05
     margin_px: float = 6.0
+    edge_search_px: float = 0.0
 
     def __post_init__(self) -> None:
         sources = get_args(HorizonSource)
@@ -134,6 +150,11 @@ class HorizonParams:
             )
         if self.margin_px < 0:
             raise ValueError(f"HorizonParams: field 'margin_px' must be >= 0, got {self.margin_px}")
+        if not 0 <= self.edge_search_px <= 4096:
+            raise ValueError(
+                f"HorizonParams: field 'edge_search_px' must be in [0, 4096] px, "
+                f"got {self.edge_search_px}"
+            )
 
 
 @dataclass(frozen=True)
@@ -372,8 +393,80 @@ def horizon_from_image(gray: np.ndarray, params: HorizonParams = HorizonParams()
     # The line is y = row * fy + tan(angle) (x - W/2) in full-size pixels.
     slope = math.tan(float(grid_angle[best]))
     offset = float(grid_row[best]) * fy
+    if params.edge_search_px > 0:
+        slope, offset = _strongest_edge(fine_gray, width, float(grid_angle[best]), offset, params)
     line = np.array([slope, -1.0, offset - slope * width / 2.0])
     return Horizon(_normalised(line), score, "image")
+
+
+def _strongest_edge(
+    fine_gray: np.ndarray, full_width: int, angle: float, offset: float, params: HorizonParams
+) -> tuple[float, float]:
+    """The line near ``y = offset + tan(angle) (x - W/2)`` with the strongest edge.
+
+    Every candidate (tilts ``angle`` +- ``roll_step_deg`` in 1-degree steps,
+    offsets within ``edge_search_px`` in steps of one refinement pixel) is scored
+    by the absolute mean, over the columns, of the gradient across the line
+    (Sobel of the lightly smoothed image, nearest sample per column): a straight
+    edge spanning the image scores its contrast, texture and gradual haze score
+    little.
+
+    Parameters
+    ----------
+    fine_gray : (h, w) ndarray of uint8
+        The gray image at the refinement width.
+    full_width : int
+        Width of the full-size image (pixels of ``offset``).
+    angle : float
+        Tilt of the starting line, radians.
+    offset : float
+        Its row at the image centre, full-size pixels.
+    params : HorizonParams
+        ``edge_search_px``, ``roll_step_deg``, ``max_roll_deg``.
+
+    Returns
+    -------
+    slope, offset : float
+        The best line ``y = offset + slope (x - W/2)`` in full-size pixels (the
+        downscale keeps the aspect, so a slope is the same at both sizes).
+    """
+    height, width = fine_gray.shape
+    ratio = full_width / width
+    smooth = cv2.GaussianBlur(fine_gray.astype(np.float32), (0, 0), 1.0)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE)
+    step = math.floor(params.roll_step_deg)
+    angles = angle + np.deg2rad(np.arange(-step, step + 1))
+    angles = angles[np.abs(angles) <= math.radians(params.max_roll_deg) + 1e-9]
+    reach = params.edge_search_px / ratio
+    offsets = offset / ratio + np.arange(-math.floor(reach), math.floor(reach) + 1)
+    grid_angle, grid_offset = (g.ravel() for g in np.meshgrid(angles, offsets, indexing="ij"))
+    x = np.arange(width) + 0.5
+    slope = np.tan(grid_angle)
+    # Unit normal of y = o + s x pointing down: (-s, 1) / sqrt(1 + s^2); the line
+    # shifted by t px along it is y = o + t sqrt(1 + s^2) + s x.
+    norm = np.sqrt(1.0 + slope**2)
+
+    def mean_across(shift: float) -> tuple[np.ndarray, np.ndarray]:
+        rows = (grid_offset + shift * norm)[:, None] + slope[:, None] * (x[None, :] - width / 2)
+        inside = (rows >= 0) & (rows < height)
+        r = np.clip(rows, 0, height - 1).astype(np.int64)
+        c = np.broadcast_to(np.arange(width), r.shape)
+        across = (gy[r, c] - slope[:, None] * gx[r, c]) / norm[:, None]
+        counts = inside.sum(axis=1)
+        return np.where(inside, across, 0.0).sum(axis=1) / np.maximum(counts, 1), counts
+
+    on_line, counts = mean_across(0.0)
+    above, _ = mean_across(-_RIDGE_PX)
+    below, _ = mean_across(_RIDGE_PX)
+    # A step edge (bright sky over dark ground) is a large mean gradient on the line;
+    # a hazy horizon is a ridge of brightness (the sky brightens down to it, the
+    # haze of the surface darkens away from it): the gradient changes sign across it.
+    strength = np.maximum(np.abs(on_line), above - below)
+    # A line that leaves the image over more than half its length is no horizon.
+    strength[counts < width / 2] = -1.0
+    best = int(np.argmax(strength))
+    return float(slope[best]), float(grid_offset[best]) * ratio
 
 
 def estimate_horizon(
