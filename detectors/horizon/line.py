@@ -47,12 +47,8 @@ import numpy as np
 from datasets.model import Camera, Ownship
 from datasets.sim.geometry import body_rotation, camera_rotation
 
-#: Distance (refinement pixels) either side of a line at which `_strongest_edge`
-#: compares the gradient for a brightness ridge: beyond the 1-px smoothing and the
-#: 3-px Sobel support, within the few-pixel brightness peak of a hazy horizon.
-_RIDGE_PX = 2.0
-
 HorizonSource = Literal["auto", "image", "attitude", "none", "attitude-first"]
+ImageMethod = Literal["otsu", "ridge"]
 
 
 @dataclass(frozen=True)
@@ -96,16 +92,28 @@ class HorizonParams:
     margin_px : float
         The mask starts this many pixels below the horizon line, so that an error
         of the estimate of a few pixels does not let sky or cloud features in.
-    edge_search_px : float
-        Opt-in second stage of the image estimate (0, the default and `pf-saa`'s,
-        turns it off): within this many full-size pixels either side of the best
-        separating line, and one tilt step either way, the line along which the
-        image has the strongest consistent edge — the largest absolute mean,
-        along the line, of the gray gradient across it — replaces it. The
-        separating line alone splits the haze band below a hazy horizon at its
-        middle (measured on the simulator's sea: 80 px below the true line at
-        640x480); the sky/sea boundary itself is the one straight edge that
-        spans the image, while texture edges cancel in the mean.
+    image_method : {"otsu", "ridge"}
+        How `horizon_from_image` finds the line. ``"otsu"`` (default, `pf-saa`'s):
+        the line that best separates the two pixel populations (the module
+        docstring). ``"ridge"``: the line along which the image has the strongest
+        consistent brightness ridge or step across it (`ridge_scores`): the
+        simulator's hazy horizon is a ridge of brightness (the sky brightens down
+        to it, the haze of the surface darkens away from it), which the Otsu split
+        cuts at the middle of the haze band instead (measured on the simulator's
+        sea: 80 px below the true line at 640x480, "README.md").
+    ridge_half_width_px : float
+        ``"ridge"``: distance either side of a line, full-size pixels, at which the
+        gradient across it is compared. 10 px at 640 px: the brightness peak of
+        the simulator's horizon rises and falls over 20-60 rows.
+    ridge_search_px : float
+        ``"ridge"``: how far above the Otsu line, full-size pixels, the ridge is
+        sought. 120 px at 640x480 (the Otsu line lies 40-90 px below the true
+        horizon on the simulator's seed-1 frames).
+    min_ridge : float
+        ``"ridge"``: smallest score (gray levels per pixel, the central mean over the
+        columns) of a line for the estimate to count as confident. Texture has
+        no consistent ridge along a line (its central mean is near 0); the horizons of
+        the simulator's seed-1 frames score 1-4.
     """
 
     source: HorizonSource = "auto"
@@ -116,7 +124,10 @@ class HorizonParams:
     min_separation: float = 0.3
     min_fraction: float = 0.05
     margin_px: float = 6.0
-    edge_search_px: float = 0.0
+    image_method: ImageMethod = "otsu"
+    ridge_half_width_px: float = 10.0
+    ridge_search_px: float = 120.0
+    min_ridge: float = 0.5
 
     def __post_init__(self) -> None:
         sources = get_args(HorizonSource)
@@ -150,11 +161,23 @@ class HorizonParams:
             )
         if self.margin_px < 0:
             raise ValueError(f"HorizonParams: field 'margin_px' must be >= 0, got {self.margin_px}")
-        if not 0 <= self.edge_search_px <= 4096:
+        if self.image_method not in get_args(ImageMethod):
             raise ValueError(
-                f"HorizonParams: field 'edge_search_px' must be in [0, 4096] px, "
-                f"got {self.edge_search_px}"
+                f"HorizonParams: field 'image_method' must be one of otsu, ridge, "
+                f"got {self.image_method!r}"
             )
+        if not 0 < self.ridge_half_width_px <= 200:
+            raise ValueError(
+                f"HorizonParams: field 'ridge_half_width_px' must be in (0, 200] px, "
+                f"got {self.ridge_half_width_px}"
+            )
+        if not 0 <= self.ridge_search_px <= 4096:
+            raise ValueError(
+                f"HorizonParams: field 'ridge_search_px' must be in [0, 4096] px, "
+                f"got {self.ridge_search_px}"
+            )
+        if not self.min_ridge >= 0:
+            raise ValueError(f"HorizonParams: field 'min_ridge' must be >= 0, got {self.min_ridge}")
 
 
 @dataclass(frozen=True)
@@ -393,80 +416,123 @@ def horizon_from_image(gray: np.ndarray, params: HorizonParams = HorizonParams()
     # The line is y = row * fy + tan(angle) (x - W/2) in full-size pixels.
     slope = math.tan(float(grid_angle[best]))
     offset = float(grid_row[best]) * fy
-    if params.edge_search_px > 0:
-        slope, offset = _strongest_edge(fine_gray, width, float(grid_angle[best]), offset, params)
     line = np.array([slope, -1.0, offset - slope * width / 2.0])
-    return Horizon(_normalised(line), score, "image")
+    found = Horizon(_normalised(line), score, "image")
+    return _ridge_refine(gray, found, params) if params.image_method == "ridge" else found
 
 
-def _strongest_edge(
-    fine_gray: np.ndarray, full_width: int, angle: float, offset: float, params: HorizonParams
-) -> tuple[float, float]:
-    """The line near ``y = offset + tan(angle) (x - W/2)`` with the strongest edge.
+def ridge_scores(
+    gray: np.ndarray, slopes: np.ndarray, offsets: np.ndarray, half_width: float
+) -> np.ndarray:
+    """Ridge-or-step score of the lines ``y = offset + slope (x - w/2)`` of an image.
 
-    Every candidate (tilts ``angle`` +- ``roll_step_deg`` in 1-degree steps,
-    offsets within ``edge_search_px`` in steps of one refinement pixel) is scored
-    by the absolute mean, over the columns, of the gradient across the line
-    (Sobel of the lightly smoothed image, nearest sample per column): a straight
-    edge spanning the image scores its contrast, texture and gradual haze score
-    little.
+    With ``g(t)`` the gradient across the line (downwards normal) on the line
+    shifted by ``t`` pixels, the score of a column is
+    ``max(m(g(-d)) - m(g(d)), |m(g(0))| - (|m(g(-d))| + |m(g(d))|) / 2)``
+    (``d = half_width``; ``m`` the mean of the middle half, over the columns
+    where all three samples lie inside the image): a brightness
+    maximum along the line (rising towards it from above, falling below it) or a
+    step edge along it. Medians of the signed values, so that texture, whose
+    gradients point every way, cancels, and clouds, an intruder or a mountain
+    crossing part of the line do not decide it; -1 when fewer than half the
+    columns have all three samples inside.
 
     Parameters
     ----------
-    fine_gray : (h, w) ndarray of uint8
-        The gray image at the refinement width.
-    full_width : int
-        Width of the full-size image (pixels of ``offset``).
-    angle : float
-        Tilt of the starting line, radians.
-    offset : float
-        Its row at the image centre, full-size pixels.
-    params : HorizonParams
-        ``edge_search_px``, ``roll_step_deg``, ``max_roll_deg``.
+    gray : (h, w) ndarray
+        Gray image (any size: the lines are in its pixels).
+    slopes, offsets : (n,) ndarray
+        The lines.
+    half_width : float
+        ``d``, pixels of ``gray``.
 
     Returns
     -------
-    slope, offset : float
-        The best line ``y = offset + slope (x - W/2)`` in full-size pixels (the
-        downscale keeps the aspect, so a slope is the same at both sizes).
+    (n,) ndarray of float64
+        Gray levels per pixel.
     """
-    height, width = fine_gray.shape
-    ratio = full_width / width
-    smooth = cv2.GaussianBlur(fine_gray.astype(np.float32), (0, 0), 1.0)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE)
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE)
-    step = math.floor(params.roll_step_deg)
-    angles = angle + np.deg2rad(np.arange(-step, step + 1))
-    angles = angles[np.abs(angles) <= math.radians(params.max_roll_deg) + 1e-9]
-    reach = params.edge_search_px / ratio
-    offsets = offset / ratio + np.arange(-math.floor(reach), math.floor(reach) + 1)
-    grid_angle, grid_offset = (g.ravel() for g in np.meshgrid(angles, offsets, indexing="ij"))
-    x = np.arange(width) + 0.5
-    slope = np.tan(grid_angle)
-    # Unit normal of y = o + s x pointing down: (-s, 1) / sqrt(1 + s^2); the line
-    # shifted by t px along it is y = o + t sqrt(1 + s^2) + s x.
-    norm = np.sqrt(1.0 + slope**2)
+    height, width = gray.shape
+    smooth = cv2.GaussianBlur(gray.astype(np.float32), (0, 0), 1.0)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE) / 8
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE) / 8
+    x = np.arange(width) + 0.5 - width / 2.0
+    norm = np.sqrt(1.0 + slopes**2)
+    columns = np.arange(width)[None, :]
+    inside = np.ones((len(slopes), width), dtype=bool)
 
-    def mean_across(shift: float) -> tuple[np.ndarray, np.ndarray]:
-        rows = (grid_offset + shift * norm)[:, None] + slope[:, None] * (x[None, :] - width / 2)
-        inside = (rows >= 0) & (rows < height)
-        r = np.clip(rows, 0, height - 1).astype(np.int64)
-        c = np.broadcast_to(np.arange(width), r.shape)
-        across = (gy[r, c] - slope[:, None] * gx[r, c]) / norm[:, None]
-        counts = inside.sum(axis=1)
-        return np.where(inside, across, 0.0).sum(axis=1) / np.maximum(counts, 1), counts
+    def across(shift: float) -> np.ndarray:
+        # The line shifted by ``shift`` px along its unit normal (-s, 1) / sqrt(1 + s^2).
+        rows = (offsets + shift * norm - 0.5)[:, None] + slopes[:, None] * x[None, :]
+        inside[...] &= (rows >= 0) & (rows <= height - 1)
+        r = np.clip(np.rint(rows), 0, height - 1).astype(np.int64)
+        return (gy[r, columns] - slopes[:, None] * gx[r, columns]) / norm[:, None]
 
-    on_line, counts = mean_across(0.0)
-    above, _ = mean_across(-_RIDGE_PX)
-    below, _ = mean_across(_RIDGE_PX)
-    # A step edge (bright sky over dark ground) is a large mean gradient on the line;
-    # a hazy horizon is a ridge of brightness (the sky brightens down to it, the
-    # haze of the surface darkens away from it): the gradient changes sign across it.
-    strength = np.maximum(np.abs(on_line), above - below)
-    # A line that leaves the image over more than half its length is no horizon.
-    strength[counts < width / 2] = -1.0
-    best = int(np.argmax(strength))
-    return float(slope[best]), float(grid_offset[best]) * ratio
+    above, on, below = across(-half_width), across(0.0), across(half_width)
+    counts = inside.sum(axis=1)
+    out = np.full(len(slopes), -1.0)
+    ok = counts >= width / 2
+    if ok.any():
+        # Central means of the signed values: texture's gradients cancel, a line's do not.
+        n = counts[ok]
+        above, on, below = (
+            _interquartile_mean(np.where(inside, g, np.nan)[ok], n) for g in (above, on, below)
+        )
+        # A smooth gradient (the sky's) is neither: its slope is the same on the
+        # line and either side of it.
+        step = np.abs(on) - 0.5 * (np.abs(above) + np.abs(below))
+        out[ok] = np.maximum(above - below, step)
+    return out
+
+
+def _interquartile_mean(values: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Mean of the middle half of each row's finite values (NaN marks the others).
+
+    Robust like the median (a quarter of the columns either way can be anything)
+    yet, unlike it, it changes smoothly as a line tilts away from a broad ridge,
+    so that neighbouring tilts do not tie.
+    """
+    ordered = np.sort(values, axis=1)  # NaN last
+    sums = np.concatenate(
+        [np.zeros((len(ordered), 1)), np.cumsum(np.nan_to_num(ordered), axis=1)], axis=1
+    )
+    lo, hi = counts // 4, counts - counts // 4
+    rows = np.arange(len(ordered))
+    return (sums[rows, hi] - sums[rows, lo]) / np.maximum(hi - lo, 1)
+
+
+def _ridge_refine(gray: np.ndarray, found: Horizon, params: HorizonParams) -> Horizon | None:
+    """``image_method="ridge"``: from the Otsu line ``found``, the parallel line of
+    the strongest ridge or step (`ridge_scores`) among the offsets from
+    ``ridge_search_px`` above it to ``ridge_half_width_px`` below it (one
+    refinement pixel steps): above, because the Otsu split of a hazy horizon lies
+    in the haze band below the horizon (searching below too finds ridges in the
+    terrain's shading)."""
+    width = gray.shape[1]
+    fine = _downscale(gray, params.refine_width).astype(np.float32)
+    ratio = width / fine.shape[1]
+    a, b, _ = found.line
+    angle0 = math.atan(-a / b)  # the line is y = offset + slope x with slope = -a / b
+    row0 = found.row_at(width / 2.0) / ratio
+    # The tilt stays the Otsu line's (within a degree of the truth on the simulator's
+    # frames): a broad ridge scores nearly the same over several degrees of tilt.
+    angles = np.array([angle0])
+    rows = row0 + np.arange(
+        -math.floor(params.ridge_search_px / ratio),
+        math.floor(params.ridge_half_width_px / ratio) + 1,
+        dtype=np.float64,
+    )
+    rows = rows[(rows >= 0) & (rows <= fine.shape[0])]
+    if len(rows) == 0:
+        return found
+    grid_angle, grid_row = (g.ravel() for g in np.meshgrid(angles, rows, indexing="ij"))
+    score = ridge_scores(fine, np.tan(grid_angle), grid_row, params.ridge_half_width_px / ratio)
+    best = int(np.argmax(score))
+    if not score[best] >= params.min_ridge:
+        return found
+    slope = math.tan(float(grid_angle[best]))
+    offset = float(grid_row[best]) * ratio
+    line = np.array([slope, -1.0, offset - slope * width / 2.0])
+    return Horizon(_normalised(line), found.separation, "image")
 
 
 def estimate_horizon(
@@ -564,9 +630,9 @@ def line_errors(estimate: Horizon, truth: Horizon, width: int, height: int) -> t
     """
     a1, b1, _ = estimate.line
     a2, b2, _ = truth.line
-    # Normals of unit length: the angle between the lines, sign-free.
-    cos = min(1.0, abs(a1 * a2 + b1 * b2))
-    angle = math.degrees(math.acos(cos))
+    # Normals of unit length: the angle between the lines, sign-free (atan2 stays
+    # accurate near 0, where acos of the dot product loses half the digits).
+    angle = math.degrees(math.atan2(abs(a1 * b2 - b1 * a2), abs(a1 * a2 + b1 * b2)))
     cx, cy = width / 2.0, height / 2.0
     # Both lines oriented sky-positive: a centre at -d below a line is d px under it.
     offset = float(signed_distance(truth, cx, cy)) - float(signed_distance(estimate, cx, cy))
