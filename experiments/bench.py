@@ -24,6 +24,7 @@ from typing import Any
 BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.detectors",
     "experiments.benchmarks.footage",
+    "experiments.benchmarks.horizon",
     "experiments.benchmarks.metrics",
     "experiments.benchmarks.realism",
     "experiments.benchmarks.runner",
