@@ -58,8 +58,10 @@ from detectors.ofdbscan.vectors import (
 from detectors.ofownship.egomotion import (
     OwnshipParams,
     predicted_foe,
+    rotation_extent,
     rotation_homography,
     rotational_flow,
+    warp_previous,
 )
 from detectors.registry import register
 
@@ -316,6 +318,18 @@ class OFOwnshipDetector:
             return [], ({"cmo": cmo} if explain else None)
         camera = _camera_for(self._camera, width, height)
         ego = self.ego_motion(frame, camera)
+        own_p = self.params.ownship
+        if (
+            ego.rotation is not None
+            and own_p.derotation == "warp"
+            and rotation_extent(ego.rotation, width, height) >= own_p.warp_min_px
+        ):
+            # De-rotated before the flow: the analysis then has nothing to subtract.
+            previous = warp_previous(previous, ego.rotation, (width, height))
+            ego = replace(ego, rotation=None)
+            derotated = True
+        else:
+            derotated = ego.rotation is not None
         flow = self._flow(previous, current)
         result = analyse_ownship_flow(
             flow, cmo, self._grid, self.params, ego, self._rng, self._average
@@ -326,7 +340,7 @@ class OFOwnshipDetector:
             "foe_source": "ownship"
             if ego.foe is not None
             else ("none" if result.foe is None else "estimate"),
-            "derotated": int(ego.rotation is not None),
+            "derotated": int(derotated),
         }
         if self.params.horizon.suppress_below:
             info["horizon_source"] = "none" if ego.horizon is None else ego.horizon.source

@@ -28,13 +28,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, get_args
 
+import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datasets.model import Camera, Ownship
-from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, camera_rotation
+from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, camera_rotation, to_opencv
 from detectors.ofdbscan.foe import FocusOfExpansion
+
+Derotation = Literal["warp", "flow"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,23 @@ class OwnshipParams:
         Subtract the rotational flow of the gyro rate (`rotation_homography`)
         from every grid vector before the FOE and the direction test, on frames
         whose ``angular_rate`` is known. Default True.
+    derotation : {"warp", "flow"}
+        How. ``"flow"``: the rotational flow ``H p - p`` subtracted from each grid
+        vector of the measured flow (the textbook de-rotation). ``"warp"``
+        (default): the previous CMO frame warped by ``H`` before the flow, so that
+        Farnebäck measures only the translational remainder. The same in exact
+        arithmetic; on the simulator's frames with attitude jitter the flow of a
+        large rotation is underestimated by 20-25 % (4.9 px predicted, 3.7 px
+        measured), which the subtraction leaves as a residual of 0.3-0.9 px per
+        cell over the terrain, against 0.2 px after the warp (the README,
+        "De-rotation").
+    warp_min_px : float
+        ``"warp"`` warps only when the rotation moves some corner of the image by
+        at least this many pixels (`rotation_extent`); a smaller rotation is
+        subtracted from the flow instead, where the underestimate is a
+        fraction of it and a warp would only resample (and smooth) the image.
+        Default 0.5 px; the unjittered simulator's gyro bias and noise move the
+        image by under 0.1 px per frame.
     mount_roll_deg, mount_pitch_deg, mount_yaw_deg : float
         The camera's mounting on the airframe, degrees (body-from-mount, the
         same Z-Y-X convention as the attitude; the simulator's
@@ -63,6 +84,8 @@ class OwnshipParams:
 
     predict_foe: bool = True
     derotate: bool = True
+    derotation: Derotation = "warp"
+    warp_min_px: float = 0.5
     mount_roll_deg: float = 0.0
     mount_pitch_deg: float = 0.0
     mount_yaw_deg: float = 0.0
@@ -76,6 +99,16 @@ class OwnshipParams:
                     f"OwnshipParams: field '{name}' must be a number in [-180, 180] degrees, "
                     f"got {value!r}"
                 )
+        if self.derotation not in get_args(Derotation):
+            raise ValueError(
+                f"OwnshipParams: field 'derotation' must be one of warp, flow, "
+                f"got {self.derotation!r}"
+            )
+        if not (isinstance(self.warp_min_px, int | float) and 0 <= self.warp_min_px < 1e4):
+            raise ValueError(
+                f"OwnshipParams: field 'warp_min_px' must be in [0, 10000) px, "
+                f"got {self.warp_min_px!r}"
+            )
         if not (isinstance(self.min_speed_mps, int | float) and 0 <= self.min_speed_mps < 1e3):
             raise ValueError(
                 f"OwnshipParams: field 'min_speed_mps' must be in [0, 1000) m/s, "
@@ -175,3 +208,42 @@ def rotational_flow(homography: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
     y = np.asarray(y, float)
     mapped = np.column_stack([x, y, np.ones_like(x)]) @ homography.T
     return mapped[:, :2] / mapped[:, 2:3] - np.column_stack([x, y])
+
+
+def rotation_extent(homography: np.ndarray, width: int, height: int) -> float:
+    """Largest displacement, pixels, of the image's four corners under ``homography``."""
+    x = np.array([0.0, width, 0.0, width])
+    y = np.array([0.0, 0.0, height, height])
+    return float(np.hypot(*rotational_flow(homography, x, y).T).max())
+
+
+def warp_previous(
+    image: np.ndarray, homography: np.ndarray, full_size: tuple[int, int]
+) -> np.ndarray:
+    """The previous frame's image as the current camera orientation would see it.
+
+    Parameters
+    ----------
+    image : (h, w) ndarray
+        The previous (prepared, possibly downscaled) CMO frame.
+    homography : (3, 3) ndarray
+        `rotation_homography` in full-size pixels (corner origin).
+    full_size : (int, int)
+        ``(width, height)`` of the full-size frame.
+
+    Returns
+    -------
+    (h, w) ndarray
+        Same dtype; outside the previous frame 0 (the CMO image's background).
+    """
+    height, width = image.shape[:2]
+    scale = np.diag([width / full_size[0], height / full_size[1], 1.0])
+    scaled = scale @ homography @ np.linalg.inv(scale)
+    return cv2.warpPerspective(
+        image,
+        to_opencv(scaled),
+        (width, height),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )

@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,14 +12,22 @@ from scipy.spatial.transform import Rotation
 from datasets.model import Camera, Ownship
 from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
-from datasets.sim.geometry import body_rotation, camera_rotation, focus_of_expansion, project
+from datasets.sim.geometry import (
+    body_rotation,
+    camera_rotation,
+    focus_of_expansion,
+    project,
+    to_opencv,
+)
 from datasets.sim.imu import true_rates
 from detectors.ofdbscan.vectors import deviation_angles
 from detectors.ofownship.egomotion import (
     OwnshipParams,
     predicted_foe,
+    rotation_extent,
     rotation_homography,
     rotational_flow,
+    warp_previous,
     world_from_camera,
 )
 
@@ -190,3 +199,30 @@ def test_simulator_predicted_foe_and_rotation_match_its_exact_pose():
 def test_params_name_the_bad_field(field, value):
     with pytest.raises(ValueError, match=field):
         OwnshipParams(**{field: value})
+
+
+def test_warp_previous_moves_the_image_by_the_homography_at_any_scale():
+    image = np.zeros((48, 64), np.uint8)
+    image[20:24, 30:34] = 200
+    shift = np.array([[1.0, 0.0, 4.0], [0.0, 1.0, 2.0], [0.0, 0.0, 1.0]])  # +4, +2 px
+    moved = warp_previous(image, shift, (64, 48))
+    assert (moved[22:26, 34:38] == 200).all() and moved.sum() == image.sum()
+    # The same full-size homography on the half-size prepared image: +2, +1 px there.
+    half = warp_previous(image[::2, ::2].copy(), shift, (64, 48))
+    assert (half[11:13, 17:19] == 200).all()
+    assert rotation_extent(shift, 64, 48) == pytest.approx(math.hypot(4, 2))
+
+
+def test_yaw_rate_warp_then_flow_is_near_zero_on_a_rotating_texture():
+    """A textured frame and its pure-rotation successor (the homography of a known
+    gyro rate): after `warp_previous` the two frames agree."""
+    rng = np.random.default_rng(3)
+    texture = cv2.GaussianBlur(rng.uniform(0, 255, (480, 640)).astype(np.float32), (0, 0), 3)
+    texture = cv2.normalize(texture, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    h = rotation_homography(CAMERA, (0.02, -0.15, 0.3), 1.0 / CAMERA.fps)
+    current = cv2.warpPerspective(texture, to_opencv(h), (640, 480), flags=cv2.INTER_LINEAR)
+    warped = warp_previous(texture, h, (640, 480))
+    inner = (slice(40, 440), slice(40, 600))
+    assert rotation_extent(h, 640, 480) > 5.0
+    assert np.abs(warped[inner].astype(int) - current[inner]).max() <= 1
+    assert np.abs(texture[inner].astype(int) - current[inner]).mean() > 5
