@@ -8,9 +8,12 @@ motion the vectors should have (issue 17, item 1):
 
 1. the FOE is predicted from the ownship's velocity and attitude and the camera
    intrinsics (`egomotion.predicted_foe`) instead of estimated from the flow;
-2. the grid vectors are de-rotated by the gyro rate (`egomotion.rotation_homography`:
-   the rotational flow of a camera rotating at ``omega``, subtracted from the
-   measured flow) before the still-camera test, the FOE and the direction test.
+2. the flow is de-rotated by the gyro rate (`egomotion.rotation_homography`: the
+   image motion of a camera rotating at ``omega``) before the direction test:
+   by default the previous CMO frame is warped by it before the flow
+   (``ownship.derotation="warp"``, for rotations of at least ``warp_min_px``),
+   otherwise the rotational flow is subtracted from every grid vector of the
+   measured flow (``"flow"``; README, "De-rotation").
 
 Without navigation data (real footage: ``frame.ownship`` None) the FOE is the
 paper's estimate, and without a gyro (``angular_rate`` None) there is no
