@@ -26,6 +26,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.footage",
     "experiments.benchmarks.horizon",
     "experiments.benchmarks.metrics",
+    "experiments.benchmarks.ownship",
     "experiments.benchmarks.realism",
     "experiments.benchmarks.runner",
     "experiments.benchmarks.sim",
