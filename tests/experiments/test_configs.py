@@ -26,7 +26,8 @@ def test_there_is_a_config_per_use():
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
 def test_every_shipped_config_parses(path):
     # The jitter study adds its [jitter] table to an experiment config.
-    config = load_study(path)[0] if path.stem == "jitter" else load_config(path)
+    study = path.stem == "jitter" or path.stem.endswith("-jitter")
+    config = load_study(path)[0] if study else load_config(path)
     assert config.source == str(path)
 
 
