@@ -21,6 +21,7 @@ BUILTIN_MODULES: tuple[str, ...] = (
     "detectors.framediff",
     "detectors.fusion.detector",
     "detectors.ofdbscan.detector",
+    "detectors.ofownship.detector",
     "detectors.pfsaa.detector",
     "detectors.tbd",
 )
