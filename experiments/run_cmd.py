@@ -161,12 +161,14 @@ def _run_one(experiment, args: argparse.Namespace) -> int:
     _print_summary(experiment, summary)
     start = time.perf_counter()
     if summary.computed or summary.cached:
-        outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
-        print(
-            f"tables and report in {time.perf_counter() - start:.1f} s; "
-            + _outputs_line(experiment.out, outputs),
-            file=sys.stderr,
-        )
+        pdf = not args.no_report
+        outputs = None if args.force else scoring.current_outputs(experiment.out, pdf=pdf)
+        if outputs is not None:
+            what = "tables and report unchanged (built from these results and this code)"
+        else:
+            outputs = scoring.write_outputs(experiment.out, pdf=pdf)
+            what = f"tables and report in {time.perf_counter() - start:.1f} s"
+        print(f"{what}; " + _outputs_line(experiment.out, outputs), file=sys.stderr)
     else:
         print(
             f"no detector finished on any sequence: no tables or report written "

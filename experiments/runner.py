@@ -26,16 +26,17 @@ from typing import Any
 
 from datasets.model import DataWarning, Sequence, validate_sequence_id
 from datasets.params import ParamError, make_params, params_hash, params_to_dict
-from datasets.plugins import PluginError, UnknownPluginError
+from datasets.plugins import IN_TREE, PluginError, UnknownPluginError
+from experiments.code_keys import class_code_hash
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
 from experiments.progress import is_terminal
 from experiments.progress import progress as make_progress
 from experiments.store import ResultStore, write_json, write_table
 
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
-#: Packages whose code determines detections and truth (the cache's code version).
-RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py", "experiments/crops.py")
+#: The code that runs a job besides the dataset and the detectors (decoding, the
+#: truth table, crops, result checks); part of the dataset key and so of every key.
+JOB_MODULES = ("experiments.jobs",)
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class DetectorInfo:
     params: Any
     source: str
     key: str
+    code: str = ""
 
 
 @dataclass
@@ -71,21 +73,12 @@ class Experiment:
         return ResultStore(self.out)
 
 
-def code_version() -> str:
-    """Hash of the source files that determine results (16 hex digits).
-
-    Any change to a dataset or detector module invalidates the cached results of
-    the experiment; edits elsewhere (reports, metrics, docs) do not, since tables
-    and reports are always recomputed from stored results.
-    """
-    digest = hashlib.sha256()
-    for entry in RESULT_CODE_PACKAGES:
-        path = PROJECT_ROOT / entry
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(PROJECT_ROOT)).encode())
-            digest.update(file.read_bytes())
-    return digest.hexdigest()[:16]
+def plugin_code(cls: type, source: str, also: tuple[str, ...] = ()) -> str:
+    """Code hash of a registered class (`experiments.code_keys`): its module's import
+    closure (with the modules ``also``), and for a plugin from a distribution
+    (``source`` ``"name version"``) that distribution's files."""
+    distribution = None if source == IN_TREE else source.rsplit(" ", 1)[0]
+    return class_code_hash(cls, distribution, also)
 
 
 def _key(*parts: str) -> str:
@@ -137,7 +130,10 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     if not sequences:
         raise ConfigError(f"dataset {config.dataset!r} with these parameters has no sequences")
 
-    version = code_version()
+    # The dataset's key covers its own code and the job's, not the detectors': a
+    # detector's edit leaves the truth and every other detector's results valid.
+    dataset_source = datasets.available()[config.dataset].source
+    version = plugin_code(dataset_cls, dataset_source, JOB_MODULES)
     dataset_key = _key(config.dataset, params_hash(dataset_params), str(config.seed), version)
 
     available = detectors.available()
@@ -184,8 +180,9 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         source = available[base].source
         if base != name:
             source = f"{source}, variant of {base}"
-        key = _key(name, base, params_hash(params), source, dataset_key)
-        infos[name] = DetectorInfo(name, base, cls, params, source, key)
+        code = plugin_code(cls, available[base].source)
+        key = _key(name, base, params_hash(params), source, code, dataset_key)
+        infos[name] = DetectorInfo(name, base, cls, params, source, key, code)
 
     options = metrics_options(config.metrics, where=f"{where}: [metrics]")
     if options.daa.enabled and not any(
@@ -294,6 +291,7 @@ def manifest(experiment: Experiment) -> dict[str, Any]:
                 "params_hash": params_hash(info.params),
                 "base": info.base,
                 "source": info.source,
+                "code": info.code,
                 "key": info.key,
             }
             for info in experiment.detectors.values()
@@ -302,6 +300,8 @@ def manifest(experiment: Experiment) -> dict[str, Any]:
         "metrics": params_to_dict(experiment.metrics_options),
         "jobs": jobs,
         "warnings": {**previous.get("warnings", {}), **experiment.dataset_warnings},
+        # Kept until the sequence runs again (it is planned again, being unfinished).
+        "dataset_errors": dict(previous.get("dataset_errors", {})),
     }
 
 
@@ -338,12 +338,12 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
     else:
         record["warnings"].pop(sequence, None)
     if result.error:
-        record.setdefault("dataset_errors", {})[sequence] = {
+        record["dataset_errors"][sequence] = {
             "error": result.error,
             "traceback": result.traceback,
         }
     else:
-        record.setdefault("dataset_errors", {}).pop(sequence, None)
+        record["dataset_errors"].pop(sequence, None)
     write_json(store.manifest_path, record)
 
 

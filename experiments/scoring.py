@@ -9,6 +9,8 @@ then writes the tables and the PDF. Nothing is run or rendered here, so
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from datasets.params import ParamError, make_params
+from experiments.code_keys import code_hash
 from experiments.config import ConfigError
 from experiments.crops import CROP_COLUMNS, crops_frame
 from experiments.jobs import OK
@@ -27,8 +30,8 @@ from experiments.store import (
     ResultStore,
     read_table,
     stored_key,
+    write_json,
 )
-from reports.build import write_report
 from reports.results import MetricsOptions, Results
 
 
@@ -132,7 +135,60 @@ def _concat(frames: list[pd.DataFrame], columns: dict[str, str]) -> pd.DataFrame
     return pd.concat(frames, ignore_index=True).astype(columns)
 
 
-def write_outputs(root: str | Path, pdf: bool = True) -> list[Path]:
-    """Load the stored results of ``root`` and write its tables and report."""
+#: The code that turns stored results into tables and the report (with all it imports).
+REPORT_MODULES = ("experiments.scoring",)
+#: Where `write_outputs` records the key of the inputs it last built from.
+OUTPUTS_STAMP = "outputs.json"
+#: The store's directories of results (what `load_results` reads).
+_RESULT_DIRS = ("sequences", "detections", "timings", "crops")
+
+
+def outputs_key(root: str | Path, pdf: bool) -> str:
+    """Hash of everything the tables and the report are made from: the manifest,
+    the stored result files (path, size, modification time: a rewritten file
+    counts as changed, a kept one as unchanged), the code of `REPORT_MODULES` and
+    whether the PDF is wanted."""
+    store = ResultStore(root)
+    digest = hashlib.sha256()
+    # Canonical JSON: the order in which jobs finished does not matter.
+    manifest = json.loads(store.manifest_path.read_text(encoding="utf-8"))
+    digest.update(json.dumps(manifest, sort_keys=True).encode())
+    for directory in _RESULT_DIRS:
+        for path in sorted((store.root / directory).rglob("*")):
+            if path.is_file():
+                stat = path.stat()
+                rel = path.relative_to(store.root).as_posix()
+                digest.update(f"{rel}\0{stat.st_size}\0{stat.st_mtime_ns}\n".encode())
+    digest.update(code_hash(REPORT_MODULES).encode())
+    digest.update(b"pdf" if pdf else b"tables")
+    return digest.hexdigest()[:24]
+
+
+def current_outputs(root: str | Path, pdf: bool = True) -> list[Path] | None:
+    """The outputs of ``root`` if they were built from its present inputs
+    (`outputs_key`) and are all still there; None if they must be rebuilt."""
     root = Path(root)
-    return write_report(load_results(root), root, pdf=pdf)
+    try:
+        stamp = json.loads((root / OUTPUTS_STAMP).read_text(encoding="utf-8"))
+        outputs = [root / rel for rel in stamp["outputs"]]
+        key = stamp["key"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if key != outputs_key(root, pdf) or not all(p.is_file() for p in outputs):
+        return None
+    return outputs
+
+
+def write_outputs(root: str | Path, pdf: bool = True) -> list[Path]:
+    """Load the stored results of ``root``, write its tables and report, and record
+    the key of their inputs (`OUTPUTS_STAMP`, read by `current_outputs`)."""
+    # Imported here: the report's plotting stack takes seconds to import, and a
+    # run whose outputs are current (`current_outputs`) never needs it.
+    from reports.build import write_report
+
+    root = Path(root)
+    key = outputs_key(root, pdf)  # before building: the inputs it is built from
+    outputs = write_report(load_results(root), root, pdf=pdf)
+    stamp = {"key": key, "outputs": [p.relative_to(root).as_posix() for p in outputs]}
+    write_json(root / OUTPUTS_STAMP, stamp)
+    return outputs

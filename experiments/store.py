@@ -13,11 +13,12 @@ Layout::
     tables/  figures/  report.pdf      derived from the above by `report`
 
 Every Parquet file carries its cache key in the schema metadata (``airprox.key``):
-for a detector's files the hash of the detector's name, parameters and code, the
-dataset's config and the project's code version; for a sequence's files the
-dataset's. A file whose key matches is finished work and is never redone (unless
-``--force``); every write goes to a temporary file renamed into place, so a killed
-run leaves either the complete old file or the complete new one.
+for a sequence's files the hash of the dataset's name, parameters, seed and code
+(with the job's, `experiments.code_keys`); for a detector's files the hash of the
+detector's name, parameters and own code, and the dataset key. A file whose key
+matches is finished work and is never redone (unless ``--force``); every write
+goes to a temporary file renamed into place, so a killed run leaves either the
+complete old file or the complete new one.
 """
 
 from __future__ import annotations
@@ -44,9 +45,12 @@ OWNED = (
     "sequences",
     "detections",
     "timings",
+    "crops",
     "tables",
     "figures",
     "report.pdf",
+    "report.html",
+    "outputs.json",
 )
 
 #: One path component the store creates from a name (see `experiments.config.NAME_PATTERN`).

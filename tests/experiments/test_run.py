@@ -181,14 +181,33 @@ def test_run_writes_tables_that_match_the_metrics_and_a_rerun_does_nothing(tmp_p
     assert "airprox report: tiny" in text and "dark-blob" in text and "comparison" in text
 
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*.parquet")}
+    built = {p: p.stat().st_mtime_ns for p in [*out.rglob("tables/**/*"), out / "report.pdf"]}
     again = _run("run", "all", "--config", _config(tmp_path), "--out", out, plugin_root=dark_blob)
     assert "0 jobs to run" in again.stderr and "4 taken from the cache" in again.stderr
     assert before == {p: p.stat().st_mtime_ns for p in out.rglob("*.parquet")}
+    # Nothing changed, so tables and report are not rebuilt either.
+    assert "tables and report unchanged" in again.stderr
+    assert built == {p: p.stat().st_mtime_ns for p in built}
 
     # report regenerates from stored results alone, to the same bytes.
     tables = _tables(out)
     _run("report", out, plugin_root=dark_blob)
     assert _tables(out) == tables
+
+
+def test_an_edited_plugin_recomputes_its_jobs_only_and_then_the_tables(tmp_path, dark_blob):
+    out = tmp_path / "out"
+    args = ("run", "all", "--config", _config(tmp_path), "--out", out, "--no-report")
+    _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    frame_diff = {p: p.stat().st_mtime_ns for p in (out / "detections" / "frame-diff").iterdir()}
+    with (dark_blob / "dark_blob.py").open("a") as handle:  # an edit, as in an editable install
+        handle.write("# one more line\n")
+    edited = _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    assert "2 detector runs computed, 2 taken from the cache" in edited.stderr
+    assert "tables and report in" in edited.stderr  # its inputs changed: rebuilt
+    assert frame_diff == {p: p.stat().st_mtime_ns for p in frame_diff}
+    again = _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    assert "0 jobs to run" in again.stderr and "tables and report unchanged" in again.stderr
 
 
 def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_path, dark_blob):
