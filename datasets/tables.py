@@ -12,8 +12,8 @@ One row per visible or partly visible target per frame::
     ttc_s     float  time to closest approach in seconds (NaN where unknown)
     collision bool   whether the encounter's closest approach is a collision
 
-`metrics` validates the table again on its side: the two packages do not import
-each other.
+The layout (`TRUTH_COLUMNS`) is `plumbing.schema`'s; `metrics` validates the
+table again on its side: the two packages do not import each other.
 """
 
 from __future__ import annotations
@@ -21,25 +21,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-TRUTH_COLUMNS: dict[str, str] = {
-    "sequence": "str",
-    "frame": "int64",
-    "t": "float64",
-    "target": "int64",
-    "x0": "float64",
-    "y0": "float64",
-    "x1": "float64",
-    "y1": "float64",
-    "range_m": "float64",
-    "visible": "float64",
-    "ttc_s": "float64",
-    "collision": "bool",
-}
+from plumbing.schema import TRUTH_COLUMNS, empty
+
+__all__ = ["TRUTH_COLUMNS", "empty_truth", "truth_frame", "validate_truth"]
 
 
 def empty_truth() -> pd.DataFrame:
     """A truth table with the right columns and dtypes and no rows."""
-    return pd.DataFrame({name: pd.Series(dtype=dtype) for name, dtype in TRUTH_COLUMNS.items()})
+    return empty(TRUTH_COLUMNS)
 
 
 def truth_frame(rows: list[dict], where: str) -> pd.DataFrame:

@@ -29,24 +29,10 @@ import numpy as np
 import pandas as pd
 
 from metrics.matching import MatchParams, candidate_pairs
+from plumbing.schema import CROP_COLUMNS
 
-#: Columns of a crops table: whose crop, of what, where, and the JPEG bytes.
-CROP_COLUMNS: dict[str, str] = {
-    "detector": "str",  # "" for target crops
-    "sequence": "str",
-    "frame": "int64",
-    "kind": "str",  # "false_alarm" or "target"
-    "target": "Int64",
-    "score": "float64",
-    "x0": "float64",
-    "y0": "float64",
-    "x1": "float64",
-    "y1": "float64",
-    "window_x": "int64",  # the crop's top-left pixel in the frame
-    "window_y": "int64",
-    "window_px": "int64",  # the crop's side in the frame, before any shrinking
-    "jpeg": "bytes",
-}
+__all__ = ["CROP_COLUMNS", "FalseAlarmCrops", "crops_frame", "target_crops"]
+
 MIN_WINDOW_PX = 32
 MAX_WINDOW_PX = 160
 JPEG_QUALITY = 90

@@ -32,7 +32,7 @@ from datasets.model import DataWarning, Frame, Sequence
 from datasets.tables import empty_truth
 from detectors.base import Detection
 from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
-from experiments.store import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
+from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, empty
 
 OK, FAILED, TIMEOUT = "ok", "failed", "timeout"
 
@@ -151,7 +151,7 @@ def run_job(job: Job) -> JobResult:
     limit_threads()
     start = time.perf_counter()
     sequence = job.sequence
-    result = JobResult(sequence.id, empty_truth(), _empty(FRAME_COLUMNS), None)
+    result = JobResult(sequence.id, empty_truth(), empty(FRAME_COLUMNS), None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DataWarning)
         try:
@@ -192,8 +192,8 @@ def run_job(job: Job) -> JobResult:
                     d.name,
                     d.key,
                     FAILED,
-                    _empty(DETECTION_COLUMNS),
-                    _empty(TIMING_COLUMNS),
+                    empty(DETECTION_COLUMNS),
+                    empty(TIMING_COLUMNS),
                     result.error,
                     result.traceback,
                 )
@@ -292,8 +292,8 @@ class _DetectorRunner:
                 self.spec.name,
                 self.spec.key,
                 self.status,
-                _empty(DETECTION_COLUMNS),
-                _empty(TIMING_COLUMNS),
+                empty(DETECTION_COLUMNS),
+                empty(TIMING_COLUMNS),
                 self.error,
                 self.trace,
             )
@@ -396,7 +396,3 @@ def _jpeg(image: np.ndarray) -> bytes:
     if not ok:
         raise ValueError("could not encode the example frame as JPEG")
     return buffer.tobytes()
-
-
-def _empty(columns: dict[str, str]) -> pd.DataFrame:
-    return pd.DataFrame({c: pd.Series(dtype=t) for c, t in columns.items()})

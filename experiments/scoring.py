@@ -21,16 +21,20 @@ import pyarrow.parquet as pq
 from datasets.params import ParamError, make_params
 from experiments.code_keys import code_hash
 from experiments.config import ConfigError
-from experiments.crops import CROP_COLUMNS, crops_frame
+from experiments.crops import crops_frame
 from experiments.jobs import OK
 from experiments.store import (
-    DETECTION_COLUMNS,
-    FRAME_COLUMNS,
-    TIMING_COLUMNS,
     ResultStore,
     read_table,
     stored_key,
     write_json,
+)
+from plumbing.schema import (
+    CROP_COLUMNS,
+    DETECTION_COLUMNS,
+    FRAME_COLUMNS,
+    TIMING_COLUMNS,
+    TRUTH_COLUMNS,
 )
 from reports.results import MetricsOptions, Results
 
@@ -57,8 +61,6 @@ def load_results(root: str | Path) -> Results:
     FileNotFoundError
         There is no manifest in ``root``.
     """
-    from datasets.tables import TRUTH_COLUMNS
-
     store = ResultStore(root)
     manifest = store.read_manifest()
     dataset = manifest["dataset"]
@@ -124,7 +126,7 @@ def load_results(root: str | Path) -> Results:
 
 
 def read_crops(path: Path) -> pd.DataFrame:
-    """A stored crops table (`experiments.crops.CROP_COLUMNS`)."""
+    """A stored crops table (`plumbing.schema.CROP_COLUMNS`)."""
     frame = pq.read_table(path).to_pandas()[list(CROP_COLUMNS)]
     return frame.astype({c: t for c, t in CROP_COLUMNS.items() if t != "bytes"})
 

@@ -33,9 +33,21 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
 from reports.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
 
-__all__ = ["ResultStore", "atomic_path", "write_bytes", "write_json", "write_table", "write_text"]
+# The layouts are re-exported for the importers of their old home.
+__all__ = [
+    "DETECTION_COLUMNS",
+    "FRAME_COLUMNS",
+    "TIMING_COLUMNS",
+    "ResultStore",
+    "atomic_path",
+    "write_bytes",
+    "write_json",
+    "write_table",
+    "write_text",
+]
 
 KEY_FIELD = b"airprox.key"
 
@@ -55,25 +67,6 @@ OWNED = (
 
 #: One path component the store creates from a name (see `experiments.config.NAME_PATTERN`).
 _PLAIN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
-
-DETECTION_COLUMNS: dict[str, str] = {
-    "detector": "str",
-    "sequence": "str",
-    "frame": "int64",
-    "x0": "float64",
-    "y0": "float64",
-    "x1": "float64",
-    "y1": "float64",
-    "score": "float64",
-    "track": "Int64",
-}
-TIMING_COLUMNS: dict[str, str] = {
-    "detector": "str",
-    "sequence": "str",
-    "frame": "int64",
-    "seconds": "float64",
-}
-FRAME_COLUMNS: dict[str, str] = {"sequence": "str", "frame": "int64", "t": "float64"}
 
 
 def write_table(path: Path, df: pd.DataFrame, key: str) -> None:

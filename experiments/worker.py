@@ -40,8 +40,8 @@ from dataclasses import replace
 from multiprocessing.connection import wait
 from typing import BinaryIO
 
-from experiments.jobs import FAILED, TIMEOUT, DetectorOutcome, Job, JobResult, _empty, run_job
-from experiments.store import DETECTION_COLUMNS, TIMING_COLUMNS
+from experiments.jobs import FAILED, TIMEOUT, DetectorOutcome, Job, JobResult, run_job
+from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, empty
 
 #: Seconds a job's worker gets on top of its detectors' time limits: slack for a
 #: loaded machine.
@@ -239,10 +239,9 @@ def lost_result(job: Job, status: str, reason: str) -> JobResult:
     and frames come from the other detectors' jobs, or from a later run.
     """
     from datasets.tables import empty_truth
-    from experiments.store import FRAME_COLUMNS
 
     sequence = job.sequence.id
-    result = JobResult(sequence, empty_truth(), _empty(FRAME_COLUMNS), None, decoded=False)
+    result = JobResult(sequence, empty_truth(), empty(FRAME_COLUMNS), None, decoded=False)
     if not job.detectors:
         result.error = f"dataset error in sequence {sequence!r}: {reason} while decoding it"
         return result
@@ -250,7 +249,7 @@ def lost_result(job: Job, status: str, reason: str) -> JobResult:
     error = f"detector {spec.name!r} on sequence {sequence!r}: {reason}"
     result.outcomes = [
         DetectorOutcome(
-            spec.name, spec.key, status, _empty(DETECTION_COLUMNS), _empty(TIMING_COLUMNS), error
+            spec.name, spec.key, status, empty(DETECTION_COLUMNS), empty(TIMING_COLUMNS), error
         )
     ]
     return result

@@ -6,7 +6,7 @@ real-footage adapters and from users' own code. Every problem raises a
 detector or target), never a bare ``KeyError`` deep inside pandas, and nothing
 is dropped silently.
 
-The tables (see ``DESIGN.md``):
+The tables (their layouts are `plumbing.schema`'s):
 
 - frames: ``sequence, frame, t`` — every frame a detector processed; the authority
   on which (sequence, frame) pairs exist. Frames with neither truth nor detections
@@ -29,34 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-FRAME_COLUMNS: tuple[str, ...] = ("sequence", "frame", "t")
-TRUTH_COLUMNS: tuple[str, ...] = (
-    "sequence",
-    "frame",
-    "t",
-    "target",
-    "x0",
-    "y0",
-    "x1",
-    "y1",
-    "range_m",
-    "visible",
-    "ttc_s",
-    "collision",
-)
-DETECTION_COLUMNS: tuple[str, ...] = (
-    "detector",
-    "sequence",
-    "frame",
-    "x0",
-    "y0",
-    "x1",
-    "y1",
-    "score",
-    "track",
-)
+from plumbing.schema import BOX_COLUMNS, DETECTION_COLUMNS, FRAME_COLUMNS, TRUTH_COLUMNS
+
 COUNT_COLUMNS: tuple[str, ...] = ("detector", "sequence", "frame", "tp", "fp", "fn", "tn")
-BOX_COLUMNS: tuple[str, ...] = ("x0", "y0", "x1", "y1")
 
 #: Relative tolerance when comparing a truth row's ``t`` with the frames table's.
 T_TOLERANCE = 1e-6

@@ -53,7 +53,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-DETECTION_COLUMNS = ("detector", "sequence", "frame", "x0", "y0", "x1", "y1", "score", "track")
+from plumbing.schema import DETECTION_COLUMNS
+
 SEQINFO_COLUMNS = ("sequence", "n_frames", "fps", "width", "height")
 
 

@@ -37,8 +37,8 @@ from detectors.ofdbscan import OFDBSCANParams
 from detectors.ofdbscan.flow import FlowParams
 from detectors.registry import registry
 from experiments.bench import BenchOptions, Row, benchmark
-from experiments.store import DETECTION_COLUMNS
 from metrics import count_frames, scores
+from plumbing.schema import DETECTION_COLUMNS
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from plumbing.schema import DETECTION_COLUMNS, TRUTH_COLUMNS
+
 FPS = 10.0
 
 
@@ -67,19 +69,12 @@ def detection(
     }
 
 
-TRUTH_COLUMNS = [
-    "sequence", "frame", "t", "target", "x0", "y0", "x1", "y1",
-    "range_m", "visible", "ttc_s", "collision",
-]  # fmt: skip
-DETECTION_COLUMNS = ["detector", "sequence", "frame", "x0", "y0", "x1", "y1", "score", "track"]
-
-
 def truth_table(rows: list[dict]) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=TRUTH_COLUMNS).astype({"collision": bool})
+    return pd.DataFrame(rows, columns=list(TRUTH_COLUMNS)).astype({"collision": bool})
 
 
 def detections_table(rows: list[dict]) -> pd.DataFrame:
-    df = pd.DataFrame(rows, columns=DETECTION_COLUMNS)
+    df = pd.DataFrame(rows, columns=list(DETECTION_COLUMNS))
     return df.astype({"track": "Int64"})
 
 

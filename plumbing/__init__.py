@@ -1,0 +1,3 @@
+"""Shared plumbing of the five packages: the table layouts every package reads
+and writes (`plumbing.schema`). It imports none of them, so each may import it.
+"""
