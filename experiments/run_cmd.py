@@ -228,10 +228,10 @@ def report_command(args: argparse.Namespace) -> int:
     from experiments.store import ResultStore
 
     try:
-        jobs = ResultStore(args.directory).read_manifest().get("jobs", {})
-    except (OSError, ValueError, AttributeError) as exc:
+        jobs = ResultStore(args.directory).read_manifest().jobs
+    except (OSError, ValueError) as exc:
         raise UsageError(f"{args.directory}/manifest.json cannot be read: {exc}") from exc
-    if not any(isinstance(j, dict) and j.get("status") == "ok" for j in jobs.values()):
+    if not any(j.status == "ok" for j in jobs.values()):
         raise CommandFailed(
             f"{args.directory}: no detector finished on any sequence, so there is nothing "
             f"to report (the failures are in {args.directory}/manifest.json)"

@@ -30,9 +30,18 @@ from datasets.plugins import IN_TREE, PluginError, UnknownPluginError
 from experiments.code_keys import class_code_hash
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
+from experiments.manifest import (
+    DatasetEntry,
+    DetectorEntry,
+    ErrorEntry,
+    ExperimentEntry,
+    JobEntry,
+    Manifest,
+    ManifestError,
+)
 from experiments.progress import is_terminal
 from experiments.progress import progress as make_progress
-from experiments.store import ResultStore, write_json, write_table
+from experiments.store import ResultStore, write_table
 
 #: The code that runs a job besides the dataset and the detectors (decoding, the
 #: truth table, crops, result checks); part of the dataset key and so of every key.
@@ -248,64 +257,72 @@ class RunSummary:
         return not self.failures and not self.interrupted
 
 
-def manifest(experiment: Experiment) -> dict[str, Any]:
-    """The manifest of ``experiment``, merged with what the store already holds."""
+def manifest(experiment: Experiment) -> Manifest:
+    """The manifest of ``experiment``, merged with what the store already holds.
+
+    A stored manifest that cannot be read is replaced: the job entries are
+    rebuilt from the stored files (`ResultStore.outcome_entry`), which are the
+    record of finished work.
+    """
     store = experiment.store
-    previous: dict[str, Any] = {}
+    previous: Manifest | None = None
     if store.manifest_path.exists():
         try:
             previous = store.read_manifest()
-        except ValueError:
-            previous = {}
-    old_jobs = previous.get("jobs", {})
-    jobs = {}
+        except ManifestError:
+            previous = None
+    old_jobs = previous.jobs if previous is not None else {}
+    jobs: dict[str, JobEntry] = {}
     for sequence in experiment.sequences:
         for info in experiment.detectors.values():
             entry_id = f"{info.name}/{sequence.id}"
-            old = old_jobs.get(entry_id, {})
+            old = old_jobs.get(entry_id)
             stored = store.outcome_entry(info.name, sequence.id, info.key)
             if stored is None:
-                jobs[entry_id] = {"key": info.key, "status": "pending"}
+                jobs[entry_id] = JobEntry(status="pending", key=info.key)
+            elif old is not None and old.status == OK and old.key == info.key:
+                jobs[entry_id] = old
             else:
-                jobs[entry_id] = (
-                    old if old.get("status") == OK and old.get("key") == info.key else stored
-                )
+                jobs[entry_id] = stored
         for name, error in experiment.load_errors.items():
-            jobs[f"{name}/{sequence.id}"] = {"status": FAILED, "error": error}
+            jobs[f"{name}/{sequence.id}"] = JobEntry(status=FAILED, error=error)
     config = experiment.config
-    return {
-        "experiment": {"name": config.name, "seed": config.seed, "config": config.source},
-        "code_version": experiment.code_version,
-        "dataset": {
-            "name": config.dataset,
-            "params": params_to_dict(experiment.dataset_params),
-            "params_hash": params_hash(experiment.dataset_params),
-            "key": experiment.dataset_key,
-            "group_columns": list(experiment.group_columns),
-            "sequences": [s.id for s in experiment.sequences],
-            "meta": {s.id: dict(s.meta) for s in experiment.sequences},
-        },
-        "detectors": {
-            info.name: {
-                "params": params_to_dict(info.params),
-                "params_hash": params_hash(info.params),
-                "base": info.base,
-                "source": info.source,
-                "code": info.code,
-                "key": info.key,
-            }
+    return Manifest(
+        experiment=ExperimentEntry(config.name, config.seed, config.source),
+        dataset=DatasetEntry(
+            name=config.dataset,
+            params=params_to_dict(experiment.dataset_params),
+            params_hash=params_hash(experiment.dataset_params),
+            key=experiment.dataset_key,
+            code=experiment.code_version,
+            group_columns=tuple(experiment.group_columns),
+            sequences=tuple(s.id for s in experiment.sequences),
+            meta={s.id: dict(s.meta) for s in experiment.sequences},
+        ),
+        detectors={
+            info.name: DetectorEntry(
+                params=params_to_dict(info.params),
+                params_hash=params_hash(info.params),
+                base=info.base,
+                source=info.source,
+                code=info.code,
+                key=info.key,
+            )
             for info in experiment.detectors.values()
         },
-        "failed_to_load": dict(experiment.load_errors),
-        "metrics": params_to_dict(experiment.metrics_options),
-        "jobs": jobs,
-        "warnings": {**previous.get("warnings", {}), **experiment.dataset_warnings},
+        metrics=params_to_dict(experiment.metrics_options),
+        jobs=jobs,
+        failed_to_load=dict(experiment.load_errors),
+        warnings={
+            **(previous.warnings if previous is not None else {}),
+            **experiment.dataset_warnings,
+        },
         # Kept until the sequence runs again (it is planned again, being unfinished).
-        "dataset_errors": dict(previous.get("dataset_errors", {})),
-    }
+        dataset_errors=dict(previous.dataset_errors) if previous is not None else {},
+    )
 
 
-def store_result(experiment: Experiment, result: JobResult, record: dict[str, Any]) -> None:
+def store_result(experiment: Experiment, result: JobResult, record: Manifest) -> None:
     """Write one job's results to the store and record them in ``record`` (the
     manifest). Detector files are written crops and timings first, detections last."""
     store = experiment.store
@@ -318,7 +335,6 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
         write_table(store.frames_path(sequence), result.frames, experiment.dataset_key)
         write_table(store.truth_path(sequence), result.truth, experiment.dataset_key)
     for outcome in result.outcomes:
-        entry: dict[str, Any] = {"key": outcome.key, "status": outcome.status}
         if outcome.status == OK:
             if outcome.crops is not None:
                 write_table(store.crops_path(outcome.name, sequence), outcome.crops, outcome.key)
@@ -326,25 +342,30 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
             write_table(
                 store.detections_path(outcome.name, sequence), outcome.detections, outcome.key
             )
-            entry["frames"] = len(outcome.timings)
-            entry["detections"] = len(outcome.detections)
-            entry["seconds"] = round(float(outcome.timings["seconds"].sum()), 3)
+            entry = JobEntry(
+                status=OK,
+                key=outcome.key,
+                frames=len(outcome.timings),
+                detections=len(outcome.detections),
+                seconds=round(float(outcome.timings["seconds"].sum()), 3),
+            )
         else:
-            entry["error"] = outcome.error
-            entry["traceback"] = outcome.traceback
-        record["jobs"][f"{outcome.name}/{sequence}"] = entry
+            entry = JobEntry(
+                status=outcome.status,
+                key=outcome.key,
+                error=outcome.error,
+                traceback=outcome.traceback,
+            )
+        record.jobs[f"{outcome.name}/{sequence}"] = entry
     if result.warnings:
-        record["warnings"][sequence] = result.warnings
+        record.warnings[sequence] = result.warnings
     else:
-        record["warnings"].pop(sequence, None)
+        record.warnings.pop(sequence, None)
     if result.error:
-        record["dataset_errors"][sequence] = {
-            "error": result.error,
-            "traceback": result.traceback,
-        }
+        record.dataset_errors[sequence] = ErrorEntry(result.error, result.traceback or "")
     else:
-        record["dataset_errors"].pop(sequence, None)
-    write_json(store.manifest_path, record)
+        record.dataset_errors.pop(sequence, None)
+    store.write_manifest(record)
 
 
 def execute(
@@ -356,10 +377,10 @@ def execute(
     """Run ``jobs`` with ``executor`` and store every result as it arrives."""
     start = time.perf_counter()
     record = manifest(experiment)
-    write_json(experiment.store.manifest_path, record)
+    experiment.store.write_manifest(record)
     summary = RunSummary(jobs=len(jobs))
-    for entry_id, entry in record["jobs"].items():
-        if entry.get("status") == OK:
+    for entry_id, entry in record.jobs.items():
+        if entry.status == OK:
             summary.cached.append(entry_id)
     for name, error in experiment.load_errors.items():
         summary.failures[f"{name} (failed to load)"] = error

@@ -63,12 +63,12 @@ def load_results(root: str | Path) -> Results:
     """
     store = ResultStore(root)
     manifest = store.read_manifest()
-    dataset = manifest["dataset"]
-    sequences = list(dataset["sequences"])
-    meta = pd.DataFrame([{"sequence": s, **dataset["meta"].get(s, {})} for s in sequences])
+    dataset = manifest.dataset
+    sequences = list(dataset.sequences)
+    meta = pd.DataFrame([{"sequence": s, **dataset.meta.get(s, {})} for s in sequences])
     meta = meta.fillna("").astype(str)
 
-    stored = [s for s in sequences if store.sequence_done(s, dataset["key"])]
+    stored = [s for s in sequences if store.sequence_done(s, dataset.key)]
     truth = _concat([read_table(store.truth_path(s), TRUTH_COLUMNS) for s in stored], TRUTH_COLUMNS)
     frames = _concat(
         [read_table(store.frames_path(s), FRAME_COLUMNS) for s in stored], FRAME_COLUMNS
@@ -77,50 +77,48 @@ def load_results(root: str | Path) -> Results:
     crops = [
         read_crops(store.target_crops_path(s))
         for s in stored
-        if stored_key(store.target_crops_path(s)) == dataset["key"]
+        if stored_key(store.target_crops_path(s)) == dataset.key
     ]
 
     detections, timings = [], []
     finished: dict[str, list[str]] = {}
     failures: dict[str, str] = {}
-    for name, entry in sorted(manifest["detectors"].items()):
+    for name, entry in sorted(manifest.detectors.items()):
         finished[name] = []
         for s in stored:
-            job = manifest["jobs"].get(f"{name}/{s}", {})
-            key = entry["key"]
-            if job.get("status") == OK and stored_key(store.detections_path(name, s)) == key:
+            job = manifest.jobs.get(f"{name}/{s}")
+            status = job.status if job is not None else None
+            key = entry.key
+            if status == OK and stored_key(store.detections_path(name, s)) == key:
                 detections.append(read_table(store.detections_path(name, s), DETECTION_COLUMNS))
                 timings.append(read_table(store.timings_path(name, s), TIMING_COLUMNS))
                 finished[name].append(s)
                 if stored_key(store.crops_path(name, s)) == key:
                     crops.append(read_crops(store.crops_path(name, s)))
-            elif job.get("status") not in (None, "pending", OK):
-                failures[f"{name}/{s}"] = job.get("error", "")
-    for name, error in manifest.get("failed_to_load", {}).items():
+            elif job is not None and status not in ("pending", OK):
+                failures[f"{name}/{s}"] = job.error or ""
+    for name, error in manifest.failed_to_load.items():
         failures[f"{name} (failed to load)"] = error
-    for s, entry in manifest.get("dataset_errors", {}).items():
-        failures[f"dataset/{s}"] = entry.get("error", "")
+    for s, error in manifest.dataset_errors.items():
+        failures[f"dataset/{s}"] = error.error
 
-    options = metrics_options(manifest.get("metrics"), where=f"{store.manifest_path}: metrics")
+    options = metrics_options(manifest.metrics, where=f"{store.manifest_path}: metrics")
     return Results(
-        name=manifest["experiment"]["name"],
-        dataset=dataset["name"],
-        group_columns=tuple(dataset.get("group_columns", ())),
+        name=manifest.experiment.name,
+        dataset=dataset.name,
+        group_columns=dataset.group_columns,
         meta=meta,
         truth=truth,
         frames=frames,
         detections=_concat(detections, DETECTION_COLUMNS),
         timings=_concat(timings, TIMING_COLUMNS),
-        detectors=manifest["detectors"],
+        detectors={name: entry.to_json() for name, entry in manifest.detectors.items()},
         finished=finished,
         failures=failures,
-        warnings=manifest.get("warnings", {}),
+        warnings=manifest.warnings,
         examples=examples,
         options=options,
-        info={
-            "code_version": manifest.get("code_version"),
-            "seed": manifest["experiment"].get("seed"),
-        },
+        info={"code_version": dataset.code, "seed": manifest.experiment.seed},
         crops=pd.concat(crops, ignore_index=True) if crops else crops_frame([]),
     )
 

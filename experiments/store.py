@@ -33,6 +33,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from experiments.manifest import READABLE_VERSIONS, JobEntry, Manifest, ManifestError
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
 from reports.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
 
@@ -150,7 +151,7 @@ class ResultStore:
             return int(path.stem.split("-")[1]), path
         return None
 
-    def outcome_entry(self, detector: str, sequence: str, key: str) -> dict | None:
+    def outcome_entry(self, detector: str, sequence: str, key: str) -> JobEntry | None:
         """The manifest entry of a finished (detector, sequence), rebuilt from its
         stored files; None if they are not both there with ``key``.
 
@@ -161,13 +162,13 @@ class ResultStore:
             return None
         timings = read_table(self.timings_path(detector, sequence), TIMING_COLUMNS)
         n_detections = pq.read_metadata(self.detections_path(detector, sequence)).num_rows
-        return {
-            "key": key,
-            "status": "ok",
-            "frames": len(timings),
-            "detections": n_detections,
-            "seconds": round(float(timings["seconds"].sum()), 3),
-        }
+        return JobEntry(
+            status="ok",
+            key=key,
+            frames=len(timings),
+            detections=n_detections,
+            seconds=round(float(timings["seconds"].sum()), 3),
+        )
 
     def target_crops_path(self, sequence: str) -> Path:
         return self.root / "sequences" / sequence / "crops.parquet"
@@ -217,18 +218,32 @@ class ResultStore:
         return removed
 
     def owner(self) -> dict[str, Any] | None:
-        """The experiment whose manifest this directory holds (its ``experiment``
-        entry, plus ``dataset``), or None if it holds none or an unreadable one."""
+        """The experiment whose manifest this directory holds (name, seed, config
+        and dataset), or None if it holds none or an unreadable one (a run rebuilds
+        the manifest from the stored files).
+
+        Raises
+        ------
+        ManifestError
+            The manifest is of a version this code does not read: it is not
+            overwritten unnoticed.
+        """
         try:
-            manifest = self.read_manifest()
+            data = json.loads(self.manifest_path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             return None
-        if not isinstance(manifest, dict) or not isinstance(manifest.get("experiment"), dict):
+        try:
+            manifest = Manifest.from_json(data, str(self.manifest_path))
+        except ManifestError:
+            if isinstance(data, dict) and (data.get("version") or 1) not in READABLE_VERSIONS:
+                raise
             return None
-        dataset = manifest.get("dataset")
+        experiment = manifest.experiment
         return {
-            **manifest["experiment"],
-            "dataset": dataset.get("name") if isinstance(dataset, dict) else None,
+            "name": experiment.name,
+            "seed": experiment.seed,
+            "config": experiment.config,
+            "dataset": manifest.dataset.name,
         }
 
     def claim(self, name: str, dataset: str, source: str, force: bool = False) -> None:
@@ -242,9 +257,15 @@ class ResultStore:
         Raises
         ------
         ValueError
-            The directory belongs to another experiment and ``force`` is False.
+            The directory belongs to another experiment, or holds a manifest of a
+            version this code does not read (`ManifestError`), and ``force`` is False.
         """
-        owner = self.owner()
+        try:
+            owner = self.owner()
+        except ManifestError:
+            if not force:
+                raise
+            owner = {}  # another version's results: replaced, as --force says
         if owner is None or (owner.get("name"), owner.get("dataset")) == (name, dataset):
             return
         if not force:
@@ -280,7 +301,24 @@ class ResultStore:
             and stored_key(self.detections_path(detector, sequence)) == key
         )
 
-    def read_manifest(self) -> dict[str, Any]:
-        """The stored manifest; raises `FileNotFoundError` if there is none."""
-        with self.manifest_path.open(encoding="utf-8") as handle:
-            return json.load(handle)
+    def read_manifest(self) -> Manifest:
+        """The stored manifest.
+
+        Raises
+        ------
+        FileNotFoundError
+            There is none.
+        ManifestError
+            It is not JSON, of a version this code does not read, or misses a field
+            (the message names the file and the field).
+        """
+        text = self.manifest_path.read_text(encoding="utf-8")
+        try:
+            data = json.loads(text)
+        except ValueError as exc:
+            raise ManifestError(f"{self.manifest_path}: not JSON: {exc}") from exc
+        return Manifest.from_json(data, str(self.manifest_path))
+
+    def write_manifest(self, manifest: Manifest) -> None:
+        """Write ``manifest`` atomically."""
+        write_json(self.manifest_path, manifest.to_json())

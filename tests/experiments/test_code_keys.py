@@ -71,7 +71,7 @@ def test_an_unknown_module_is_refused():
 
 
 def _copy_project(dest: Path) -> Path:
-    for package in ("datasets", "detectors", "experiments", "metrics", "reports"):
+    for package in sorted(set(code_keys.project_packages(REPO)) - {"tests"}):
         shutil.copytree(
             REPO / package, dest / package, ignore=shutil.ignore_patterns("__pycache__", "data")
         )
