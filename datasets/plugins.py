@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import inspect
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -168,16 +169,20 @@ class Registry:
             by_name.setdefault(spec.name, []).append(spec)
         return {name: found[0] for name, found in by_name.items() if len(found) == 1}
 
-    def conflicts(self) -> list[DuplicatePluginError]:
-        """One error per name that is defined in more than one place."""
+    def duplicates(self) -> dict[str, DuplicatePluginError]:
+        """Name to error for every name defined in more than one place, sorted."""
         by_name: dict[str, list[PluginSpec]] = {}
         for spec in self.specs():
             by_name.setdefault(spec.name, []).append(spec)
-        return [
-            _duplicate_error(self.kind, name, found)
+        return {
+            name: _duplicate_error(self.kind, name, found)
             for name, found in sorted(by_name.items())
             if len(found) > 1
-        ]
+        }
+
+    def conflicts(self) -> list[DuplicatePluginError]:
+        """One error per name that is defined in more than one place."""
+        return list(self.duplicates().values())
 
     # -- loading ---------------------------------------------------------------
     def get(self, name: str) -> type:
@@ -242,12 +247,40 @@ class Registry:
         """
         cls = self.get(name)
         params = make_params(cls.Params, overrides, where=f"{self.kind} {name!r}")
-        return cls(params, seed=seed)
+        return construct(cls, params, seed)
 
     def forget_loaded(self) -> None:
         """Drop the cache of loaded entry-point classes (for tests that install
         plugins at run time)."""
         self._loaded = {}
+
+
+def takes_seed(cls: type) -> bool:
+    """Whether the constructor of plugin class ``cls`` accepts a ``seed`` keyword.
+
+    A plugin without randomness need not take one (its constructor is then
+    ``cls(params)``).
+
+    >>> class Plain:
+    ...     def __init__(self, params=None): ...
+    >>> class Seeded:
+    ...     def __init__(self, params=None, *, seed=0): ...
+    >>> takes_seed(Plain), takes_seed(Seeded)
+    (False, True)
+    """
+    try:
+        parameters = inspect.signature(cls).parameters.values()
+    except (TypeError, ValueError):  # no signature to read (a C extension): assume it does
+        return True
+    return any(
+        (p.name == "seed" and p.kind is not p.POSITIONAL_ONLY) or p.kind is p.VAR_KEYWORD
+        for p in parameters
+    )
+
+
+def construct(cls: type, params: Any, seed: int) -> Any:
+    """``cls(params, seed=seed)``, or ``cls(params)`` if it takes no seed (`takes_seed`)."""
+    return cls(params, seed=seed) if takes_seed(cls) else cls(params)
 
 
 def _target(obj: Any) -> str:

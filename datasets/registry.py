@@ -44,6 +44,10 @@ class Dataset(Protocol):
     group_columns : tuple of str
         The `Sequence.meta` keys results are grouped by in reports, outermost
         first.
+    quick_params : dict, optional
+        The ``Params`` overrides of the dataset's small, short version, which
+        ``run --quick`` applies (the simulator's: ``{"profile": "quick"}``). A
+        dataset without it has no quick version and ``--quick`` says so.
     """
 
     Params: type

@@ -120,6 +120,8 @@ class Detector(Protocol):
         The instance's parameters, stored unchanged by the constructor.
     seed : int
         Seed of the detector's own `numpy.random.Generator` (created in `reset`).
+        A detector without randomness may leave it out, and its constructor take
+        no ``seed`` (`datasets.plugins.construct` calls ``cls(params)`` then).
     """
 
     Params: type

@@ -82,10 +82,9 @@ class FrameDifferenceDetector:
     def __init__(self, params: FrameDifferenceParams | None = None, *, seed: int = 0) -> None:
         self.params = params if params is not None else FrameDifferenceParams()
         self.seed = seed
-        self._previous: np.ndarray | None = None
 
     def reset(self, camera: Camera) -> None:
-        self._previous = None
+        self._previous: np.ndarray | None = None
 
     def process(self, frame: Frame) -> list[Detection]:
         p = self.params

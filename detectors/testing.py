@@ -12,8 +12,10 @@ It checks the contract of `detectors.base`:
 
 - ``Params`` is a frozen dataclass, every field has a default, and it survives a
   JSON and pickle round trip (the runner hashes and ships it);
-- the constructor stores ``params`` and ``seed`` unchanged, and ``cls()`` uses the
-  defaults;
+- the constructor stores ``params`` (and ``seed``, if it takes one: a detector
+  without randomness need not) unchanged and sets no other attribute (like
+  scikit-learn's ``check_no_attributes_set_in_init``: per-sequence state belongs
+  in ``reset()``), and ``cls()`` uses the defaults;
 - the same seed on the same frames gives identical detections (bit for bit);
 - ``reset()`` really resets: a detector that has seen another sequence (of another
   image size) and is reset gives the same detections as a fresh one;
@@ -34,6 +36,7 @@ from dataclasses import replace
 
 from datasets.model import Frame, Ownship, Sequence
 from datasets.params import params_json
+from datasets.plugins import construct, takes_seed
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.base import Detection, validate_detector_class
 
@@ -88,17 +91,20 @@ def check_detector(cls: type, *, seed: int = 7) -> None:
     params = cls.Params()
     _check_params(cls, params, where)
 
-    detector = cls(params, seed=seed)
+    seeded = takes_seed(cls)
+    detector = construct(cls, params, seed)
     assert detector.params == params, f"{where}: constructor must store params unchanged"
-    assert detector.seed == seed, f"{where}: constructor must store seed unchanged"
+    if seeded:
+        assert detector.seed == seed, f"{where}: constructor must store seed unchanged"
+    _check_no_state_in_init(detector, seeded, where)
     assert cls().params == params, f"{where}: cls() must use the default Params()"
 
     main, other = conformance_sequences()
-    first = _run_checked(cls(params, seed=seed), main, where)
-    second = _run_checked(cls(params, seed=seed), main, where)
+    first = _run_checked(construct(cls, params, seed), main, where)
+    second = _run_checked(construct(cls, params, seed), main, where)
     assert first == second, f"{where}: two instances with the same seed gave different detections"
 
-    reused = cls(params, seed=seed)
+    reused = construct(cls, params, seed)
     _run_checked(reused, other, where)
     again = _run_checked(reused, main, where)
     assert again == first, (
@@ -106,8 +112,20 @@ def check_detector(cls: type, *, seed: int = 7) -> None:
         "detections differ from a fresh instance's"
     )
 
-    with_nav = _run_checked(cls(params, seed=seed), _with_ownship(main), where)
+    with_nav = _run_checked(construct(cls, params, seed), _with_ownship(main), where)
     assert len(with_nav) == main.n_frames, f"{where}: frames with ownship data failed"
+
+
+def _check_no_state_in_init(detector: object, seeded: bool, where: str) -> None:
+    """The constructor stores its arguments and nothing else (scikit-learn's
+    ``check_no_attributes_set_in_init``): state made there would outlive a
+    ``reset()`` or be shared between sequences."""
+    allowed = {"params", "seed"} if seeded else {"params"}
+    extra = sorted(set(getattr(detector, "__dict__", {})) - allowed)
+    assert not extra, (
+        f"{where}: the constructor must only store its arguments ({', '.join(sorted(allowed))}); "
+        f"it also sets {', '.join(extra)}: create per-sequence state in reset()"
+    )
 
 
 def _check_params(cls: type, params: object, where: str) -> None:

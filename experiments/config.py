@@ -130,7 +130,15 @@ class ExperimentConfig:
         seed: int | None = None,
         quick: bool = False,
     ) -> ExperimentConfig:
-        """Apply command-line options: detector names, ``--seed``, ``--quick``."""
+        """Apply command-line options: detector names, ``--seed``, ``--quick``.
+
+        ``--quick`` applies the dataset's ``quick_params`` (`quick_params`).
+
+        Raises
+        ------
+        ConfigError
+            With ``quick``, for an unknown dataset or one without a quick version.
+        """
         config = self
         if detectors is not None:
             config = replace(config, detectors=detectors)
@@ -140,9 +148,35 @@ class ExperimentConfig:
             config = replace(
                 config,
                 name=f"{config.name}-quick",
-                dataset_params={**config.dataset_params, "profile": "quick"},
+                dataset_params={**config.dataset_params, **quick_params(config)},
             )
         return config
+
+
+def quick_params(config: ExperimentConfig) -> dict[str, Any]:
+    """The ``Params`` overrides of the quick version of ``config``'s dataset: the
+    class attribute ``quick_params`` a dataset declares (see `datasets.registry`).
+
+    Raises
+    ------
+    ConfigError
+        The dataset is unknown, or declares no quick version.
+    """
+    from datasets.plugins import PluginError
+    from datasets.registry import registry
+
+    try:
+        cls = registry.get(config.dataset)
+    except PluginError as exc:
+        raise ConfigError(f"{config.source}: {exc}") from exc
+    overrides = getattr(cls, "quick_params", None)
+    if not isinstance(overrides, Mapping):
+        raise ConfigError(
+            f"{config.source}: --quick: dataset {config.dataset!r} has no quick version (its "
+            "class declares no quick_params, the Params overrides of a small, short run); "
+            "run it without --quick, or make it small with [dataset.params]"
+        )
+    return _copy(overrides)
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import DataWarning, Frame, Sequence
+from datasets.plugins import construct
 from datasets.tables import empty_truth
 from detectors.base import Detection
 from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
@@ -225,8 +226,8 @@ class _DetectorRunner:
             # (importing the plugin does not: that is the worker's start-up).
             start = time.perf_counter()
             with _alarm(self.timeout_s):
-                self.detector = cls(
-                    spec.params, seed=derived_seed(job.seed, sequence.id, spec.name)
+                self.detector = construct(
+                    cls, spec.params, derived_seed(job.seed, sequence.id, spec.name)
                 )
                 self.detector.reset(sequence.camera)
         except DetectorTimeout:

@@ -101,8 +101,8 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     ------
     ConfigError
         Unknown dataset or detector name (the message lists the valid ones), a
-        bad parameter or metrics option, a dataset without a ``profile`` under
-        ``--quick``, or an output directory that cannot be written.
+        bad parameter or metrics option, or an output directory that cannot be
+        written.
     """
     from datasets.registry import registry as datasets
     from detectors.registry import registry as detectors
@@ -113,12 +113,6 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         dataset_cls = datasets.get(config.dataset)
     except PluginError as exc:
         raise ConfigError(f"{where}: {exc}") from exc
-    fields = set(dataset_cls.Params.__dataclass_fields__)
-    if "profile" in config.dataset_params and "profile" not in fields:
-        raise ConfigError(
-            f"--quick needs a dataset with a 'profile' parameter; dataset {config.dataset!r} "
-            f"has: {', '.join(sorted(fields))}"
-        )
     try:
         dataset_params = make_params(
             dataset_cls.Params, config.dataset_params, where=f"{where}: dataset {config.dataset!r}"
@@ -146,23 +140,26 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     dataset_key = _key(config.dataset, params_hash(dataset_params), str(config.seed), version)
 
     available = detectors.available()
+    # A name defined twice is run like any other and fails to load, with the
+    # registry's message naming both definitions: never skipped, never "unknown".
+    registered = sorted({*available, *detectors.duplicates()})
     for name, (base, _) in config.variants.items():
-        if name in available:
+        if name in registered:
             raise ConfigError(
                 f"{where}: variant {name!r} has the name of a registered detector; rename it"
             )
-        if base not in available:
-            valid = ", ".join(sorted(available)) or "(none)"
+        if base not in registered:
+            valid = ", ".join(registered) or "(none)"
             raise ConfigError(
                 f"{where}: variant {name!r}: unknown base detector {base!r}; available: {valid}"
             )
     if config.detectors is not None:
         names = list(config.detectors)
     else:
-        names = sorted(available) + sorted(config.variants)
+        names = registered + sorted(config.variants)
     for name in names:
-        if name not in available and name not in config.variants:
-            valid = ", ".join([*sorted(available), *sorted(config.variants)]) or "(none)"
+        if name not in registered and name not in config.variants:
+            valid = ", ".join([*registered, *sorted(config.variants)]) or "(none)"
             raise ConfigError(f"{where}: unknown detector {name!r}; available: {valid}")
         check_name(name, f"{where}: detector name")
     for name in config.detector_params:

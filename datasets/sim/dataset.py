@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from types import MappingProxyType
 
 from datasets.model import Sequence
 from datasets.registry import register
@@ -40,6 +41,8 @@ class SimDataset:
 
     Params = SimParams
     group_columns = ("environment", "clouds", "scenario", "altitude")
+    #: ``run --quick``: the same grid, small and short (`datasets.sim.params.QuickParams`).
+    quick_params = MappingProxyType({"profile": "quick"})
 
     def __init__(self, params: SimParams | None = None, *, seed: int = 0) -> None:
         self.params = params if params is not None else SimParams()

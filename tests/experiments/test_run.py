@@ -368,7 +368,7 @@ def test_unknown_names_list_the_valid_choices(tmp_path, capsys):
         )
         == 2
     )
-    assert "--quick needs a dataset with a 'profile' parameter" in capsys.readouterr().err
+    assert "--quick: dataset 'synthetic' has no quick version" in capsys.readouterr().err
 
 
 def test_unwritable_out_fails_before_any_work(tmp_path, capsys):
