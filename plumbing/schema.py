@@ -35,8 +35,9 @@ Producers build their tables with these dtypes (`empty`), `metrics.validation`
 checks and normalises them on the way in, the result store reads them back with
 them.
 
->>> list(empty(FRAME_COLUMNS).dtypes.astype(str))
-['object', 'int64', 'float64']
+>>> frames = empty(FRAME_COLUMNS)
+>>> list(frames.columns), str(frames["frame"].dtype), len(frames)
+(['sequence', 'frame', 't'], 'int64', 0)
 """
 
 from __future__ import annotations

@@ -66,10 +66,13 @@ def sector_patch(
 
     Examples
     --------
-    >>> sector_patch(1, 0.0, math.pi / 4, 0.0) * 3  # rightwards: stay, or move right
-    array([[0., 0., 0.],
+    Rightwards, 45 degrees either side: stay, or move right or diagonally right
+    (a move on the sector's edge counts as inside):
+
+    >>> sector_patch(1, 0.0, math.pi / 4, 0.0) * 4
+    array([[0., 0., 1.],
            [0., 1., 1.],
-           [0., 0., 0.]], dtype=float32)
+           [0., 0., 1.]], dtype=float32)
     """
     if not isinstance(radius, int) or radius < 1:
         raise ValueError(f"radius must be an integer >= 1, got {radius!r}")

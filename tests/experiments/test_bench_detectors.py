@@ -2,6 +2,8 @@
 
 import dataclasses
 
+import pytest
+
 from detectors import Detection, create
 from detectors.ofdbscan import OFDBSCANParams
 from detectors.ofdbscan.flow import FarnebackParams, FlowParams
@@ -12,6 +14,9 @@ from experiments.benchmarks.detectors import (
     time_detector,
     time_flow,
 )
+
+#: `bench` runs: minutes on a busy machine; `pytest -m "not slow"` leaves them out.
+pytestmark = pytest.mark.slow
 
 
 def test_the_reference_flow_is_the_paper_detectors_own():

@@ -2,8 +2,13 @@
 
 import math
 
+import pytest
+
 from experiments.bench import BenchOptions, benchmarks
 from experiments.benchmarks.realism import bench_realism
+
+#: `bench` runs: minutes on a busy machine; `pytest -m "not slow"` leaves them out.
+pytestmark = pytest.mark.slow
 
 
 def test_realism_benchmark_compares_real_clips_with_every_profile():

@@ -1,5 +1,7 @@
 import math
 
+import pytest
+
 from detectors.tbd import CmoHmmParams, CmoViterbiParams
 from detectors.tbd.calibration import NOISE_THRESHOLDS
 from experiments.bench import BenchOptions, benchmarks
@@ -9,6 +11,9 @@ from experiments.benchmarks.tbd import (
     bench_tbd_calibration,
     bench_tbd_calibration_sim,
 )
+
+#: `bench` runs: minutes on a busy machine; `pytest -m "not slow"` leaves them out.
+pytestmark = pytest.mark.slow
 
 
 def test_tbd_benchmarks_are_registered_and_run_quickly():

@@ -8,13 +8,16 @@ import sys
 import time
 
 import pytest
-from distributed import LocalCluster
 
 from experiments.cli import main
 from experiments.jobs import OK, TIMEOUT
 from tests.experiments.plugins import install_broken
 from tests.experiments.test_jobs import _job
 from tests.experiments.test_run import REPO, _config, _tables
+
+# The Dask executor is an extra (requirements-dask.txt): without it these tests skip.
+distributed = pytest.importorskip("distributed")
+LocalCluster = distributed.LocalCluster
 
 
 @pytest.fixture(scope="module")

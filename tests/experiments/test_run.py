@@ -6,7 +6,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -210,6 +209,26 @@ def test_an_edited_plugin_recomputes_its_jobs_only_and_then_the_tables(tmp_path,
     assert "0 jobs to run" in again.stderr and "tables and report unchanged" in again.stderr
 
 
+#: ``python -m experiments`` that kills itself (SIGKILL, no clean-up) once the first
+#: job's results are stored.
+KILL_AFTER_FIRST_JOB = """
+import os, signal, sys
+from experiments import runner
+from experiments.cli import main
+
+store = runner.store_result
+
+
+def store_then_die(experiment, result, record):
+    store(experiment, result, record)
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+runner.store_result = store_then_die
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_path, dark_blob):
     motions = ("left-to-right", "diagonal", "top-to-bottom", "right-to-left")
     config = _config(
@@ -219,12 +238,12 @@ def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_p
     _run("run", "all", "--config", config, "--out", reference, "--jobs", "1", plugin_root=dark_blob)
 
     out = tmp_path / "killed"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(dark_blob), str(REPO)]))
-    process = subprocess.Popen(
+    # Killed at a chosen point: right after the first job's results are stored.
+    process = subprocess.run(
         [
             sys.executable,
-            "-m",
-            "experiments",
+            "-c",
+            KILL_AFTER_FIRST_JOB,
             "run",
             "all",
             "--config",
@@ -235,17 +254,14 @@ def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_p
             "1",
         ],
         cwd=REPO,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(dark_blob), str(REPO)])),
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
-    deadline = time.monotonic() + 300
-    while not list((out / "detections").rglob("*.parquet")) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    assert process.returncode == -signal.SIGKILL, process.stderr
     finished = len(list((out / "detections").rglob("*.parquet")))
-    assert 0 < finished < 2 * len(motions), "the kill should land mid-run"
+    assert finished == 2  # both detectors of the first sequence, nothing more
 
     resumed = _run(
         "run", "all", "--config", config, "--out", out, "--jobs", "1", plugin_root=dark_blob

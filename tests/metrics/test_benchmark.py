@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
+
 from experiments.bench import BenchOptions, benchmarks
 from experiments.benchmarks.metrics import bench_metrics, false_alarm_workload, workload
+
+#: `bench` runs: minutes on a busy machine; `pytest -m "not slow"` leaves them out.
+pytestmark = pytest.mark.slow
 
 
 def test_bench_metrics_is_registered_and_runs_quick():
