@@ -17,6 +17,8 @@ import sys
 import traceback
 from collections.abc import Sequence
 
+from experiments.errors import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, CommandFailed, UsageError
+
 #: Modules that add a subcommand, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "experiments.run_cmd",
@@ -26,15 +28,17 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.jitter_cmd",
 )
 
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
-
-
-class UsageError(Exception):
-    """The command line asks for something that does not exist (exit code 2)."""
-
-
-class CommandFailed(Exception):
-    """The command ran but its work failed (exit code 1)."""
+# The errors live in `experiments.errors` (subcommand modules import them at the
+# top); they are re-exported here for code that imports them from the cli.
+__all__ = [
+    "EXIT_FAILURE",
+    "EXIT_OK",
+    "EXIT_USAGE",
+    "CommandFailed",
+    "UsageError",
+    "build_parser",
+    "main",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -27,6 +27,8 @@ names the file, the key and the valid choices::
     rule = "paper"
     [metrics.encounter]          # stable detection m of n, reaction time (EncounterParams)
     m = 3
+    [metrics.aot]                # the AOT encounter scoring (AotParams; same_track = false)
+    same_track = false
     [metrics.daa]                # detect-and-avoid at a matched false-alarm rate (DaaParams)
     enabled = true
     target_false_alarms_per_hour = 0.5

@@ -31,8 +31,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, parse_config
+from experiments.errors import CommandFailed, UsageError
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "jitter.toml"
 JITTER_KEYS = ("levels_px", "vibration_share", "vibration_hz", "airframe_corner_hz")

@@ -8,8 +8,8 @@ import time
 from functools import partial
 from pathlib import Path
 
-from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, load_config
+from experiments.errors import CommandFailed, UsageError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

@@ -34,8 +34,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from experiments.manifest import READABLE_VERSIONS, JobEntry, Manifest, ManifestError
+from plumbing.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
-from reports.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
 
 # The layouts are re-exported for the importers of their old home.
 __all__ = [
@@ -202,7 +202,7 @@ class ResultStore:
         (self.root / ".write-test").unlink()
 
     def remove_stale_temporaries(self) -> list[Path]:
-        """Delete the temporaries a killed run left (`reports.atomic.TEMPORARY_NAME`:
+        """Delete the temporaries a killed run left (`plumbing.atomic.TEMPORARY_NAME`:
         only files of that naming, anywhere under the root); return them.
 
         Call it before a run starts writing: a temporary of a run still going into

@@ -134,10 +134,9 @@ def score(results: Results) -> Scored:
             pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])
         )
         if ranged:
-            # Most detectors report no track ids, so the encounter counts as detected
-            # by any detections (same_track=False), not by one track.
-            params = aot.AotParams(same_track=False)
-            parts["aot"].append(aot.scores(truth, dets, frames, params, detectors=[name]))
+            # The config's [metrics.aot] (default same_track = false: most detectors
+            # report no track ids).
+            parts["aot"].append(aot.scores(truth, dets, frames, options.aot, detectors=[name]))
     out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
            for k, v in parts.items()}  # fmt: skip
     return Scored(**out)
@@ -655,7 +654,7 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
 
 
 def _write_pngs(named: Iterable[tuple[str, Figure]], directory: Path) -> list[Path]:
-    from reports.atomic import atomic_path
+    from plumbing.atomic import atomic_path
 
     paths = []
     for name, fig in named:

@@ -203,7 +203,7 @@ def soc_figure(
     ax_edr.set_ylabel("AOT encounter detection rate (%)")
     ax_warn.set_ylabel("median warning time (s)")
     ax_edr.set_title("Encounter detection rate")
-    ax_warn.set_title("Median warning (red: 12.5 s pilot reaction time)")
+    ax_warn.set_title(f"Median warning (red: {reaction_time_s:g} s pilot reaction time)")
     ax_edr.legend(fontsize=7)
     fig.suptitle(
         f"System operating characteristic (star: operating point at {target:g}/h, dashed; "

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from reports.atomic import write_text
+from plumbing.atomic import write_text
 from reports.tables import Table, _flat, formatted
 from reports.typeset import header, highlighted
 

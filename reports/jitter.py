@@ -23,7 +23,7 @@ from metrics import tables as paper
 from metrics.counting import count_matches
 from metrics.encounters import detection_probability, first_detections
 from metrics.matching import match
-from reports.atomic import atomic_path, write_text
+from plumbing.atomic import atomic_path, write_text
 from reports.results import Results
 
 

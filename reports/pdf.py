@@ -14,7 +14,7 @@ from pathlib import Path
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from reports.atomic import atomic_path
+from plumbing.atomic import atomic_path
 from reports.figures import PAGE
 from reports.typeset import pdf_fonts, table_pages
 

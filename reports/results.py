@@ -14,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from metrics.aot import AotParams
 from metrics.daa import DaaParams
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams
@@ -34,12 +35,18 @@ class MetricsOptions:
     daa : DaaParams
         The detect-and-avoid evaluation at a matched false-alarm rate
         (``[metrics.daa]``, off unless ``enabled = true``).
+    aot : AotParams
+        The AOT challenge's encounter scoring of the ``aot_scores`` table
+        (``[metrics.aot]``). Default: the scorer's settings but ``same_track =
+        false``, since most detectors report no track ids: an encounter counts
+        as detected by any detections, not by one track.
     """
 
     match: MatchParams = field(default_factory=MatchParams)
     encounter: EncounterParams = field(default_factory=EncounterParams)
     pr_points: int = 21
     daa: DaaParams = field(default_factory=DaaParams)
+    aot: AotParams = field(default_factory=lambda: AotParams(same_track=False))
 
     def __post_init__(self) -> None:
         if self.pr_points < 2:

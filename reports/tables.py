@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from reports.atomic import write_text
+from plumbing.atomic import write_text
 
 #: Columns shown as percentages in Markdown and LaTeX unless a table says otherwise.
 RATE_COLUMNS = frozenset({"precision", "recall", "accuracy", "f_score", "edr", "afdr", "pd"})

@@ -112,3 +112,13 @@ def test_quick_on_a_dataset_without_a_quick_version_says_so():
     assert parse_config({}, "c.toml").with_options(quick=True).dataset_params == {
         "profile": "quick"
     }
+
+
+def test_the_aot_scoring_options_come_from_the_config():
+    from experiments.scoring import metrics_options
+
+    assert metrics_options(None, "c.toml").aot.same_track is False  # no track ids: any box
+    options = metrics_options({"aot": {"same_track": True, "detect_range_m": 250.0}}, "c.toml")
+    assert options.aot.same_track is True and options.aot.detect_range_m == 250.0
+    with pytest.raises(ConfigError, match="same_trak"):
+        metrics_options({"aot": {"same_trak": True}}, "c.toml")

@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 
 from experiments.store import ResultStore, read_table, stored_key, write_table
-from reports.atomic import atomic_path, write_text
+from plumbing.atomic import atomic_path, write_text
 
 
 def test_table_round_trip_keeps_key_and_dtypes(tmp_path):
