@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.bench",
     "experiments.sim_cmd",
     "experiments.jitter_cmd",
+    "experiments.export_cmd",
 )
 
 # The errors live in `experiments.errors` (subcommand modules import them at the

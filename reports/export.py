@@ -167,12 +167,13 @@ def write_trackeval(
     *,
     benchmark: str = "AIRPROX",
     split: str = "test",
+    detectors: Iterable[str] = (),
 ) -> Path:
     """Write detections and truth in TrackEval's MOTChallenge layout (module docstring).
 
     Every sequence of ``seqinfo`` gets a ground-truth folder and, for every
-    detector in ``detections``, a result file (empty where the detector found
-    nothing there). ``seqLength`` is the larger of ``n_frames`` and the last frame
+    detector in ``detections`` or ``detectors``, a result file (empty where the
+    detector found nothing there). ``seqLength`` is the larger of ``n_frames`` and the last frame
     present in the tables (AOT flights number their frames from 1).
 
     Returns
@@ -200,7 +201,8 @@ def write_trackeval(
     seqmap.write_text("name\n" + "".join(f"{s}\n" for s in info))
     truth_by = dict(tuple(truth.groupby("sequence", sort=False)))
     dets_by = dict(tuple(detections.groupby(["detector", "sequence"], sort=False)))
-    detectors = sorted(set(detections["detector"]))
+    # A detector that ran but found nothing still gets (empty) result files.
+    detectors = sorted(set(detections["detector"]) | set(detectors))
     for seq, row in info.items():
         seq_truth = truth_by.get(seq, truth.iloc[0:0])
         last = [int(row["n_frames"])]
