@@ -1,6 +1,6 @@
 """The frame types every detector consumes: `Camera`, `Ownship`, `Frame`, `Sequence`.
 
-Conventions (shared with the whole project, see ``DESIGN.md``):
+Conventions (shared with the whole project):
 
 - Images are ``H x W x 3`` ``uint8`` arrays in OpenCV's BGR order and read-only.
 - Pixel coordinates: ``x`` is the column, ``y`` the row, origin at the top-left

@@ -35,7 +35,7 @@ AOT (the Airborne Object Tracking challenge's ``run_airborne_metrics.py``)
     `write_aot_groundtruth` writes a ``groundtruth.json`` in AOT's layout whose
     image names are `default_img_name` (the same default the results use).
 
-Inputs are the project's tables (see ``DESIGN.md``): detections ``detector,
+Inputs are the project's tables (`plumbing.schema`): detections ``detector,
 sequence, frame, x0, y0, x1, y1, score, track``; truth ``sequence, frame, t,
 target, x0, y0, x1, y1, range_m, visible, ...``; and a *seqinfo* table ``sequence,
 n_frames, fps, width, height`` (`seqinfo_from_sequences` builds it).

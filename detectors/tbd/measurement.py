@@ -94,13 +94,18 @@ def cmo_response(gray: np.ndarray, kind: CmoKind = "lines", length: int = 5) -> 
     return normalise_unit(response)
 
 
+#: Default of ``z_max``: the detectors' (`detectors.tbd.detectors`), high enough
+#: that a bright aircraft tens of sigma above the noise is not clipped.
+Z_MAX = 20.0
+
+
 def likelihood(
     response: np.ndarray,
     model: Model = "gaussian",
     *,
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
-    z_max: float = 6.0,
+    z_max: float = Z_MAX,
     z_norm: float | None = None,
 ) -> np.ndarray:
     """Measurement likelihoods ``b`` of every pixel from the CMO response.
@@ -116,7 +121,8 @@ def likelihood(
     snr : float
         ``"gaussian"``: the target's assumed response in noise standard deviations.
     z_max : float
-        ``"gaussian"``: largest standardised response used.
+        ``"gaussian"``: largest standardised response used (default `Z_MAX`, 20, the
+        detectors').
     z_norm : float, optional
         ``"gaussian"``: the normalising mean is taken with ``z`` clipped here
         instead (at ``z_max`` by default), so that a bright target's own pixels
@@ -146,7 +152,7 @@ def log_likelihood(
     *,
     epsilon: float = 1.0 / 255.0,
     snr: float = 2.0,
-    z_max: float = 6.0,
+    z_max: float = Z_MAX,
     z_norm: float | None = None,
 ) -> np.ndarray:
     """``log b`` of `likelihood` (same arguments), computed directly for ``"gaussian"``."""

@@ -100,3 +100,13 @@ def test_a_very_bright_target_stays_finite():
         log_b = log_likelihood(response, "gaussian", snr=5.0, z_max=20.0, z_norm=z_norm)
         b = likelihood(response, "gaussian", snr=5.0, z_max=20.0, z_norm=z_norm)
         assert np.all(np.isfinite(log_b)) and np.all(np.isfinite(b[log_b < 80]))
+
+
+def test_the_measurement_default_z_max_is_the_detectors():
+    import inspect
+
+    from detectors.tbd import CmoHmmParams, CmoViterbiParams
+
+    for function in (likelihood, log_likelihood):
+        default = inspect.signature(function).parameters["z_max"].default
+        assert default == CmoHmmParams().z_max == CmoViterbiParams().z_max == 20.0
