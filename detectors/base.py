@@ -145,3 +145,37 @@ def validate_detector_class(cls: type, where: str) -> None:
     for method in ("reset", "process"):
         if not callable(getattr(cls, method, None)):
             raise TypeError(f"{where}: has no {method}() method")
+
+
+def detections_problem(detections: Any, width: int, height: int) -> str:
+    """What is wrong with what a detector's ``process()`` returned on a ``width``
+    x ``height`` frame, or ``""`` if nothing: one check for the runner
+    (`experiments.jobs`) and the conformance suite (`detectors.testing`).
+
+    ``process()`` must return a list of `Detection` whose fields are finite
+    numbers, whose boxes are non-empty and inside the image, and whose track ids
+    are integers or None. The fields are read back, not trusted from the
+    constructor: a plugin can set them after construction or subclass `Detection`.
+
+    >>> detections_problem([Detection(0, 0, 4, 4)], 8, 8)
+    ''
+    >>> detections_problem((), 8, 8)
+    'must return a list of Detection, got tuple'
+    >>> detections_problem([Detection(0, 0, 9, 4)], 8, 8).endswith("lies outside the 8x8 image")
+    True
+    """
+    if not isinstance(detections, list):
+        return f"must return a list of Detection, got {type(detections).__name__}"
+    for d in detections:
+        if not isinstance(d, Detection):
+            return f"expected Detection objects, got {type(d).__name__} {d!r}"
+        box = (d.x0, d.y0, d.x1, d.y1, d.score)
+        if not all(isinstance(v, int | float | np.number) and np.isfinite(v) for v in box):
+            return f"box {d} has a field that is not a finite number"
+        if not (d.x1 > d.x0 and d.y1 > d.y0):
+            return f"box {d} is empty or inverted (needs x1 > x0 and y1 > y0)"
+        if d.x0 < 0 or d.y0 < 0 or d.x1 > width or d.y1 > height:
+            return f"box {d} lies outside the {width}x{height} image"
+        if d.track is not None and not isinstance(d.track, int | np.integer):
+            return f"box {d} has a track id that is not an integer"
+    return ""

@@ -38,7 +38,7 @@ from datasets.model import Frame, Ownship, Sequence
 from datasets.params import params_json
 from datasets.plugins import construct, takes_seed
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
-from detectors.base import Detection, validate_detector_class
+from detectors.base import Detection, detections_problem, validate_detector_class
 
 
 def conformance_sequences() -> tuple[Sequence, Sequence]:
@@ -160,17 +160,8 @@ def _run_checked(detector: object, sequence: Sequence, where: str) -> list[list[
         before = _image_digest(frame)
         detections = detector.process(frame)
         assert _image_digest(frame) == before, f"{where}: process() modified frame {frame.index}"
-        assert isinstance(detections, list), (
-            f"{where}: process() must return a list, got {type(detections).__name__} "
-            f"at frame {frame.index}"
-        )
-        for det in detections:
-            assert isinstance(det, Detection), (
-                f"{where}: process() returned {det!r} at frame {frame.index}, not a Detection"
-            )
-            assert det.x0 >= 0 and det.y0 >= 0 and det.x1 <= width and det.y1 <= height, (
-                f"{where}: box {det} at frame {frame.index} lies outside the {width}x{height} image"
-            )
+        problem = detections_problem(detections, width, height)
+        assert not problem, f"{where}: process() at frame {frame.index}: {problem}"
         out.append(detections)
     return out
 

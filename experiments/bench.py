@@ -80,15 +80,6 @@ def benchmarks() -> dict[str, Benchmark]:
     return dict(sorted(_BENCHMARKS.items()))
 
 
-def single_core() -> None:
-    """Limit OpenCV and the BLAS/OpenMP pools to one thread."""
-    import cv2
-    from threadpoolctl import threadpool_limits
-
-    cv2.setNumThreads(1)
-    threadpool_limits(1)
-
-
 def format_table(rows: list[Row]) -> str:
     """Rows as an aligned text table (floats with 4 significant digits)."""
     if not rows:
@@ -148,7 +139,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown benchmark {args.name!r}; choose from: {', '.join(known)}")
     if args.repeat < 1:
         raise UsageError(f"--repeat must be >= 1, got {args.repeat}")
-    single_core()
+    from experiments.jobs import limit_threads  # one thread, as in a run's workers
+
+    limit_threads()
     rows = known[args.name].func(BenchOptions(quick=args.quick, repeat=args.repeat))
     if args.json:
         json.dump(rows, sys.stdout, indent=1, default=_json_default)

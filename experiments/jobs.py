@@ -31,7 +31,7 @@ import pandas as pd
 from datasets.model import DataWarning, Frame, Sequence
 from datasets.plugins import construct
 from datasets.tables import empty_truth
-from detectors.base import Detection
+from detectors.base import detections_problem
 from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, empty
 
@@ -313,24 +313,8 @@ class _DetectorRunner:
 
 
 def _malformed(detections: Any, frame: Frame) -> str:
-    if not isinstance(detections, list):
-        return f"expected a list of Detection, got {type(detections).__name__}"
     height, width = frame.image.shape[:2]
-    for d in detections:
-        if not isinstance(d, Detection):
-            return f"expected Detection objects, got {type(d).__name__} {d!r}"
-        # Read back rather than trusted from the constructor: a plugin can set
-        # fields after construction (object.__setattr__) or subclass Detection.
-        box = (d.x0, d.y0, d.x1, d.y1, d.score)
-        if not all(isinstance(v, int | float | np.number) and np.isfinite(v) for v in box):
-            return f"box {d} has a field that is not a finite number"
-        if not (d.x1 > d.x0 and d.y1 > d.y0):
-            return f"box {d} is empty or inverted (needs x1 > x0 and y1 > y0)"
-        if d.x0 < 0 or d.y0 < 0 or d.x1 > width or d.y1 > height:
-            return f"box {d} lies outside the {width}x{height} image"
-        if d.track is not None and not isinstance(d.track, int | np.integer):
-            return f"box {d} has a track id that is not an integer"
-    return ""
+    return detections_problem(detections, width, height)
 
 
 class _alarm:
