@@ -1,19 +1,7 @@
-"""The ground-truth table every dataset produces.
-
-One row per visible or partly visible target per frame::
-
-    sequence  str    sequence id
-    frame     int    frame index
-    t         float  seconds since the start of the sequence
-    target    int    target id, stable over the sequence
-    x0, y0, x1, y1   float  box in pixels, clipped to the image (x1 > x0, y1 > y0)
-    range_m   float  distance camera-target in metres (NaN where unknown)
-    visible   float  fraction of the target not hidden by cloud or terrain, [0, 1]
-    ttc_s     float  time to closest approach in seconds (NaN where unknown)
-    collision bool   whether the encounter's closest approach is a collision
-
-The layout (`TRUTH_COLUMNS`) is `plumbing.schema`'s; `metrics` validates the
-table again on its side: the two packages do not import each other.
+"""The ground-truth table every dataset produces: one row per visible or partly
+visible target per frame, in the layout `plumbing.schema.TRUTH_COLUMNS` (whose
+docstring says what each column holds). `metrics` validates the table again on
+its side: the two packages do not import each other.
 """
 
 from __future__ import annotations

@@ -6,28 +6,7 @@ import pytest
 
 from experiments import runner
 from experiments.config import ConfigError, parse_config
-
-IMPOSTOR = """
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class P:
-    level: int = 1
-
-
-class Impostor:
-    Params = P
-
-    def __init__(self, params=None):
-        self.params = params if params is not None else P()
-
-    def reset(self, camera):
-        pass
-
-    def process(self, frame):
-        return []
-"""
+from tests.experiments.test_code_keys import DARK_BLOB
 
 CONFIG = """
 [experiment]
@@ -48,8 +27,8 @@ def impostor(plugin_dist):
     """A plugin that registers the in-tree name ``frame-diff`` a second time."""
     return plugin_dist(
         "airprox-impostor",
-        {"impostor_plugin": IMPOSTOR},
-        {"airprox.detectors": {"frame-diff": "impostor_plugin:Impostor"}},
+        {"impostor_plugin": DARK_BLOB},
+        {"airprox.detectors": {"frame-diff": "impostor_plugin:DarkBlob"}},
     )
 
 
@@ -64,7 +43,7 @@ def test_a_name_defined_twice_is_reported_wherever_it_is_used(tmp_path, impostor
     assert "frame-diff" not in experiment.detectors and "pf-saa" in experiment.detectors
     error = experiment.load_errors["frame-diff"]
     assert "detector name 'frame-diff' is defined twice: by in-tree" in error
-    assert "airprox-impostor 0.1.0 (impostor_plugin:Impostor)" in error
+    assert "airprox-impostor 0.1.0 (impostor_plugin:DarkBlob)" in error
 
 
 def test_a_variant_of_a_name_defined_twice_fails_to_load_too(tmp_path, impostor):
