@@ -40,7 +40,6 @@ import cv2
 import numpy as np
 
 from datasets.model import Frame, Sequence
-from datasets.plugins import construct
 from detectors.base import Detection
 
 Box = tuple[float, float, float, float]
@@ -147,7 +146,7 @@ def check_explain(cls: type, sequence: Sequence, *, seed: int = 0) -> None:
     """
     runs = []
     for mode in ("process", "explain", "alternate"):
-        detector = construct(cls, cls.Params(), seed)
+        detector = cls(seed=seed)
         if not isinstance(detector, Explainable):
             raise AssertionError(f"{cls.__qualname__} has no explain() method")
         detector.reset(sequence.camera)
