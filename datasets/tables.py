@@ -1,19 +1,7 @@
-"""The ground-truth table every dataset produces.
-
-One row per visible or partly visible target per frame::
-
-    sequence  str    sequence id
-    frame     int    frame index
-    t         float  seconds since the start of the sequence
-    target    int    target id, stable over the sequence
-    x0, y0, x1, y1   float  box in pixels, clipped to the image (x1 > x0, y1 > y0)
-    range_m   float  distance camera-target in metres (NaN where unknown)
-    visible   float  fraction of the target not hidden by cloud or terrain, [0, 1]
-    ttc_s     float  time to closest approach in seconds (NaN where unknown)
-    collision bool   whether the encounter's closest approach is a collision
-
-`metrics` validates the table again on its side: the two packages do not import
-each other.
+"""The ground-truth table every dataset produces: one row per visible or partly
+visible target per frame, in the layout `plumbing.schema.TRUTH_COLUMNS` (whose
+docstring says what each column holds). `metrics` validates the table again on
+its side: the two packages do not import each other.
 """
 
 from __future__ import annotations
@@ -21,25 +9,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-TRUTH_COLUMNS: dict[str, str] = {
-    "sequence": "str",
-    "frame": "int64",
-    "t": "float64",
-    "target": "int64",
-    "x0": "float64",
-    "y0": "float64",
-    "x1": "float64",
-    "y1": "float64",
-    "range_m": "float64",
-    "visible": "float64",
-    "ttc_s": "float64",
-    "collision": "bool",
-}
+from plumbing.schema import TRUTH_COLUMNS, empty
+
+__all__ = ["TRUTH_COLUMNS", "empty_truth", "truth_frame", "validate_truth"]
 
 
 def empty_truth() -> pd.DataFrame:
     """A truth table with the right columns and dtypes and no rows."""
-    return pd.DataFrame({name: pd.Series(dtype=dtype) for name, dtype in TRUTH_COLUMNS.items()})
+    return empty(TRUTH_COLUMNS)
 
 
 def truth_frame(rows: list[dict], where: str) -> pd.DataFrame:

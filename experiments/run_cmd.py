@@ -8,8 +8,8 @@ import time
 from functools import partial
 from pathlib import Path
 
-from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, load_config
+from experiments.errors import CommandFailed, UsageError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -161,12 +161,14 @@ def _run_one(experiment, args: argparse.Namespace) -> int:
     _print_summary(experiment, summary)
     start = time.perf_counter()
     if summary.computed or summary.cached:
-        outputs = scoring.write_outputs(experiment.out, pdf=not args.no_report)
-        print(
-            f"tables and report in {time.perf_counter() - start:.1f} s; "
-            + _outputs_line(experiment.out, outputs),
-            file=sys.stderr,
-        )
+        pdf = not args.no_report
+        outputs = None if args.force else scoring.current_outputs(experiment.out, pdf=pdf)
+        if outputs is not None:
+            what = "tables and report unchanged (built from these results and this code)"
+        else:
+            outputs = scoring.write_outputs(experiment.out, pdf=pdf)
+            what = f"tables and report in {time.perf_counter() - start:.1f} s"
+        print(f"{what}; " + _outputs_line(experiment.out, outputs), file=sys.stderr)
     else:
         print(
             f"no detector finished on any sequence: no tables or report written "
@@ -226,10 +228,10 @@ def report_command(args: argparse.Namespace) -> int:
     from experiments.store import ResultStore
 
     try:
-        jobs = ResultStore(args.directory).read_manifest().get("jobs", {})
-    except (OSError, ValueError, AttributeError) as exc:
+        jobs = ResultStore(args.directory).read_manifest().jobs
+    except (OSError, ValueError) as exc:
         raise UsageError(f"{args.directory}/manifest.json cannot be read: {exc}") from exc
-    if not any(isinstance(j, dict) and j.get("status") == "ok" for j in jobs.values()):
+    if not any(j.status == "ok" for j in jobs.values()):
         raise CommandFailed(
             f"{args.directory}: no detector finished on any sequence, so there is nothing "
             f"to report (the failures are in {args.directory}/manifest.json)"

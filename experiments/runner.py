@@ -26,16 +26,26 @@ from typing import Any
 
 from datasets.model import DataWarning, Sequence, validate_sequence_id
 from datasets.params import ParamError, make_params, params_hash, params_to_dict
-from datasets.plugins import PluginError, UnknownPluginError
+from datasets.plugins import IN_TREE, PluginError, UnknownPluginError
+from experiments.code_keys import class_code_hash
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
+from experiments.manifest import (
+    DatasetEntry,
+    DetectorEntry,
+    ErrorEntry,
+    ExperimentEntry,
+    JobEntry,
+    Manifest,
+    ManifestError,
+)
 from experiments.progress import is_terminal
 from experiments.progress import progress as make_progress
-from experiments.store import ResultStore, write_json, write_table
+from experiments.store import ResultStore, write_table
 
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
-#: Packages whose code determines detections and truth (the cache's code version).
-RESULT_CODE_PACKAGES = ("datasets", "detectors", "experiments/jobs.py", "experiments/crops.py")
+#: The code that runs a job besides the dataset and the detectors (decoding, the
+#: truth table, crops, result checks); part of the dataset key and so of every key.
+JOB_MODULES = ("experiments.jobs",)
 
 
 @dataclass(frozen=True)
@@ -48,6 +58,7 @@ class DetectorInfo:
     params: Any
     source: str
     key: str
+    code: str = ""
 
 
 @dataclass
@@ -71,21 +82,12 @@ class Experiment:
         return ResultStore(self.out)
 
 
-def code_version() -> str:
-    """Hash of the source files that determine results (16 hex digits).
-
-    Any change to a dataset or detector module invalidates the cached results of
-    the experiment; edits elsewhere (reports, metrics, docs) do not, since tables
-    and reports are always recomputed from stored results.
-    """
-    digest = hashlib.sha256()
-    for entry in RESULT_CODE_PACKAGES:
-        path = PROJECT_ROOT / entry
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(PROJECT_ROOT)).encode())
-            digest.update(file.read_bytes())
-    return digest.hexdigest()[:16]
+def plugin_code(cls: type, source: str, also: tuple[str, ...] = ()) -> str:
+    """Code hash of a registered class (`experiments.code_keys`): its module's import
+    closure (with the modules ``also``), and for a plugin from a distribution
+    (``source`` ``"name version"``) that distribution's files."""
+    distribution = None if source == IN_TREE else source.rsplit(" ", 1)[0]
+    return class_code_hash(cls, distribution, also)
 
 
 def _key(*parts: str) -> str:
@@ -99,8 +101,8 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     ------
     ConfigError
         Unknown dataset or detector name (the message lists the valid ones), a
-        bad parameter or metrics option, a dataset without a ``profile`` under
-        ``--quick``, or an output directory that cannot be written.
+        bad parameter or metrics option, or an output directory that cannot be
+        written.
     """
     from datasets.registry import registry as datasets
     from detectors.registry import registry as detectors
@@ -111,12 +113,6 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         dataset_cls = datasets.get(config.dataset)
     except PluginError as exc:
         raise ConfigError(f"{where}: {exc}") from exc
-    fields = set(dataset_cls.Params.__dataclass_fields__)
-    if "profile" in config.dataset_params and "profile" not in fields:
-        raise ConfigError(
-            f"--quick needs a dataset with a 'profile' parameter; dataset {config.dataset!r} "
-            f"has: {', '.join(sorted(fields))}"
-        )
     try:
         dataset_params = make_params(
             dataset_cls.Params, config.dataset_params, where=f"{where}: dataset {config.dataset!r}"
@@ -137,27 +133,33 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
     if not sequences:
         raise ConfigError(f"dataset {config.dataset!r} with these parameters has no sequences")
 
-    version = code_version()
+    # The dataset's key covers its own code and the job's, not the detectors': a
+    # detector's edit leaves the truth and every other detector's results valid.
+    dataset_source = datasets.available()[config.dataset].source
+    version = plugin_code(dataset_cls, dataset_source, JOB_MODULES)
     dataset_key = _key(config.dataset, params_hash(dataset_params), str(config.seed), version)
 
     available = detectors.available()
+    # A name defined twice is run like any other and fails to load, with the
+    # registry's message naming both definitions: never skipped, never "unknown".
+    registered = sorted({*available, *detectors.duplicates()})
     for name, (base, _) in config.variants.items():
-        if name in available:
+        if name in registered:
             raise ConfigError(
                 f"{where}: variant {name!r} has the name of a registered detector; rename it"
             )
-        if base not in available:
-            valid = ", ".join(sorted(available)) or "(none)"
+        if base not in registered:
+            valid = ", ".join(registered) or "(none)"
             raise ConfigError(
                 f"{where}: variant {name!r}: unknown base detector {base!r}; available: {valid}"
             )
     if config.detectors is not None:
         names = list(config.detectors)
     else:
-        names = sorted(available) + sorted(config.variants)
+        names = registered + sorted(config.variants)
     for name in names:
-        if name not in available and name not in config.variants:
-            valid = ", ".join([*sorted(available), *sorted(config.variants)]) or "(none)"
+        if name not in registered and name not in config.variants:
+            valid = ", ".join([*registered, *sorted(config.variants)]) or "(none)"
             raise ConfigError(f"{where}: unknown detector {name!r}; available: {valid}")
         check_name(name, f"{where}: detector name")
     for name in config.detector_params:
@@ -184,8 +186,9 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         source = available[base].source
         if base != name:
             source = f"{source}, variant of {base}"
-        key = _key(name, base, params_hash(params), source, dataset_key)
-        infos[name] = DetectorInfo(name, base, cls, params, source, key)
+        code = plugin_code(cls, available[base].source)
+        key = _key(name, base, params_hash(params), source, code, dataset_key)
+        infos[name] = DetectorInfo(name, base, cls, params, source, key, code)
 
     options = metrics_options(config.metrics, where=f"{where}: [metrics]")
     if options.daa.enabled and not any(
@@ -251,61 +254,72 @@ class RunSummary:
         return not self.failures and not self.interrupted
 
 
-def manifest(experiment: Experiment) -> dict[str, Any]:
-    """The manifest of ``experiment``, merged with what the store already holds."""
+def manifest(experiment: Experiment) -> Manifest:
+    """The manifest of ``experiment``, merged with what the store already holds.
+
+    A stored manifest that cannot be read is replaced: the job entries are
+    rebuilt from the stored files (`ResultStore.outcome_entry`), which are the
+    record of finished work.
+    """
     store = experiment.store
-    previous: dict[str, Any] = {}
+    previous: Manifest | None = None
     if store.manifest_path.exists():
         try:
             previous = store.read_manifest()
-        except ValueError:
-            previous = {}
-    old_jobs = previous.get("jobs", {})
-    jobs = {}
+        except ManifestError:
+            previous = None
+    old_jobs = previous.jobs if previous is not None else {}
+    jobs: dict[str, JobEntry] = {}
     for sequence in experiment.sequences:
         for info in experiment.detectors.values():
             entry_id = f"{info.name}/{sequence.id}"
-            old = old_jobs.get(entry_id, {})
+            old = old_jobs.get(entry_id)
             stored = store.outcome_entry(info.name, sequence.id, info.key)
             if stored is None:
-                jobs[entry_id] = {"key": info.key, "status": "pending"}
+                jobs[entry_id] = JobEntry(status="pending", key=info.key)
+            elif old is not None and old.status == OK and old.key == info.key:
+                jobs[entry_id] = old
             else:
-                jobs[entry_id] = (
-                    old if old.get("status") == OK and old.get("key") == info.key else stored
-                )
+                jobs[entry_id] = stored
         for name, error in experiment.load_errors.items():
-            jobs[f"{name}/{sequence.id}"] = {"status": FAILED, "error": error}
+            jobs[f"{name}/{sequence.id}"] = JobEntry(status=FAILED, error=error)
     config = experiment.config
-    return {
-        "experiment": {"name": config.name, "seed": config.seed, "config": config.source},
-        "code_version": experiment.code_version,
-        "dataset": {
-            "name": config.dataset,
-            "params": params_to_dict(experiment.dataset_params),
-            "params_hash": params_hash(experiment.dataset_params),
-            "key": experiment.dataset_key,
-            "group_columns": list(experiment.group_columns),
-            "sequences": [s.id for s in experiment.sequences],
-            "meta": {s.id: dict(s.meta) for s in experiment.sequences},
-        },
-        "detectors": {
-            info.name: {
-                "params": params_to_dict(info.params),
-                "params_hash": params_hash(info.params),
-                "base": info.base,
-                "source": info.source,
-                "key": info.key,
-            }
+    return Manifest(
+        experiment=ExperimentEntry(config.name, config.seed, config.source),
+        dataset=DatasetEntry(
+            name=config.dataset,
+            params=params_to_dict(experiment.dataset_params),
+            params_hash=params_hash(experiment.dataset_params),
+            key=experiment.dataset_key,
+            code=experiment.code_version,
+            group_columns=tuple(experiment.group_columns),
+            sequences=tuple(s.id for s in experiment.sequences),
+            meta={s.id: dict(s.meta) for s in experiment.sequences},
+        ),
+        detectors={
+            info.name: DetectorEntry(
+                params=params_to_dict(info.params),
+                params_hash=params_hash(info.params),
+                base=info.base,
+                source=info.source,
+                code=info.code,
+                key=info.key,
+            )
             for info in experiment.detectors.values()
         },
-        "failed_to_load": dict(experiment.load_errors),
-        "metrics": params_to_dict(experiment.metrics_options),
-        "jobs": jobs,
-        "warnings": {**previous.get("warnings", {}), **experiment.dataset_warnings},
-    }
+        metrics=params_to_dict(experiment.metrics_options),
+        jobs=jobs,
+        failed_to_load=dict(experiment.load_errors),
+        warnings={
+            **(previous.warnings if previous is not None else {}),
+            **experiment.dataset_warnings,
+        },
+        # Kept until the sequence runs again (it is planned again, being unfinished).
+        dataset_errors=dict(previous.dataset_errors) if previous is not None else {},
+    )
 
 
-def store_result(experiment: Experiment, result: JobResult, record: dict[str, Any]) -> None:
+def store_result(experiment: Experiment, result: JobResult, record: Manifest) -> None:
     """Write one job's results to the store and record them in ``record`` (the
     manifest). Detector files are written crops and timings first, detections last."""
     store = experiment.store
@@ -318,7 +332,6 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
         write_table(store.frames_path(sequence), result.frames, experiment.dataset_key)
         write_table(store.truth_path(sequence), result.truth, experiment.dataset_key)
     for outcome in result.outcomes:
-        entry: dict[str, Any] = {"key": outcome.key, "status": outcome.status}
         if outcome.status == OK:
             if outcome.crops is not None:
                 write_table(store.crops_path(outcome.name, sequence), outcome.crops, outcome.key)
@@ -326,25 +339,30 @@ def store_result(experiment: Experiment, result: JobResult, record: dict[str, An
             write_table(
                 store.detections_path(outcome.name, sequence), outcome.detections, outcome.key
             )
-            entry["frames"] = len(outcome.timings)
-            entry["detections"] = len(outcome.detections)
-            entry["seconds"] = round(float(outcome.timings["seconds"].sum()), 3)
+            entry = JobEntry(
+                status=OK,
+                key=outcome.key,
+                frames=len(outcome.timings),
+                detections=len(outcome.detections),
+                seconds=round(float(outcome.timings["seconds"].sum()), 3),
+            )
         else:
-            entry["error"] = outcome.error
-            entry["traceback"] = outcome.traceback
-        record["jobs"][f"{outcome.name}/{sequence}"] = entry
+            entry = JobEntry(
+                status=outcome.status,
+                key=outcome.key,
+                error=outcome.error,
+                traceback=outcome.traceback,
+            )
+        record.jobs[f"{outcome.name}/{sequence}"] = entry
     if result.warnings:
-        record["warnings"][sequence] = result.warnings
+        record.warnings[sequence] = result.warnings
     else:
-        record["warnings"].pop(sequence, None)
+        record.warnings.pop(sequence, None)
     if result.error:
-        record.setdefault("dataset_errors", {})[sequence] = {
-            "error": result.error,
-            "traceback": result.traceback,
-        }
+        record.dataset_errors[sequence] = ErrorEntry(result.error, result.traceback or "")
     else:
-        record.setdefault("dataset_errors", {}).pop(sequence, None)
-    write_json(store.manifest_path, record)
+        record.dataset_errors.pop(sequence, None)
+    store.write_manifest(record)
 
 
 def execute(
@@ -356,10 +374,10 @@ def execute(
     """Run ``jobs`` with ``executor`` and store every result as it arrives."""
     start = time.perf_counter()
     record = manifest(experiment)
-    write_json(experiment.store.manifest_path, record)
+    experiment.store.write_manifest(record)
     summary = RunSummary(jobs=len(jobs))
-    for entry_id, entry in record["jobs"].items():
-        if entry.get("status") == OK:
+    for entry_id, entry in record.jobs.items():
+        if entry.status == OK:
             summary.cached.append(entry_id)
     for name, error in experiment.load_errors.items():
         summary.failures[f"{name} (failed to load)"] = error

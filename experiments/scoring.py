@@ -9,6 +9,8 @@ then writes the tables and the PDF. Nothing is run or rendered here, so
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -17,18 +19,23 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from datasets.params import ParamError, make_params
+from experiments.code_keys import code_hash
 from experiments.config import ConfigError
-from experiments.crops import CROP_COLUMNS, crops_frame
+from experiments.crops import crops_frame
 from experiments.jobs import OK
 from experiments.store import (
-    DETECTION_COLUMNS,
-    FRAME_COLUMNS,
-    TIMING_COLUMNS,
     ResultStore,
     read_table,
     stored_key,
+    write_json,
 )
-from reports.build import write_report
+from plumbing.schema import (
+    CROP_COLUMNS,
+    DETECTION_COLUMNS,
+    FRAME_COLUMNS,
+    TIMING_COLUMNS,
+    TRUTH_COLUMNS,
+)
 from reports.results import MetricsOptions, Results
 
 
@@ -54,16 +61,14 @@ def load_results(root: str | Path) -> Results:
     FileNotFoundError
         There is no manifest in ``root``.
     """
-    from datasets.tables import TRUTH_COLUMNS
-
     store = ResultStore(root)
     manifest = store.read_manifest()
-    dataset = manifest["dataset"]
-    sequences = list(dataset["sequences"])
-    meta = pd.DataFrame([{"sequence": s, **dataset["meta"].get(s, {})} for s in sequences])
+    dataset = manifest.dataset
+    sequences = list(dataset.sequences)
+    meta = pd.DataFrame([{"sequence": s, **dataset.meta.get(s, {})} for s in sequences])
     meta = meta.fillna("").astype(str)
 
-    stored = [s for s in sequences if store.sequence_done(s, dataset["key"])]
+    stored = [s for s in sequences if store.sequence_done(s, dataset.key)]
     truth = _concat([read_table(store.truth_path(s), TRUTH_COLUMNS) for s in stored], TRUTH_COLUMNS)
     frames = _concat(
         [read_table(store.frames_path(s), FRAME_COLUMNS) for s in stored], FRAME_COLUMNS
@@ -72,56 +77,54 @@ def load_results(root: str | Path) -> Results:
     crops = [
         read_crops(store.target_crops_path(s))
         for s in stored
-        if stored_key(store.target_crops_path(s)) == dataset["key"]
+        if stored_key(store.target_crops_path(s)) == dataset.key
     ]
 
     detections, timings = [], []
     finished: dict[str, list[str]] = {}
     failures: dict[str, str] = {}
-    for name, entry in sorted(manifest["detectors"].items()):
+    for name, entry in sorted(manifest.detectors.items()):
         finished[name] = []
         for s in stored:
-            job = manifest["jobs"].get(f"{name}/{s}", {})
-            key = entry["key"]
-            if job.get("status") == OK and stored_key(store.detections_path(name, s)) == key:
+            job = manifest.jobs.get(f"{name}/{s}")
+            status = job.status if job is not None else None
+            key = entry.key
+            if status == OK and stored_key(store.detections_path(name, s)) == key:
                 detections.append(read_table(store.detections_path(name, s), DETECTION_COLUMNS))
                 timings.append(read_table(store.timings_path(name, s), TIMING_COLUMNS))
                 finished[name].append(s)
                 if stored_key(store.crops_path(name, s)) == key:
                     crops.append(read_crops(store.crops_path(name, s)))
-            elif job.get("status") not in (None, "pending", OK):
-                failures[f"{name}/{s}"] = job.get("error", "")
-    for name, error in manifest.get("failed_to_load", {}).items():
+            elif job is not None and status not in ("pending", OK):
+                failures[f"{name}/{s}"] = job.error or ""
+    for name, error in manifest.failed_to_load.items():
         failures[f"{name} (failed to load)"] = error
-    for s, entry in manifest.get("dataset_errors", {}).items():
-        failures[f"dataset/{s}"] = entry.get("error", "")
+    for s, error in manifest.dataset_errors.items():
+        failures[f"dataset/{s}"] = error.error
 
-    options = metrics_options(manifest.get("metrics"), where=f"{store.manifest_path}: metrics")
+    options = metrics_options(manifest.metrics, where=f"{store.manifest_path}: metrics")
     return Results(
-        name=manifest["experiment"]["name"],
-        dataset=dataset["name"],
-        group_columns=tuple(dataset.get("group_columns", ())),
+        name=manifest.experiment.name,
+        dataset=dataset.name,
+        group_columns=dataset.group_columns,
         meta=meta,
         truth=truth,
         frames=frames,
         detections=_concat(detections, DETECTION_COLUMNS),
         timings=_concat(timings, TIMING_COLUMNS),
-        detectors=manifest["detectors"],
+        detectors={name: entry.to_json() for name, entry in manifest.detectors.items()},
         finished=finished,
         failures=failures,
-        warnings=manifest.get("warnings", {}),
+        warnings=manifest.warnings,
         examples=examples,
         options=options,
-        info={
-            "code_version": manifest.get("code_version"),
-            "seed": manifest["experiment"].get("seed"),
-        },
+        info={"code_version": dataset.code, "seed": manifest.experiment.seed},
         crops=pd.concat(crops, ignore_index=True) if crops else crops_frame([]),
     )
 
 
 def read_crops(path: Path) -> pd.DataFrame:
-    """A stored crops table (`experiments.crops.CROP_COLUMNS`)."""
+    """A stored crops table (`plumbing.schema.CROP_COLUMNS`)."""
     frame = pq.read_table(path).to_pandas()[list(CROP_COLUMNS)]
     return frame.astype({c: t for c, t in CROP_COLUMNS.items() if t != "bytes"})
 
@@ -132,7 +135,60 @@ def _concat(frames: list[pd.DataFrame], columns: dict[str, str]) -> pd.DataFrame
     return pd.concat(frames, ignore_index=True).astype(columns)
 
 
-def write_outputs(root: str | Path, pdf: bool = True) -> list[Path]:
-    """Load the stored results of ``root`` and write its tables and report."""
+#: The code that turns stored results into tables and the report (with all it imports).
+REPORT_MODULES = ("experiments.scoring",)
+#: Where `write_outputs` records the key of the inputs it last built from.
+OUTPUTS_STAMP = "outputs.json"
+#: The store's directories of results (what `load_results` reads).
+_RESULT_DIRS = ("sequences", "detections", "timings", "crops")
+
+
+def outputs_key(root: str | Path, pdf: bool) -> str:
+    """Hash of everything the tables and the report are made from: the manifest,
+    the stored result files (path, size, modification time: a rewritten file
+    counts as changed, a kept one as unchanged), the code of `REPORT_MODULES` and
+    whether the PDF is wanted."""
+    store = ResultStore(root)
+    digest = hashlib.sha256()
+    # Canonical JSON: the order in which jobs finished does not matter.
+    manifest = json.loads(store.manifest_path.read_text(encoding="utf-8"))
+    digest.update(json.dumps(manifest, sort_keys=True).encode())
+    for directory in _RESULT_DIRS:
+        for path in sorted((store.root / directory).rglob("*")):
+            if path.is_file():
+                stat = path.stat()
+                rel = path.relative_to(store.root).as_posix()
+                digest.update(f"{rel}\0{stat.st_size}\0{stat.st_mtime_ns}\n".encode())
+    digest.update(code_hash(REPORT_MODULES).encode())
+    digest.update(b"pdf" if pdf else b"tables")
+    return digest.hexdigest()[:24]
+
+
+def current_outputs(root: str | Path, pdf: bool = True) -> list[Path] | None:
+    """The outputs of ``root`` if they were built from its present inputs
+    (`outputs_key`) and are all still there; None if they must be rebuilt."""
     root = Path(root)
-    return write_report(load_results(root), root, pdf=pdf)
+    try:
+        stamp = json.loads((root / OUTPUTS_STAMP).read_text(encoding="utf-8"))
+        outputs = [root / rel for rel in stamp["outputs"]]
+        key = stamp["key"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if key != outputs_key(root, pdf) or not all(p.is_file() for p in outputs):
+        return None
+    return outputs
+
+
+def write_outputs(root: str | Path, pdf: bool = True) -> list[Path]:
+    """Load the stored results of ``root``, write its tables and report, and record
+    the key of their inputs (`OUTPUTS_STAMP`, read by `current_outputs`)."""
+    # Imported here: the report's plotting stack takes seconds to import, and a
+    # run whose outputs are current (`current_outputs`) never needs it.
+    from reports.build import write_report
+
+    root = Path(root)
+    key = outputs_key(root, pdf)  # before building: the inputs it is built from
+    outputs = write_report(load_results(root), root, pdf=pdf)
+    stamp = {"key": key, "outputs": [p.relative_to(root).as_posix() for p in outputs]}
+    write_json(root / OUTPUTS_STAMP, stamp)
+    return outputs

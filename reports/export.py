@@ -35,7 +35,7 @@ AOT (the Airborne Object Tracking challenge's ``run_airborne_metrics.py``)
     `write_aot_groundtruth` writes a ``groundtruth.json`` in AOT's layout whose
     image names are `default_img_name` (the same default the results use).
 
-Inputs are the project's tables (see ``DESIGN.md``): detections ``detector,
+Inputs are the project's tables (`plumbing.schema`): detections ``detector,
 sequence, frame, x0, y0, x1, y1, score, track``; truth ``sequence, frame, t,
 target, x0, y0, x1, y1, range_m, visible, ...``; and a *seqinfo* table ``sequence,
 n_frames, fps, width, height`` (`seqinfo_from_sequences` builds it).
@@ -53,7 +53,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-DETECTION_COLUMNS = ("detector", "sequence", "frame", "x0", "y0", "x1", "y1", "score", "track")
+from plumbing.schema import DETECTION_COLUMNS
+
 SEQINFO_COLUMNS = ("sequence", "n_frames", "fps", "width", "height")
 
 
@@ -166,12 +167,13 @@ def write_trackeval(
     *,
     benchmark: str = "AIRPROX",
     split: str = "test",
+    detectors: Iterable[str] = (),
 ) -> Path:
     """Write detections and truth in TrackEval's MOTChallenge layout (module docstring).
 
     Every sequence of ``seqinfo`` gets a ground-truth folder and, for every
-    detector in ``detections``, a result file (empty where the detector found
-    nothing there). ``seqLength`` is the larger of ``n_frames`` and the last frame
+    detector in ``detections`` or ``detectors``, a result file (empty where the
+    detector found nothing there). ``seqLength`` is the larger of ``n_frames`` and the last frame
     present in the tables (AOT flights number their frames from 1).
 
     Returns
@@ -199,7 +201,8 @@ def write_trackeval(
     seqmap.write_text("name\n" + "".join(f"{s}\n" for s in info))
     truth_by = dict(tuple(truth.groupby("sequence", sort=False)))
     dets_by = dict(tuple(detections.groupby(["detector", "sequence"], sort=False)))
-    detectors = sorted(set(detections["detector"]))
+    # A detector that ran but found nothing still gets (empty) result files.
+    detectors = sorted(set(detections["detector"]) | set(detectors))
     for seq, row in info.items():
         seq_truth = truth_by.get(seq, truth.iloc[0:0])
         last = [int(row["n_frames"])]

@@ -6,7 +6,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -181,14 +180,53 @@ def test_run_writes_tables_that_match_the_metrics_and_a_rerun_does_nothing(tmp_p
     assert "airprox report: tiny" in text and "dark-blob" in text and "comparison" in text
 
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*.parquet")}
+    built = {p: p.stat().st_mtime_ns for p in [*out.rglob("tables/**/*"), out / "report.pdf"]}
     again = _run("run", "all", "--config", _config(tmp_path), "--out", out, plugin_root=dark_blob)
     assert "0 jobs to run" in again.stderr and "4 taken from the cache" in again.stderr
     assert before == {p: p.stat().st_mtime_ns for p in out.rglob("*.parquet")}
+    # Nothing changed, so tables and report are not rebuilt either.
+    assert "tables and report unchanged" in again.stderr
+    assert built == {p: p.stat().st_mtime_ns for p in built}
 
     # report regenerates from stored results alone, to the same bytes.
     tables = _tables(out)
     _run("report", out, plugin_root=dark_blob)
     assert _tables(out) == tables
+
+
+def test_an_edited_plugin_recomputes_its_jobs_only_and_then_the_tables(tmp_path, dark_blob):
+    out = tmp_path / "out"
+    args = ("run", "all", "--config", _config(tmp_path), "--out", out, "--no-report")
+    _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    frame_diff = {p: p.stat().st_mtime_ns for p in (out / "detections" / "frame-diff").iterdir()}
+    with (dark_blob / "dark_blob.py").open("a") as handle:  # an edit, as in an editable install
+        handle.write("# one more line\n")
+    edited = _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    assert "2 detector runs computed, 2 taken from the cache" in edited.stderr
+    assert "tables and report in" in edited.stderr  # its inputs changed: rebuilt
+    assert frame_diff == {p: p.stat().st_mtime_ns for p in frame_diff}
+    again = _run(*args, "--jobs", "1", plugin_root=dark_blob)
+    assert "0 jobs to run" in again.stderr and "tables and report unchanged" in again.stderr
+
+
+#: ``python -m experiments`` that kills itself (SIGKILL, no clean-up) once the first
+#: job's results are stored.
+KILL_AFTER_FIRST_JOB = """
+import os, signal, sys
+from experiments import runner
+from experiments.cli import main
+
+store = runner.store_result
+
+
+def store_then_die(experiment, result, record):
+    store(experiment, result, record)
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+runner.store_result = store_then_die
+sys.exit(main(sys.argv[1:]))
+"""
 
 
 def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_path, dark_blob):
@@ -200,12 +238,12 @@ def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_p
     _run("run", "all", "--config", config, "--out", reference, "--jobs", "1", plugin_root=dark_blob)
 
     out = tmp_path / "killed"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(dark_blob), str(REPO)]))
-    process = subprocess.Popen(
+    # Killed at a chosen point: right after the first job's results are stored.
+    process = subprocess.run(
         [
             sys.executable,
-            "-m",
-            "experiments",
+            "-c",
+            KILL_AFTER_FIRST_JOB,
             "run",
             "all",
             "--config",
@@ -216,17 +254,14 @@ def test_killed_run_resumes_with_only_the_missing_jobs_and_the_same_tables(tmp_p
             "1",
         ],
         cwd=REPO,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(dark_blob), str(REPO)])),
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
-    deadline = time.monotonic() + 300
-    while not list((out / "detections").rglob("*.parquet")) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    assert process.returncode == -signal.SIGKILL, process.stderr
     finished = len(list((out / "detections").rglob("*.parquet")))
-    assert 0 < finished < 2 * len(motions), "the kill should land mid-run"
+    assert finished == 2  # both detectors of the first sequence, nothing more
 
     resumed = _run(
         "run", "all", "--config", config, "--out", out, "--jobs", "1", plugin_root=dark_blob
@@ -349,7 +384,7 @@ def test_unknown_names_list_the_valid_choices(tmp_path, capsys):
         )
         == 2
     )
-    assert "--quick needs a dataset with a 'profile' parameter" in capsys.readouterr().err
+    assert "--quick: dataset 'synthetic' has no quick version" in capsys.readouterr().err
 
 
 def test_unwritable_out_fails_before_any_work(tmp_path, capsys):
