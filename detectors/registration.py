@@ -70,11 +70,21 @@ class Registration:
         Features tracked forward and back consistently.
     n_inliers : int
         RANSAC inliers among them.
+    points, moved : (N, 2) ndarray of float32 or None
+        The ``N = n_tracked`` consistently tracked features, in the previous and
+        the current frame (px); None when none were tracked. A detector can read
+        the local background motion from them, for example the residual
+        ``moved - H(points)`` that the homography leaves off its plane (parallax).
+    inliers : (N,) ndarray of bool or None
+        RANSAC inlier mask of those features; None without a RANSAC fit.
     """
 
     homography: np.ndarray | None
     n_tracked: int
     n_inliers: int
+    points: np.ndarray | None = None
+    moved: np.ndarray | None = None
+    inliers: np.ndarray | None = None
 
 
 def estimate_homography(
@@ -119,15 +129,16 @@ def estimate_homography(
     fb_error = np.linalg.norm((backward - corners).reshape(-1, 2), axis=1)
     good = (status_f.ravel() == 1) & (status_b.ravel() == 1) & (fb_error < params.fb_max_error)
     n_tracked = int(good.sum())
+    points = corners[good].reshape(-1, 2)
+    moved = forward[good].reshape(-1, 2)
     if n_tracked < params.min_inliers:
-        return Registration(None, n_tracked, 0)
-    homography, inliers = cv2.findHomography(
-        corners[good], forward[good], cv2.RANSAC, params.ransac_threshold
-    )
+        return Registration(None, n_tracked, 0, points, moved)
+    homography, inliers = cv2.findHomography(points, moved, cv2.RANSAC, params.ransac_threshold)
     n_inliers = 0 if inliers is None else int(inliers.sum())
+    inlier_mask = None if inliers is None else inliers.ravel().astype(bool)
     if homography is None or n_inliers < params.min_inliers:
-        return Registration(None, n_tracked, n_inliers)
-    return Registration(homography, n_tracked, n_inliers)
+        return Registration(None, n_tracked, n_inliers, points, moved, inlier_mask)
+    return Registration(homography, n_tracked, n_inliers, points, moved, inlier_mask)
 
 
 def warp_previous(previous: np.ndarray, homography: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ BUILTIN_MODULES: tuple[str, ...] = (
     "detectors.ofdbscan.detector",
     "detectors.pfsaa.detector",
     "detectors.tbd",
+    "detectors.egodiff.detector",
 )
 
 registry = Registry(

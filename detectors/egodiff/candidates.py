@@ -1,0 +1,226 @@
+"""Stage 2 of `egomotion-diff`: candidates from the registered CMO difference.
+
+Li et al. (IROS 2016) subtract the motion-compensated previous frame from the
+current one and take the moving-object candidates from what remains. Small
+aircraft are small features, so the difference here is taken between CMO
+(close-minus-open) responses (`detectors.morphology`, shared with the other
+detectors), which keep features smaller than the structuring element and flatten
+the sky, the sea and the slopes:
+
+``D = max(0, CMO(I_t) - dilate(warp(CMO(I_{t-1}))))``
+
+- only the positive part: a feature present now where the background had none.
+  The ghost of a moving target (where it was) is negative and vanishes, so one
+  target gives one candidate;
+- the warped previous response is dilated by ``tolerance_px`` first: bilinear
+  warping smears a 1-px feature over two, and sub-pixel registration error would
+  otherwise leave every fine background feature as residue;
+- the threshold is ``threshold_sigma`` robust standard deviations of the signed
+  difference (1.4826 MAD, Huber's robust scale estimate), at least
+  ``min_threshold`` gray levels (noise-free renders have a MAD of 0);
+- the mask is dilated by ``merge_px`` to join a target's fragments, split into
+  8-connected components, and components larger than ``max_area`` (the signature
+  of misregistration, or of a near slope off the homography's plane) are
+  dropped. When more than ``max_changed_fraction`` of the frame is above the
+  threshold, the registration failed and the frame gives no candidates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
+from detectors.registration import warp_previous
+
+#: 1 / Phi^-1(3/4): turns a median absolute deviation into a Gaussian sigma.
+MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True)
+class CandidateParams:
+    """Parameters of the candidate stage.
+
+    Attributes
+    ----------
+    cmo : {"rect", "lines"}
+        CMO element: a ``cmo_size`` square, or the minimum of the horizontal and
+        vertical ``cmo_size`` lines (Lai et al.; suppresses long straight edges).
+        ``"rect"``: an aircraft's wings and fuselage are thin in one direction,
+        so a square responds to the whole airframe.
+    cmo_size : int
+        Element side (px), odd, >= 3. 11: the paper detector's CMO size (its
+        section 3.1); features up to about this thickness respond.
+    tolerance_px : int
+        Radius (px) of the dilation of the warped previous response, >= 0. 1:
+        absorbs the half-pixel smear of bilinear warping.
+    threshold_sigma : float
+        Threshold in robust standard deviations of the signed difference, > 0.
+    min_threshold : float
+        Smallest threshold, gray levels of CMO response (0-255), > 0.
+    noise_stride : int
+        The robust scale is estimated on every ``noise_stride``-th pixel of every
+        ``noise_stride``-th row (a fixed grid, so deterministic), >= 1.
+    border_px : int
+        Pixels at the image border that give no candidates (the warp replicates
+        the border there), >= 0.
+    merge_px : int
+        Dilation radius (px) of the thresholded mask, >= 0.
+    min_area, max_area : int
+        Area limits (px, after dilation) of a candidate component.
+    max_changed_fraction : float
+        Above this fraction of thresholded pixels the frame gives no candidates,
+        in (0, 1].
+    max_candidates : int
+        At most this many candidates per frame, the strongest first, >= 1.
+    """
+
+    cmo: Literal["rect", "lines"] = "rect"
+    cmo_size: int = 11
+    tolerance_px: int = 1
+    threshold_sigma: float = 6.0
+    min_threshold: float = 12.0
+    noise_stride: int = 4
+    border_px: int = 4
+    merge_px: int = 2
+    min_area: int = 4
+    max_area: int = 4000
+    max_changed_fraction: float = 0.05
+    max_candidates: int = 40
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("cmo", self.cmo in ("rect", "lines"), "'rect' or 'lines'"),
+            ("cmo_size", self.cmo_size >= 3 and self.cmo_size % 2 == 1, "odd and >= 3"),
+            ("tolerance_px", self.tolerance_px >= 0, ">= 0"),
+            ("threshold_sigma", self.threshold_sigma > 0, "> 0"),
+            ("min_threshold", self.min_threshold > 0, "> 0"),
+            ("noise_stride", self.noise_stride >= 1, ">= 1"),
+            ("border_px", self.border_px >= 0, ">= 0"),
+            ("merge_px", self.merge_px >= 0, ">= 0"),
+            ("min_area", self.min_area >= 1, ">= 1"),
+            ("max_area", self.max_area >= self.min_area, ">= min_area"),
+            ("max_changed_fraction", 0 < self.max_changed_fraction <= 1, "in (0, 1]"),
+            ("max_candidates", self.max_candidates >= 1, ">= 1"),
+        ]
+        for name, ok, rule in checks:
+            if not ok:
+                raise ValueError(
+                    f"CandidateParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
+                )
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """``M`` candidates of one frame.
+
+    Attributes
+    ----------
+    boxes : (M, 4) ndarray of float64
+        ``x0, y0, x1, y1`` in pixel edges (a one-pixel component at column 3 has
+        ``x0 = 3, x1 = 4``).
+    centres : (M, 2) ndarray of float64
+        Centroids ``(x, y)`` of the components (px, in the boxes' convention:
+        the centre of pixel column ``i`` is ``i + 0.5``).
+    strength : (M,) ndarray of float64
+        Peak of ``D`` in the component divided by the threshold (>= 1).
+    threshold : float
+        The frame's threshold (gray levels of CMO response).
+    """
+
+    boxes: np.ndarray
+    centres: np.ndarray
+    strength: np.ndarray
+    threshold: float
+
+    @classmethod
+    def empty(cls, threshold: float = 0.0) -> Candidates:
+        """No candidates."""
+        return cls(np.zeros((0, 4)), np.zeros((0, 2)), np.zeros(0), threshold)
+
+    def __len__(self) -> int:
+        return len(self.boxes)
+
+    def subset(self, keep: np.ndarray) -> Candidates:
+        """The candidates where ``keep`` (bool mask or indices) selects."""
+        return Candidates(self.boxes[keep], self.centres[keep], self.strength[keep], self.threshold)
+
+
+def cmo_response(gray: np.ndarray, params: CandidateParams) -> np.ndarray:
+    """The CMO response of a gray frame with the configured element (uint8)."""
+    if params.cmo == "lines":
+        return close_minus_open_lines(gray, params.cmo_size)
+    return close_minus_open(gray, structuring_element("rect", params.cmo_size))
+
+
+def robust_threshold(signed: np.ndarray, params: CandidateParams) -> float:
+    """``max(min_threshold, threshold_sigma * 1.4826 * MAD)`` of ``signed``, on a grid."""
+    s = params.noise_stride
+    sample = signed[::s, ::s].ravel()
+    mad = float(np.median(np.abs(sample - np.median(sample))))
+    return max(params.min_threshold, params.threshold_sigma * MAD_TO_SIGMA * mad)
+
+
+def find_candidates(
+    cmo_now: np.ndarray,
+    cmo_previous: np.ndarray,
+    homography: np.ndarray,
+    params: CandidateParams,
+) -> tuple[Candidates, np.ndarray]:
+    """Candidates of the current frame.
+
+    Parameters
+    ----------
+    cmo_now, cmo_previous : (H, W) ndarray of uint8
+        CMO responses of the current and the previous frame.
+    homography : (3, 3) ndarray
+        Background homography, previous to current pixels.
+    params : CandidateParams
+
+    Returns
+    -------
+    candidates : Candidates
+    warped : (H, W) ndarray of float32
+        ``warp(CMO(I_{t-1}))`` before the dilation (the parallax test shifts it).
+    """
+    warped = warp_previous(cmo_previous, homography)
+    reference = warped
+    if params.tolerance_px > 0:
+        size = 2 * params.tolerance_px + 1
+        reference = cv2.dilate(warped, np.ones((size, size), np.uint8))
+    now = cmo_now.astype(np.float32)
+    signed = now - warped.astype(np.float32)
+    threshold = robust_threshold(signed, params)
+    positive = now - reference.astype(np.float32)
+    mask = (positive > threshold).astype(np.uint8)
+    b = params.border_px
+    if b > 0:
+        mask[:b], mask[-b:], mask[:, :b], mask[:, -b:] = 0, 0, 0, 0
+    empty = Candidates.empty(threshold)
+    if np.count_nonzero(mask) > params.max_changed_fraction * mask.size:
+        return empty, warped.astype(np.float32)
+    if params.merge_px > 0:
+        size = 2 * params.merge_px + 1
+        mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if count <= 1:
+        return empty, warped.astype(np.float32)
+    areas = stats[:, cv2.CC_STAT_AREA]
+    ids = np.arange(1, count)
+    ids = ids[(areas[ids] >= params.min_area) & (areas[ids] <= params.max_area)]
+    if len(ids) == 0:
+        return empty, warped.astype(np.float32)
+    # Every component holds a pixel above the threshold (the dilation only grows them).
+    peak = np.asarray(ndimage.maximum(positive, labels, ids), np.float64)
+    # Strongest first; the label breaks ties so the order is deterministic.
+    order = np.lexsort((ids, -peak))[: params.max_candidates]
+    ids, peak = ids[order], peak[order]
+    x, y, w, h = (stats[ids, k].astype(np.float64) for k in range(4))
+    boxes = np.column_stack([x, y, x + w, y + h])
+    # OpenCV's centroids are in pixel indices; the project's pixel centres are at +0.5.
+    centres = centroids[ids] + 0.5
+    return Candidates(boxes, centres, peak / threshold, threshold), warped.astype(np.float32)

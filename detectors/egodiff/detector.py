@@ -1,0 +1,139 @@
+"""`egomotion-diff`: the registered-difference detector (`EgoDiffDetector`).
+
+Per frame (see ``README.md`` beside this file): gray; the background homography
+from the previous frame (`background`); the registered CMO difference,
+thresholded and split into candidates (`candidates`); candidates the local
+background motion explains dropped (`parallax`); the survivors associated with
+constant-velocity Kalman tracks carried by the homography, and reported once a
+track is confirmed (`tracks`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from datasets.model import Camera, Frame
+from detectors.base import Detection
+from detectors.egodiff.background import background_motion
+from detectors.egodiff.candidates import (
+    CandidateParams,
+    Candidates,
+    cmo_response,
+    find_candidates,
+)
+from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
+from detectors.egodiff.tracks import Tracker, TrackParams
+from detectors.registration import RegistrationParams
+from detectors.registry import register
+
+
+@dataclass(frozen=True)
+class EgoDiffParams:
+    """Parameters of `EgoDiffDetector`, one nested dataclass per stage.
+
+    Attributes
+    ----------
+    registration : RegistrationParams
+        Corners, KLT tracking and RANSAC of the background homography (the
+        shared `detectors.registration`); 200 corners, enough for a stable fit
+        at 640x480 and cheaper than the default 300.
+    candidates : CandidateParams
+        CMO, registered difference, robust threshold, connected components.
+    parallax : ParallaxParams
+        The residual-flow consistency test against near-terrain parallax.
+    tracks : TrackParams
+        Kalman association and the short confirmation.
+    max_detections : int
+        At most this many detections per frame, the highest scores first, >= 1.
+    """
+
+    registration: RegistrationParams = field(
+        default_factory=lambda: RegistrationParams(max_corners=200)
+    )
+    candidates: CandidateParams = field(default_factory=CandidateParams)
+    parallax: ParallaxParams = field(default_factory=ParallaxParams)
+    tracks: TrackParams = field(default_factory=TrackParams)
+    max_detections: int = 5
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("registration", RegistrationParams),
+            ("candidates", CandidateParams),
+            ("parallax", ParallaxParams),
+            ("tracks", TrackParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"EgoDiffParams: field '{name}' must be a {cls.__name__}")
+        if self.max_detections < 1:
+            raise ValueError(
+                f"EgoDiffParams: field 'max_detections' must be >= 1, got {self.max_detections!r}"
+            )
+
+
+@register("egomotion-diff")
+class EgoDiffDetector:
+    """Ego-motion-compensated frame difference with CMO and track confirmation.
+
+    After Li et al., "Fast and robust UAV to UAV detection and tracking from
+    video", IROS 2016: background motion from KLT feature tracks and a RANSAC
+    homography, the warped previous frame subtracted, candidates pruned by their
+    motion against the background, and Kalman tracking for temporal consistency.
+
+    Parameters
+    ----------
+    params : EgoDiffParams, optional
+        Defaults to ``EgoDiffParams()``.
+    seed : int
+        Unused (every stage is deterministic); kept for the plugin contract.
+    """
+
+    Params = EgoDiffParams
+
+    def __init__(self, params: EgoDiffParams | None = None, *, seed: int = 0) -> None:
+        self.params = params if params is not None else EgoDiffParams()
+        self.seed = seed
+        self._gray: np.ndarray | None = None
+        self._cmo: np.ndarray | None = None
+        self._tracker = Tracker(self.params.tracks)
+
+    def reset(self, camera: Camera) -> None:
+        self._gray = None
+        self._cmo = None
+        self._tracker = Tracker(self.params.tracks)
+
+    def process(self, frame: Frame) -> list[Detection]:
+        p = self.params
+        image = frame.image
+        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        cmo = cmo_response(gray, p.candidates)
+        previous, previous_cmo = self._gray, self._cmo
+        self._gray, self._cmo = gray, cmo
+        if previous is None or previous_cmo is None or previous.shape != gray.shape:
+            self._tracker = Tracker(p.tracks)
+            return []
+        motion = background_motion(previous, gray, p.registration)
+        if motion.homography is None:
+            # No background model, no candidates: the tracks coast (and age).
+            self._tracker.step(None, Candidates.empty())
+            return []
+        candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
+        parallax = explained_by_parallax(
+            candidates, motion, cmo, warped, p.candidates.tolerance_px, p.parallax
+        )
+        candidates = candidates.subset(~parallax)
+        hits = self._tracker.step(motion.homography, candidates)
+        height, width = gray.shape
+        detections = []
+        for track_id, j in hits:
+            x0, y0, x1, y1 = candidates.boxes[j]
+            score = float(candidates.strength[j])
+            detections.append(
+                Detection(
+                    max(x0, 0.0), max(y0, 0.0), min(x1, width), min(y1, height), score, track_id
+                )
+            )
+        detections.sort(key=lambda d: (-d.score, d.track))
+        return detections[: p.max_detections]
