@@ -1,0 +1,81 @@
+"""Synthetic scenes with exact truth for the egomotion-diff tests.
+
+A textured background (blurred noise, like terrain) seen by a camera whose image
+motion from one frame to the next is one known homography ``step``: frame ``k``
+is the texture warped by ``step^k``. A small dark square target is drawn on top
+at a known image position per frame (it moves against the background, or stays
+still in the image while the background pans).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from datasets.memory import InMemorySequence
+from datasets.model import Camera
+
+
+@dataclass(frozen=True)
+class Scene:
+    width: int = 320
+    height: int = 240
+    n_frames: int = 12
+    step: tuple[tuple[float, ...], ...] = (
+        (1.004, -0.006, 2.5),
+        (0.006, 1.004, -1.0),
+        (1e-6, 0.0, 1.0),
+    )
+    target: bool = True
+    target_start: tuple[float, float] = (120.0, 90.0)  # centre, px
+    target_velocity: tuple[float, float] = (-2.0, 2.0)  # px per frame, image coordinates
+    target_size: int = 5
+    target_level: float = 10.0
+    seed: int = 0
+
+
+def texture(h: int, w: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    tex = cv2.GaussianBlur(rng.normal(128.0, 60.0, (h, w)).astype(np.float32), (0, 0), 3.0)
+    return cv2.normalize(tex, None, 60, 200, cv2.NORM_MINMAX)
+
+
+def target_centre(scene: Scene, k: int) -> tuple[float, float]:
+    return (
+        scene.target_start[0] + scene.target_velocity[0] * k,
+        scene.target_start[1] + scene.target_velocity[1] * k,
+    )
+
+
+def images(scene: Scene) -> list[np.ndarray]:
+    """The scene's BGR frames."""
+    pad = 80
+    big = texture(scene.height + 2 * pad, scene.width + 2 * pad, scene.seed)
+    shift = np.array([[1.0, 0, -pad], [0, 1.0, -pad], [0, 0, 1.0]])
+    step = np.array(scene.step)
+    out = []
+    m = shift
+    for k in range(scene.n_frames):
+        frame = cv2.warpPerspective(
+            big,
+            m,
+            (scene.width, scene.height),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REFLECT,
+        )
+        if scene.target:
+            cx, cy = target_centre(scene, k)
+            half = scene.target_size / 2
+            x0, y0 = round(cx - half), round(cy - half)
+            frame[y0 : y0 + scene.target_size, x0 : x0 + scene.target_size] = scene.target_level
+        gray = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
+        out.append(cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR))
+        m = step @ m
+    return out
+
+
+def sequence(scene: Scene) -> InMemorySequence:
+    camera = Camera.from_fov(scene.width, scene.height, 50.0, 15.0)
+    return InMemorySequence("egodiff-scene", camera, images(scene))

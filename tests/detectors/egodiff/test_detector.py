@@ -1,0 +1,87 @@
+"""`egomotion-diff` end to end: the plugin contract and scenes with known answers."""
+
+import numpy as np
+import pytest
+
+from datasets.params import ParamError
+from detectors.egodiff import EgoDiffDetector, EgoDiffParams, TrackParams
+from detectors.registry import create, registry
+from detectors.testing import check_detector, run_detector
+from tests.detectors.egodiff.scenes import Scene, sequence, target_centre
+
+#: The first difference is at frame 1; 3 hits of 4 confirm at frame 3.
+FIRST_REPORT = 3
+
+
+def test_is_registered_and_conforms():
+    assert registry.get("egomotion-diff") is EgoDiffDetector
+    check_detector(EgoDiffDetector)
+
+
+def _contains(det, centre):
+    return det.x0 <= centre[0] <= det.x1 and det.y0 <= centre[1] <= det.y1
+
+
+def test_moving_target_on_a_homography_background_is_detected_in_place():
+    scene = Scene()
+    per_frame = run_detector(EgoDiffDetector(), sequence(scene))
+    assert all(d == [] for d in per_frame[:FIRST_REPORT])
+    ids = set()
+    for k in range(FIRST_REPORT, scene.n_frames):
+        (det,) = per_frame[k]  # exactly one: the background leaves nothing confirmed
+        assert _contains(det, target_centre(scene, k)), (k, det, target_centre(scene, k))
+        assert det.width <= 16 and det.height <= 16  # 5 px target, merged by 2 px a side
+        ids.add(det.track)
+    assert len(ids) == 1
+
+
+def test_the_same_background_without_target_gives_no_confirmed_detection():
+    per_frame = run_detector(EgoDiffDetector(), sequence(Scene(target=False)))
+    assert all(d == [] for d in per_frame)
+
+
+def test_target_still_in_the_image_on_a_panning_background_is_detected():
+    # A collision course: constant bearing, so the target stays put in the image
+    # while the camera pans 3 px per frame.
+    pan = ((1.0, 0.0, 3.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    scene = Scene(step=pan, target_velocity=(0.0, 0.0), target_start=(160.0, 120.0))
+    per_frame = run_detector(EgoDiffDetector(), sequence(scene))
+    for k in range(FIRST_REPORT, scene.n_frames):
+        (det,) = per_frame[k]
+        assert _contains(det, (160.0, 120.0)), (k, det)
+
+
+def test_target_moving_with_its_background_is_not_detected():
+    # The negative control of the above: a "target" painted on the terrain, moving
+    # exactly with it, is background; differencing cannot and must not see it.
+    pan = ((1.0, 0.0, 3.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    scene = Scene(step=pan, target_velocity=(3.0, 0.0), target_start=(100.0, 120.0))
+    assert all(d == [] for d in run_detector(EgoDiffDetector(), sequence(scene)))
+
+
+def test_a_longer_confirmation_reports_later():
+    params = EgoDiffParams(tracks=TrackParams(confirm_hits=5, confirm_window=5))
+    per_frame = run_detector(EgoDiffDetector(params), sequence(Scene()))
+    assert all(d == [] for d in per_frame[:5]) and len(per_frame[5]) == 1
+
+
+def test_featureless_frames_give_nothing_and_do_not_fail():
+    detector = EgoDiffDetector()
+    scene = Scene(target=False)
+    seq = sequence(scene)
+    detector.reset(seq.camera)
+    flat = np.full((scene.height, scene.width, 3), 90, np.uint8)
+    from datasets.model import Frame
+
+    assert all(detector.process(Frame(k, k / 15, flat)) == [] for k in range(4))
+
+
+def test_create_overrides_nested_stages_and_names_bad_fields():
+    detector = create("egomotion-diff", candidates={"cmo_size": 7}, max_detections=2)
+    assert detector.params.candidates.cmo_size == 7 and detector.params.max_detections == 2
+    with pytest.raises(ValueError, match="cmo_size"):
+        create("egomotion-diff", candidates={"cmo_size": 8})
+    with pytest.raises(ValueError, match="max_detections"):
+        EgoDiffParams(max_detections=0)
+    with pytest.raises((ParamError, TypeError, ValueError), match="nonexistent"):
+        create("egomotion-diff", nonexistent=1)
