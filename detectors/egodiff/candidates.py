@@ -32,7 +32,6 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
 from detectors.registration import warp_previous
@@ -214,8 +213,12 @@ def find_candidates(
     ids = ids[(areas[ids] >= params.min_area) & (areas[ids] <= params.max_area)]
     if len(ids) == 0:
         return empty, warped.astype(np.float32)
-    # Every component holds a pixel above the threshold (the dilation only grows them).
-    peak = np.asarray(ndimage.maximum(positive, labels, ids), np.float64)
+    # Every component holds a pixel above the threshold (the dilation only grows
+    # them); its peak, over the mask's pixels only (a small share of the frame).
+    on = np.flatnonzero(mask)
+    peaks = np.zeros(count)
+    np.maximum.at(peaks, labels.ravel()[on], positive.ravel()[on])
+    peak = peaks[ids]
     # Strongest first; the label breaks ties so the order is deterministic.
     order = np.lexsort((ids, -peak))[: params.max_candidates]
     ids, peak = ids[order], peak[order]

@@ -38,8 +38,14 @@ class EgoDiffParams:
     ----------
     registration : RegistrationParams
         Corners, KLT tracking and RANSAC of the background homography (the
-        shared `detectors.registration`); 200 corners, enough for a stable fit
-        at 640x480 and cheaper than the default 300.
+        shared `detectors.registration`), in pixels of the frame scaled by
+        `registration_scale`: 200 corners 4 px apart, a 15 px KLT window over 2
+        pyramid levels, a 1 px RANSAC threshold (at half scale: 2 px of the
+        full frame, within the candidate stage's dilation).
+    registration_scale : float
+        Scale of the frames for the registration, in (0, 1]. 0.5: corners and
+        KLT cost a quarter, and the homography stays accurate to a fraction of
+        a full-frame pixel on textured ground (a test).
     candidates : CandidateParams
         CMO, registered difference, robust threshold, connected components.
     parallax : ParallaxParams
@@ -51,8 +57,11 @@ class EgoDiffParams:
     """
 
     registration: RegistrationParams = field(
-        default_factory=lambda: RegistrationParams(max_corners=200)
+        default_factory=lambda: RegistrationParams(
+            max_corners=200, min_distance=4.0, lk_window=15, lk_levels=2, ransac_threshold=1.0
+        )
     )
+    registration_scale: float = 0.5
     candidates: CandidateParams = field(default_factory=CandidateParams)
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
@@ -67,6 +76,11 @@ class EgoDiffParams:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"EgoDiffParams: field '{name}' must be a {cls.__name__}")
+        if not 0 < self.registration_scale <= 1:
+            raise ValueError(
+                "EgoDiffParams: field 'registration_scale' must be in (0, 1], got "
+                f"{self.registration_scale!r}"
+            )
         if self.max_detections < 1:
             raise ValueError(
                 f"EgoDiffParams: field 'max_detections' must be >= 1, got {self.max_detections!r}"
@@ -114,7 +128,7 @@ class EgoDiffDetector:
         if previous is None or previous_cmo is None or previous.shape != gray.shape:
             self._tracker = Tracker(p.tracks)
             return []
-        motion = background_motion(previous, gray, p.registration)
+        motion = background_motion(previous, gray, p.registration, p.registration_scale)
         if motion.homography is None:
             # No background model, no candidates: the tracks coast (and age).
             self._tracker.step(None, Candidates.empty())

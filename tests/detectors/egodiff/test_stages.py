@@ -1,0 +1,213 @@
+"""The stages of `egomotion-diff` on hand-made inputs with known answers."""
+
+import cv2
+import numpy as np
+import pytest
+from filterpy.kalman import KalmanFilter
+
+from detectors.egodiff.background import BackgroundMotion, background_motion
+from detectors.egodiff.candidates import (
+    MAD_TO_SIGMA,
+    CandidateParams,
+    Candidates,
+    cmo_response,
+    find_candidates,
+    robust_threshold,
+)
+from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax, local_residuals
+from detectors.egodiff.tracks import Tracker, TrackParams, transfer
+from detectors.registration import RegistrationParams
+from tests.detectors.egodiff.scenes import texture
+
+IDENTITY = np.eye(3)
+
+
+def _textured(h=240, w=320, seed=0):
+    return np.clip(np.rint(texture(h, w, seed)), 0, 255).astype(np.uint8)
+
+
+# --- background ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.5])
+def test_background_motion_recovers_a_known_homography_at_any_scale(scale):
+    big = texture(400, 480, 3)
+    h_true = np.array([[1.005, -0.004, 3.0], [0.004, 1.005, -1.5], [0.0, 0.0, 1.0]])
+    shift = np.array([[1.0, 0, -80], [0, 1.0, -80], [0, 0, 1.0]])
+    previous = cv2.warpPerspective(big, shift, (320, 240), borderMode=cv2.BORDER_REFLECT)
+    current = cv2.warpPerspective(big, h_true @ shift, (320, 240), borderMode=cv2.BORDER_REFLECT)
+    previous, current = (np.rint(x).astype(np.uint8) for x in (previous, current))
+    motion = background_motion(previous, current, RegistrationParams(), scale)
+    pts = np.array([[x, y] for x in (60.0, 160.0, 260.0) for y in (50.0, 120.0, 190.0)])
+    mapped = cv2.perspectiveTransform(pts[None], motion.homography)[0]
+    expected = cv2.perspectiveTransform(pts[None], h_true)[0]
+    assert np.abs(mapped - expected).max() < (0.15 if scale == 1.0 else 0.3)
+    # On one plane every residual is (close to) zero, and points are full-frame pixels.
+    assert np.median(np.linalg.norm(motion.residual, axis=1)) < 0.1
+    assert motion.points[:, 0].max() > 240 and motion.points[:, 1].max() > 160
+
+
+def test_background_motion_rejects_bad_input():
+    with pytest.raises(ValueError, match="scale"):
+        background_motion(_textured(), _textured(), RegistrationParams(), 0.0)
+    with pytest.raises(ValueError, match="one shape"):
+        background_motion(_textured(), _textured(100, 100), RegistrationParams())
+
+
+# --- candidates ---------------------------------------------------------------
+
+
+def test_robust_threshold_is_k_mad_sigmas_with_a_floor():
+    # Values -1, 0, 1 in equal thirds: median 0, MAD 1.
+    signed = np.tile(np.array([-1.0, 0.0, 1.0], np.float32), (30, 30))
+    params = CandidateParams(threshold_sigma=5.0, min_threshold=1.0, noise_stride=1)
+    assert robust_threshold(signed, params) == pytest.approx(5.0 * MAD_TO_SIGMA)
+    floor = CandidateParams(threshold_sigma=5.0, min_threshold=20.0, noise_stride=1)
+    assert robust_threshold(signed, floor) == 20.0
+
+
+def test_a_new_small_feature_is_one_candidate_and_its_ghost_none():
+    previous = np.full((120, 160), 150, np.uint8)
+    current = previous.copy()
+    previous[40:44, 30:34] = 20  # where the target was
+    current[60:64, 100:104] = 20  # where it is now
+    params = CandidateParams()
+    found, warped = find_candidates(
+        cmo_response(current, params), cmo_response(previous, params), IDENTITY, params
+    )
+    assert len(found) == 1
+    x0, y0, x1, y1 = found.boxes[0]
+    assert (x0, y0, x1, y1) == (100 - 2, 60 - 2, 104 + 2, 64 + 2)  # grown by merge_px
+    assert found.centres[0] == pytest.approx((102.0, 62.0))
+    assert found.strength[0] == pytest.approx(130.0 / params.min_threshold)
+    assert warped.shape == (120, 160)
+
+
+def test_registration_failure_over_the_whole_frame_gives_no_candidates():
+    params = CandidateParams()
+    a, b = _textured(seed=1), _textured(seed=2)  # unrelated frames: everything "changed"
+    found, _ = find_candidates(cmo_response(b, params), cmo_response(a, params), IDENTITY, params)
+    assert len(found) == 0
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("cmo_size", 4), ("threshold_sigma", 0.0), ("max_area", 0)]
+)
+def test_candidate_params_name_the_bad_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        CandidateParams(**{field: value})
+
+
+# --- parallax -----------------------------------------------------------------
+
+
+def _motion(points, residual):
+    points, residual = np.asarray(points, float), np.asarray(residual, float)
+    return BackgroundMotion(IDENTITY, points, residual, len(points))
+
+
+def test_local_residuals_use_the_ring_only():
+    boxes = np.array([[100.0, 100.0, 110.0, 110.0]])
+    cands = Candidates(boxes, np.array([[105.0, 105.0]]), np.ones(1), 10.0)
+    ring = [(90, 105), (120, 105), (105, 130), (105, 80)]  # 10-20 px from the box
+    inside = [(105, 105), (101, 109)]  # the candidate's own pixels
+    far = [(300, 300)]
+    motion = _motion(ring + inside + far, [(2, 1)] * 4 + [(-9, -9)] * 2 + [(7, 7)])
+    shift, known = local_residuals(cands, motion, ParallaxParams())
+    assert known[0] and shift[0] == pytest.approx((2.0, 1.0))
+    # Too few features, or disagreeing ones: no estimate.
+    sparse = _motion(ring[:2], [(2, 1)] * 2)
+    assert not local_residuals(cands, sparse, ParallaxParams())[1][0]
+    split = _motion(ring, [(4, 0), (4, 0), (-4, 0), (-4, 0)])
+    assert not local_residuals(cands, split, ParallaxParams())[1][0]
+
+
+def _dot_scene(shift_now):
+    """A 4x4 dark dot in the warped previous response frame at (60, 60) and in the
+    current one at (60 + shift_now, 60)."""
+    params = CandidateParams()
+    base = np.full((120, 160), 150, np.uint8)
+    previous, current = base.copy(), base.copy()
+    previous[58:62, 58:62] = 20
+    current[58:62, 58 + shift_now : 62 + shift_now] = 20
+    cmo_now, cmo_prev = cmo_response(current, params), cmo_response(previous, params)
+    found, warped = find_candidates(cmo_now, cmo_prev, IDENTITY, params)
+    return found, cmo_now, warped
+
+
+def test_residue_that_moves_with_its_background_is_parallax_and_a_mover_is_not():
+    found, cmo_now, warped = _dot_scene(3)
+    assert len(found) == 1
+    ring = [(45, 60), (75, 60), (60, 45), (60, 75)]
+    with_ground = _motion(ring, [(3, 0)] * 4)  # the ground around moved 3 px too
+    assert explained_by_parallax(found, with_ground, cmo_now, warped, 1, ParallaxParams())[0]
+    against = _motion(ring, [(-3, 0)] * 4)  # the ground moved the other way
+    assert not explained_by_parallax(found, against, cmo_now, warped, 1, ParallaxParams())[0]
+    still = _motion(ring, [(0, 0)] * 4)  # the ground did not move: no test
+    assert not explained_by_parallax(found, still, cmo_now, warped, 1, ParallaxParams())[0]
+    off = ParallaxParams(parallax_test=False)
+    assert not explained_by_parallax(found, with_ground, cmo_now, warped, 1, off)[0]
+
+
+# --- tracks -------------------------------------------------------------------
+
+
+def _kf(x, vx, y, vy):
+    kf = KalmanFilter(dim_x=4, dim_z=2)
+    kf.x = np.array([[x], [vx], [y], [vy]], float)
+    kf.P = np.eye(4)
+    return kf
+
+
+def test_transfer_moves_the_position_and_maps_the_velocity():
+    kf = _kf(10.0, 1.0, 20.0, -2.0)
+    transfer(kf, np.array([[1.0, 0, 5.0], [0, 1.0, -3.0], [0, 0, 1.0]]))
+    assert kf.x.ravel() == pytest.approx([15.0, 1.0, 17.0, -2.0])
+    kf = _kf(10.0, 1.0, 20.0, -2.0)
+    transfer(kf, np.diag([2.0, 2.0, 1.0]))  # zoom x2 about the origin
+    assert kf.x.ravel() == pytest.approx([20.0, 2.0, 40.0, -4.0])
+    assert kf.P[0, 0] == pytest.approx(4.0)
+
+
+def _cands(*centres):
+    c = np.array(centres, float).reshape(-1, 2)
+    boxes = np.column_stack([c - 2, c + 2])
+    return Candidates(boxes, c, np.ones(len(c)), 10.0)
+
+
+def test_a_track_is_confirmed_at_its_third_hit_and_keeps_its_id():
+    tracker = Tracker(TrackParams())
+    outs = [tracker.step(IDENTITY, _cands((50.0 + 3 * k, 40.0))) for k in range(5)]
+    assert outs[:2] == [[], []]
+    assert outs[2] == [(0, 0)] and outs[3] == [(0, 0)] and outs[4] == [(0, 0)]
+
+
+def test_one_off_candidates_are_never_confirmed():
+    tracker = Tracker(TrackParams())
+    # A candidate in a new place every frame (farther apart than the gate).
+    outs = [tracker.step(IDENTITY, _cands((20.0 + 40 * k, 30.0))) for k in range(6)]
+    assert all(o == [] for o in outs)
+
+
+def test_a_track_survives_a_gap_then_dies_after_max_misses():
+    tracker = Tracker(TrackParams(max_misses=2))
+    seen = [tracker.step(IDENTITY, _cands((50.0, 40.0))) for _ in range(3)]
+    assert seen[2] == [(0, 0)]
+    tracker.step(IDENTITY, _cands())  # one miss
+    assert tracker.step(IDENTITY, _cands((50.0, 40.0))) == [(0, 0)]  # back, same id
+    for _ in range(3):
+        tracker.step(IDENTITY, _cands())
+    assert tracker.tracks == []
+
+
+def test_the_homography_carries_a_still_target_on_a_panning_background():
+    # The background pans +3 px per frame; a target still in the image moves -3 px
+    # per frame against it: the track's velocity converges to that, and it keeps
+    # its id.
+    pan = np.array([[1.0, 0, 3.0], [0, 1.0, 0], [0, 0, 1.0]])
+    tracker = Tracker(TrackParams())
+    outs = [tracker.step(pan, _cands((80.0, 60.0))) for _ in range(12)]
+    assert outs[:2] == [[], []] and outs[2:] == [[(0, 0)]] * 10
+    (track,) = tracker.tracks
+    assert track.kf.x[1, 0] == pytest.approx(-3.0, abs=0.2)
+    assert track.kf.x[3, 0] == pytest.approx(0.0, abs=0.05)
