@@ -26,7 +26,7 @@ from detectors.egodiff.candidates import (
 )
 from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
 from detectors.egodiff.tracks import Tracker, TrackParams
-from detectors.registration import RegistrationParams
+from detectors.registration import RegistrationParams, warp_previous
 from detectors.registry import register
 
 
@@ -134,8 +134,11 @@ class EgoDiffDetector:
             self._tracker.step(None, Candidates.empty())
             return []
         candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
+        grays = None
+        if len(candidates) and p.parallax.parallax_test and p.parallax.probes > 0:
+            grays = (warp_previous(previous, motion.homography), gray)
         parallax = explained_by_parallax(
-            candidates, motion, cmo, warped, p.candidates.tolerance_px, p.parallax
+            candidates, motion, cmo, warped, p.candidates.tolerance_px, p.parallax, grays
         )
         candidates = candidates.subset(~parallax)
         hits = self._tracker.step(motion.homography, candidates)

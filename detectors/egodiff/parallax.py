@@ -8,14 +8,26 @@ candidate that a track confirmation alone would accept. Li et al. prune
 candidates "based on their motion patterns compared with the background" (Ye, Li
 et al. 2018, the same group's description of the IROS 2016 pipeline).
 
-This test does that with the tracked features that the registration has already
-measured (`detectors.egodiff.background`), at no extra image cost: the features
-in a ring around a candidate (``gap_px`` to ``radius_px`` from its box, so the
-candidate's own pixels never vote) give the *local* residual motion ``d``, the
-median of their residuals ``moved - H(points)``. When at least ``min_features``
-of them agree on a ``d`` of at least ``min_shift_px``, the background there is
-off the homography's plane; the candidate is then re-tested with the warped
-previous response shifted by ``d``. Parallax residue moves with its background
+This test measures the *local* residual motion ``d`` of the background around
+each candidate, from two sources of KLT tracks:
+
+- the features the registration has already tracked (`detectors.egodiff.background`),
+  with their residuals ``moved - H(points)``; but the registration's corner
+  budget goes to the strongest texture of the frame, so a low-contrast near slope
+  may hold few of them;
+- so, in addition, ``probes`` points on a square ring around the candidate
+  (``probe_px`` beyond its box: the candidate itself never enters their KLT
+  window), tracked by pyramidal Lucas-Kanade from the *registered* previous frame
+  to the current one: what they move is the residual itself. Probes on
+  untextured sky (smallest eigenvalue of the KLT structure tensor below
+  ``probe_min_eigenvalue``) or failing the forward-backward check are dropped.
+
+``d`` is the median residual of the probes where at least ``min_features`` of
+them are kept (the nearest evidence), else of the registration's features in the
+ring ``gap_px`` to ``radius_px`` from the box. When the tracks agree on a ``d`` of
+at least ``min_shift_px``, the background there is off the homography's plane; the
+candidate is then re-tested with the warped previous response shifted by
+``d``. Parallax residue moves with its background
 and disappears (at most ``explained_fraction`` of its pixels stay above the
 threshold); an aircraft moves against its background and stays. In sky, with no
 features around, nothing is tested and nothing is dropped.
@@ -23,7 +35,7 @@ features around, nothing is tested and nothing is dropped.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -56,6 +68,19 @@ class ParallaxParams:
     explained_fraction : float
         The candidate is parallax when at most this fraction of its pixels above
         the threshold stay above it after the shift, in [0, 1).
+    probes : int
+        KLT probes per candidate, evenly spaced on the square ring (0: the
+        registration's features only).
+    probe_px : float
+        Distance (px) of the probes from the candidate's box, > ``probe_window / 2
+        + gap_px`` so that a probe's window never holds the candidate.
+    probe_window : int
+        KLT window side (px) of the probes, odd, >= 5.
+    probe_min_eigenvalue : float
+        Smallest eigenvalue of a probe's spatial gradient matrix (OpenCV's
+        normalised ``minEigThreshold``) for it to count, > 0: rejects sky.
+    probe_fb_px : float
+        Largest forward-backward error (px) of a probe, > 0.
     """
 
     parallax_test: bool = True
@@ -65,6 +90,11 @@ class ParallaxParams:
     min_shift_px: float = 0.5
     max_spread_px: float = 1.5
     explained_fraction: float = 0.3
+    probes: int = 12
+    probe_px: float = 12.0
+    probe_window: int = 15
+    probe_min_eigenvalue: float = 1e-4
+    probe_fb_px: float = 0.5
 
     def __post_init__(self) -> None:
         checks = [
@@ -74,12 +104,77 @@ class ParallaxParams:
             ("min_shift_px", self.min_shift_px >= 0, ">= 0"),
             ("max_spread_px", self.max_spread_px > 0, "> 0"),
             ("explained_fraction", 0 <= self.explained_fraction < 1, "in [0, 1)"),
+            ("probes", self.probes >= 0, ">= 0"),
+            ("probe_window", self.probe_window >= 5 and self.probe_window % 2 == 1, "odd, >= 5"),
+            ("probe_px", self.probe_px > self.probe_window / 2 + self.gap_px, "> window/2 + gap"),
+            ("probe_min_eigenvalue", self.probe_min_eigenvalue > 0, "> 0"),
+            ("probe_fb_px", self.probe_fb_px > 0, "> 0"),
         ]
         for name, ok, rule in checks:
             if not ok:
                 raise ValueError(
                     f"ParallaxParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
                 )
+
+
+def probe_residuals(
+    candidates: Candidates,
+    warped_gray: np.ndarray,
+    current_gray: np.ndarray,
+    params: ParallaxParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """KLT probes on a ring around every candidate, registered frame to current.
+
+    Returns
+    -------
+    points : (K, 2) ndarray
+        The probes kept (textured, forward-backward consistent), in the current
+        frame (px).
+    residual : (K, 2) ndarray
+        Their motion from the registered previous frame (px per frame).
+    """
+    empty = np.zeros((0, 2))
+    if params.probes == 0 or len(candidates) == 0:
+        return empty, empty
+    b = candidates.boxes
+    # Evenly spaced along the perimeter of the box grown by probe_px.
+    x0, y0 = b[:, :1] - params.probe_px, b[:, 1:2] - params.probe_px
+    x1, y1 = b[:, 2:3] + params.probe_px, b[:, 3:4] + params.probe_px
+    w, h = x1 - x0, y1 - y0
+    s = (np.arange(params.probes) + 0.5) / params.probes * 2 * (w + h)  # (M, P)
+    top, right, bottom = s < w, (s >= w) & (s < w + h), (s >= w + h) & (s < 2 * w + h)
+    px = np.where(top, x0 + s, np.where(right, x1, np.where(bottom, x1 - (s - w - h), x0)))
+    py = np.where(
+        top, y0, np.where(right, y0 + (s - w), np.where(bottom, y1, y1 - (s - 2 * w - h)))
+    )
+    height, width = current_gray.shape
+    start = np.column_stack([px.ravel(), py.ravel()]) - 0.5  # project -> OpenCV pixels
+    inside = (
+        (start[:, 0] >= 0)
+        & (start[:, 0] <= width - 1)
+        & (start[:, 1] >= 0)
+        & (start[:, 1] <= height - 1)
+    )
+    start = start[inside].astype(np.float32).reshape(-1, 1, 2)
+    if len(start) == 0:
+        return empty, empty
+    window = (params.probe_window, params.probe_window)
+    flags = cv2.OPTFLOW_LK_GET_MIN_EIGENVALS
+    fwd, ok_f, eig = cv2.calcOpticalFlowPyrLK(
+        warped_gray, current_gray, start, None, winSize=window, maxLevel=1, flags=flags
+    )
+    back, ok_b, _ = cv2.calcOpticalFlowPyrLK(
+        current_gray, warped_gray, fwd, None, winSize=window, maxLevel=1
+    )
+    fb = np.linalg.norm((back - start).reshape(-1, 2), axis=1)
+    good = (
+        (ok_f.ravel() == 1)
+        & (ok_b.ravel() == 1)
+        & (eig.ravel() >= params.probe_min_eigenvalue)
+        & (fb <= params.probe_fb_px)
+    )
+    moved = fwd.reshape(-1, 2)[good].astype(np.float64)
+    return moved + 0.5, moved - start.reshape(-1, 2)[good]
 
 
 def local_residuals(
@@ -122,6 +217,7 @@ def explained_by_parallax(
     warped: np.ndarray,
     tolerance_px: int,
     params: ParallaxParams,
+    grays: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Which candidates the local background motion explains (bool per candidate).
 
@@ -138,12 +234,25 @@ def explained_by_parallax(
     tolerance_px : int
         The candidate stage's dilation radius, applied to the shifted response too.
     params : ParallaxParams
+    grays : (warped previous, current) gray frames, optional
+        For the KLT probes (`probe_residuals`); without them only the
+        registration's features vote.
     """
     m = len(candidates)
     parallax = np.zeros(m, bool)
     if not params.parallax_test or m == 0:
         return parallax
     shift, known = local_residuals(candidates, motion, params)
+    if grays is not None and params.probes > 0:
+        # The probes are the nearest evidence (the ring just outside the box):
+        # where they give an estimate it replaces the registration features', which
+        # come from a wider ring that may reach another depth.
+        points, residual = probe_residuals(candidates, grays[0], grays[1], params)
+        near = replace(params, radius_px=params.probe_px + 1.0)
+        probed = BackgroundMotion(motion.homography, points, residual, motion.n_inliers)
+        probe_shift, probe_known = local_residuals(candidates, probed, near)
+        shift = np.where(probe_known[:, None], probe_shift, shift)
+        known = known | probe_known
     height, width = cmo_now.shape
     pad = tolerance_px + 1
     size = 2 * tolerance_px + 1

@@ -79,3 +79,51 @@ def images(scene: Scene) -> list[np.ndarray]:
 def sequence(scene: Scene) -> InMemorySequence:
     camera = Camera.from_fov(scene.width, scene.height, 50.0, 15.0)
     return InMemorySequence("egodiff-scene", camera, images(scene))
+
+
+@dataclass(frozen=True)
+class TwoDepthScene:
+    """Far terrain (strong texture, rows above ``row``) panning ``pan`` px per frame
+    and near terrain below it (low-contrast texture with a few dark rocks) panning
+    ``pan + parallax``: the homography fits the far plane, and the rocks are
+    parallax residue that returns every frame. Optionally a dark target flying
+    against the near terrain."""
+
+    width: int = 320
+    height: int = 240
+    n_frames: int = 12
+    row: int = 150
+    pan: float = 2.0
+    parallax: float = 2.5
+    rocks: int = 6
+    target: bool = False
+    target_start: tuple[float, float] = (200.0, 200.0)
+    target_velocity: tuple[float, float] = (-3.0, -1.0)
+    seed: int = 5
+
+
+def two_depth_sequence(scene: TwoDepthScene) -> InMemorySequence:
+    w, h = scene.width, scene.height
+    far = texture(h + 200, w + 200, scene.seed)
+    near = 130 + 0.25 * (texture(h, w + 400, scene.seed + 1) - 130)
+    rng = np.random.default_rng(scene.seed)
+    xs = rng.integers(130, 360, scene.rocks)
+    ys = rng.integers(scene.row + 10, h - 15, scene.rocks)
+    for x, y in zip(xs, ys):
+        near[y : y + 3, x : x + 3] = 30
+    out = []
+    for k in range(scene.n_frames):
+        shift_far = np.array([[1.0, 0, -100 + scene.pan * k], [0, 1.0, -100]])
+        frame = cv2.warpAffine(far, shift_far, (w, h), borderMode=cv2.BORDER_REFLECT)
+        shift_near = np.array([[1.0, 0, -100 + (scene.pan + scene.parallax) * k], [0, 1.0, 0]])
+        frame[scene.row :] = cv2.warpAffine(
+            near, shift_near, (w, h), borderMode=cv2.BORDER_REFLECT
+        )[scene.row :]
+        if scene.target:
+            cx = scene.target_start[0] + scene.target_velocity[0] * k
+            cy = scene.target_start[1] + scene.target_velocity[1] * k
+            frame[round(cy) - 2 : round(cy) + 3, round(cx) - 2 : round(cx) + 3] = 10
+        gray = np.clip(np.rint(frame), 0, 255).astype(np.uint8)
+        out.append(cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR))
+    camera = Camera.from_fov(w, h, 50.0, 15.0)
+    return InMemorySequence("egodiff-two-depth", camera, out)

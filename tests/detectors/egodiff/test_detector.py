@@ -4,10 +4,16 @@ import numpy as np
 import pytest
 
 from datasets.params import ParamError
-from detectors.egodiff import EgoDiffDetector, EgoDiffParams, TrackParams
+from detectors.egodiff import EgoDiffDetector, EgoDiffParams, ParallaxParams, TrackParams
 from detectors.registry import create, registry
 from detectors.testing import check_detector, run_detector
-from tests.detectors.egodiff.scenes import Scene, sequence, target_centre
+from tests.detectors.egodiff.scenes import (
+    Scene,
+    TwoDepthScene,
+    sequence,
+    target_centre,
+    two_depth_sequence,
+)
 
 #: The first difference is at frame 1; 3 hits of 4 confirm at frame 3.
 FIRST_REPORT = 3
@@ -85,3 +91,24 @@ def test_create_overrides_nested_stages_and_names_bad_fields():
         EgoDiffParams(max_detections=0)
     with pytest.raises((ParamError, TypeError, ValueError), match="nonexistent"):
         create("egomotion-diff", nonexistent=1)
+
+
+def test_near_terrain_parallax_is_not_confirmed_and_the_test_is_what_removes_it():
+    seq = two_depth_sequence(TwoDepthScene())
+    with_test = run_detector(EgoDiffDetector(), seq)
+    assert all(d == [] for d in with_test)
+    off = EgoDiffParams(parallax=ParallaxParams(parallax_test=False))
+    without = run_detector(EgoDiffDetector(off), seq)
+    # Without it every rock (residue 2.5 px off the far plane) is a confirmed track.
+    assert all(len(d) == 5 for d in without[FIRST_REPORT:])
+    assert all(d.y0 >= TwoDepthScene().row for f in without for d in f)
+
+
+def test_a_target_flying_against_near_terrain_is_kept_by_the_parallax_test():
+    scene = TwoDepthScene(target=True)
+    per_frame = run_detector(EgoDiffDetector(), two_depth_sequence(scene))
+    for k in range(FIRST_REPORT, scene.n_frames):
+        (det,) = per_frame[k]
+        cx = scene.target_start[0] + scene.target_velocity[0] * k
+        cy = scene.target_start[1] + scene.target_velocity[1] * k
+        assert _contains(det, (cx + 0.5, cy + 0.5)), (k, det)

@@ -14,7 +14,12 @@ from detectors.egodiff.candidates import (
     find_candidates,
     robust_threshold,
 )
-from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax, local_residuals
+from detectors.egodiff.parallax import (
+    ParallaxParams,
+    explained_by_parallax,
+    local_residuals,
+    probe_residuals,
+)
 from detectors.egodiff.tracks import Tracker, TrackParams, transfer
 from detectors.registration import RegistrationParams
 from tests.detectors.egodiff.scenes import texture
@@ -211,3 +216,15 @@ def test_the_homography_carries_a_still_target_on_a_panning_background():
     (track,) = tracker.tracks
     assert track.kf.x[1, 0] == pytest.approx(-3.0, abs=0.2)
     assert track.kf.x[3, 0] == pytest.approx(0.0, abs=0.05)
+
+
+def test_probes_measure_the_residual_on_texture_and_keep_nothing_on_sky():
+    textured = _textured(seed=4)
+    moved = np.roll(textured, 2, axis=1)  # the registered previous frame, 2 px behind
+    cands = _cands((160.0, 120.0))
+    points, residual = probe_residuals(cands, textured, moved, ParallaxParams())
+    assert len(points) == ParallaxParams().probes
+    assert np.median(residual, axis=0) == pytest.approx((2.0, 0.0), abs=0.05)
+    sky = np.full((240, 320), 180, np.uint8)
+    points, _ = probe_residuals(cands, sky, sky, ParallaxParams())
+    assert len(points) == 0
