@@ -10,7 +10,8 @@ track is confirmed (`tracks`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -52,6 +53,12 @@ class EgoDiffParams:
         The residual-flow consistency test against near-terrain parallax.
     tracks : TrackParams
         Kalman association and the short confirmation.
+    without_registration : {"identity", "skip"}
+        What a frame without a homography (too few corners or inliers: clear
+        sky over a calm sea) does. ``"identity"``: difference against the
+        unwarped previous frame. Where there is no texture to register there is
+        none to leave residue either, and an aircraft is the texture. ``"skip"``:
+        no candidates, and the tracks coast.
     max_detections : int
         At most this many detections per frame, the highest scores first, >= 1.
     """
@@ -65,9 +72,15 @@ class EgoDiffParams:
     candidates: CandidateParams = field(default_factory=CandidateParams)
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
+    without_registration: Literal["identity", "skip"] = "identity"
     max_detections: int = 5
 
     def __post_init__(self) -> None:
+        if self.without_registration not in ("identity", "skip"):
+            raise ValueError(
+                "EgoDiffParams: field 'without_registration' must be 'identity' or 'skip', "
+                f"got {self.without_registration!r}"
+            )
         for name, cls in (
             ("registration", RegistrationParams),
             ("candidates", CandidateParams),
@@ -130,9 +143,11 @@ class EgoDiffDetector:
             return []
         motion = background_motion(previous, gray, p.registration, p.registration_scale)
         if motion.homography is None:
-            # No background model, no candidates: the tracks coast (and age).
-            self._tracker.step(None, Candidates.empty())
-            return []
+            if p.without_registration == "skip":
+                # No background model, no candidates: the tracks coast (and age).
+                self._tracker.step(None, Candidates.empty())
+                return []
+            motion = replace(motion, homography=np.eye(3))
         candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
         grays = None
         if len(candidates) and p.parallax.parallax_test and p.parallax.probes > 0:

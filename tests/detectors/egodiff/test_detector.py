@@ -112,3 +112,23 @@ def test_a_target_flying_against_near_terrain_is_kept_by_the_parallax_test():
         cx = scene.target_start[0] + scene.target_velocity[0] * k
         cy = scene.target_start[1] + scene.target_velocity[1] * k
         assert _contains(det, (cx + 0.5, cy + 0.5)), (k, det)
+
+
+def test_without_texture_to_register_a_target_on_clear_sky_is_still_found():
+    # Flat sky: no corners, no homography. The unwarped difference finds the
+    # target (which moves 3 px per frame); "skip" gives nothing.
+    from datasets.memory import InMemorySequence
+    from datasets.model import Camera
+
+    images = []
+    for k in range(8):
+        image = np.full((120, 160, 3), 200, np.uint8)
+        image[58:62, 40 + 3 * k : 44 + 3 * k] = 60
+        images.append(image)
+    seq = InMemorySequence("sky", Camera.from_fov(160, 120, 50.0, 15.0), images)
+    per_frame = run_detector(EgoDiffDetector(), seq)
+    for k in range(FIRST_REPORT, 8):
+        (det,) = per_frame[k]
+        assert _contains(det, (42.0 + 3 * k, 60.0)), (k, det)
+    skip = EgoDiffDetector(EgoDiffParams(without_registration="skip"))
+    assert all(d == [] for d in run_detector(skip, seq))
