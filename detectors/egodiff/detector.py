@@ -15,6 +15,8 @@ from typing import Literal
 
 import cv2
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from datasets.model import Camera, Frame
 from detectors.base import Detection
@@ -59,6 +61,12 @@ class EgoDiffParams:
         unwarped previous frame. Where there is no texture to register there is
         none to leave residue either, and an aircraft is the texture. ``"skip"``:
         no candidates, and the tracks coast.
+    group_px : float
+        Confirmed detections whose boxes are at most this far apart (px) are one
+        object and are reported as the union of their boxes, with the best
+        member's score and track id, >= 0 (0: no grouping). A large, close
+        aircraft breaks into several CMO fragments (wings, tail, fuselage); one
+        object is one detection.
     max_detections : int
         At most this many detections per frame, the highest scores first, >= 1.
     """
@@ -73,9 +81,12 @@ class EgoDiffParams:
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
     without_registration: Literal["identity", "skip"] = "identity"
+    group_px: float = 8.0
     max_detections: int = 5
 
     def __post_init__(self) -> None:
+        if self.group_px < 0:
+            raise ValueError(f"EgoDiffParams: field 'group_px' must be >= 0, got {self.group_px!r}")
         if self.without_registration not in ("identity", "skip"):
             raise ValueError(
                 "EgoDiffParams: field 'without_registration' must be 'identity' or 'skip', "
@@ -157,15 +168,45 @@ class EgoDiffDetector:
         )
         candidates = candidates.subset(~parallax)
         hits = self._tracker.step(motion.homography, candidates)
+        if not hits:
+            return []
+        ids = np.array([t for t, _ in hits])
+        rows = np.array([j for _, j in hits])
+        boxes, scores = candidates.boxes[rows], candidates.strength[rows]
+        groups = group_boxes(boxes, p.group_px)
         height, width = gray.shape
         detections = []
-        for track_id, j in hits:
-            x0, y0, x1, y1 = candidates.boxes[j]
-            score = float(candidates.strength[j])
+        for g in np.unique(groups):
+            members = np.flatnonzero(groups == g)
+            best = members[np.lexsort((ids[members], -scores[members]))[0]]
+            x0, y0 = boxes[members, :2].min(axis=0)
+            x1, y1 = boxes[members, 2:].max(axis=0)
             detections.append(
                 Detection(
-                    max(x0, 0.0), max(y0, 0.0), min(x1, width), min(y1, height), score, track_id
+                    max(x0, 0.0),
+                    max(y0, 0.0),
+                    min(x1, width),
+                    min(y1, height),
+                    float(scores[best]),
+                    int(ids[best]),
                 )
             )
         detections.sort(key=lambda d: (-d.score, d.track))
         return detections[: p.max_detections]
+
+
+def group_boxes(boxes: np.ndarray, gap_px: float) -> np.ndarray:
+    """Group label of each box: boxes at most ``gap_px`` apart (Chebyshev gap
+    between their edges, 0 when they overlap) are joined, transitively.
+
+    >>> group_boxes(np.array([[0, 0, 2, 2], [5, 0, 7, 2], [30, 0, 32, 2.0]]), 3.0).tolist()
+    [0, 0, 1]
+    """
+    n = len(boxes)
+    if n <= 1 or gap_px <= 0:
+        return np.arange(n)
+    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
+    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
+    near = np.maximum(np.maximum(gx, gy), 0.0) <= gap_px
+    _, labels = connected_components(csr_matrix(near), directed=False)
+    return labels

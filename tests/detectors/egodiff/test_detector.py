@@ -97,9 +97,10 @@ def test_near_terrain_parallax_is_not_confirmed_and_the_test_is_what_removes_it(
     seq = two_depth_sequence(TwoDepthScene())
     with_test = run_detector(EgoDiffDetector(), seq)
     assert all(d == [] for d in with_test)
-    off = EgoDiffParams(parallax=ParallaxParams(parallax_test=False))
+    # Without it every rock (residue 2.5 px off the far plane) is a confirmed
+    # track (grouping off, to count them one by one).
+    off = EgoDiffParams(parallax=ParallaxParams(parallax_test=False), group_px=0.0)
     without = run_detector(EgoDiffDetector(off), seq)
-    # Without it every rock (residue 2.5 px off the far plane) is a confirmed track.
     assert all(len(d) == 5 for d in without[FIRST_REPORT:])
     assert all(d.y0 >= TwoDepthScene().row for f in without for d in f)
 

@@ -228,3 +228,13 @@ def test_probes_measure_the_residual_on_texture_and_keep_nothing_on_sky():
     sky = np.full((240, 320), 180, np.uint8)
     points, _ = probe_residuals(cands, sky, sky, ParallaxParams())
     assert len(points) == 0
+
+
+def test_group_boxes_joins_near_boxes_transitively():
+    from detectors.egodiff.detector import group_boxes
+
+    boxes = np.array(
+        [[0, 0, 4, 4], [6, 0, 8, 4], [11, 0, 13, 4], [40, 40, 44, 44], [2, 20, 4, 22]], float
+    )
+    assert group_boxes(boxes, 3.0).tolist() == [0, 0, 0, 1, 2]
+    assert group_boxes(boxes, 0.0).tolist() == [0, 1, 2, 3, 4]
