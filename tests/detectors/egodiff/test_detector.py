@@ -21,6 +21,8 @@ FIRST_REPORT = 3
 
 def test_is_registered_and_conforms():
     assert registry.get("egomotion-diff") is EgoDiffDetector
+    # `bench detectors` times every class of `load_all`: this puts it in the bench.
+    assert registry.load_all()[0]["egomotion-diff"] is EgoDiffDetector
     check_detector(EgoDiffDetector)
 
 
