@@ -24,6 +24,7 @@ BUILTIN_MODULES: tuple[str, ...] = (
     "detectors.ofownship.detector",
     "detectors.pfsaa.detector",
     "detectors.tbd",
+    "detectors.egodiff.detector",
 )
 
 registry = Registry(
