@@ -133,13 +133,10 @@ class EgoDiffDetector:
     def __init__(self, params: EgoDiffParams | None = None, *, seed: int = 0) -> None:
         self.params = params if params is not None else EgoDiffParams()
         self.seed = seed
-        self._gray: np.ndarray | None = None
-        self._cmo: np.ndarray | None = None
-        self._tracker = Tracker(self.params.tracks)
 
     def reset(self, camera: Camera) -> None:
-        self._gray = None
-        self._cmo = None
+        self._gray: np.ndarray | None = None
+        self._cmo: np.ndarray | None = None
         self._tracker = Tracker(self.params.tracks)
 
     def process(self, frame: Frame) -> list[Detection]:
