@@ -2,11 +2,13 @@
 
 import dataclasses
 
+import cv2
+import numpy as np
 import pytest
 
 from detectors import Detection, create
 from detectors.ofdbscan import OFDBSCANParams
-from detectors.ofdbscan.flow import FarnebackParams, FlowParams
+from detectors.ofdbscan.flow import DenseFlow, FarnebackParams, FlowParams
 from experiments.benchmarks.detectors import (
     benchmark_windows,
     f_score,
@@ -19,8 +21,25 @@ from experiments.benchmarks.detectors import (
 pytestmark = pytest.mark.slow
 
 
-def test_the_reference_flow_is_the_paper_detectors_own():
-    assert reference_flow() == OFDBSCANParams().flow
+def test_the_reference_flow_is_full_resolution_farneback_with_opencvs_sample_values():
+    # A textured image shifted by a known (2, 1) px: the reference flow must be the
+    # bare OpenCV call with its documented sample values (0.5, 3, 15, 3, 5, 1.2, 0)
+    # at full resolution, and recover the shift.
+    rng = np.random.default_rng(0)
+    noise = (rng.random((120, 160)) * 255).astype(np.uint8)
+    previous = cv2.GaussianBlur(noise, (0, 0), 2.0)
+    current = np.roll(previous, (1, 2), axis=(0, 1))
+    params = reference_flow()
+    flow = DenseFlow(params)
+    assert flow.prepare(previous).shape == previous.shape  # no downscaling
+    field = flow(previous, current)
+    bare = cv2.calcOpticalFlowFarneback(previous, current, None, 0.5, 3, 15, 3, 5, 1.2, 0)
+    np.testing.assert_array_equal(field, bare)
+    inner = field[20:-20, 20:-20]  # away from the wrapped border
+    assert np.median(inner[..., 0]) == pytest.approx(2.0, abs=0.05)
+    assert np.median(inner[..., 1]) == pytest.approx(1.0, abs=0.05)
+    # The faithful detector's flow stage computes the same field.
+    np.testing.assert_array_equal(DenseFlow(OFDBSCANParams().flow)(previous, current), bare)
 
 
 def test_time_flow_runs_every_farneback_option():

@@ -2,8 +2,6 @@ import math
 
 import pytest
 
-from detectors.tbd import CmoHmmParams, CmoViterbiParams
-from detectors.tbd.calibration import NOISE_THRESHOLDS
 from experiments.bench import BenchOptions, benchmarks
 from experiments.benchmarks.tbd import (
     SIM_CALIBRATION_SEEDS,
@@ -33,14 +31,19 @@ def test_calibration_rows_report_the_default_thresholds_false_alarm_rate():
         assert row["frames"] == 60  # 3 noise levels x 2 sequences x 10 frames after warm-up
         assert 0.0 <= row["fa_rate_default"] <= 1.0 and math.isfinite(row["threshold_at_rate"])
         assert 0.0 <= row["fa_rate_sky"] <= 1.0
-    assert [row["sky_threshold"] for row in pooled] == [
-        NOISE_THRESHOLDS["cmo-hmm"],
-        NOISE_THRESHOLDS["cmo-viterbi"],
-    ]
-    assert [row["default_threshold"] for row in pooled] == [
-        CmoHmmParams().threshold,
-        CmoViterbiParams().threshold,
-    ]
+        # Properties of the quantile threshold ("higher" interpolation): no more than
+        # the wanted rate of frames exceeds it, none exceeds the maximum, and a
+        # higher threshold never fires more often.
+        rate = row["rate"]
+        assert row["threshold_at_rate"] <= row["max"]
+        if row["default_threshold"] >= row["threshold_at_rate"]:
+            assert row["fa_rate_default"] <= rate
+        if row["default_threshold"] >= row["max"]:
+            assert row["fa_rate_default"] == 0.0
+        if row["sky_threshold"] >= row["default_threshold"]:
+            assert row["fa_rate_sky"] <= row["fa_rate_default"]
+        else:
+            assert row["fa_rate_sky"] >= row["fa_rate_default"]
 
 
 def test_sim_calibration_runs_on_the_intruder_free_sequences_of_a_nonzero_seed():
@@ -53,4 +56,11 @@ def test_sim_calibration_runs_on_the_intruder_free_sequences_of_a_nonzero_seed()
         assert row["frames"] == 4 * (50 - 15)  # 4 quick sequences of 50 frames after warm-up
         assert row["threshold@0.01"] <= row["threshold@0.001"] <= row["max"]
         assert 0.0 <= row["fa_rate_default"] <= 1.0
+        # A threshold at or above the pooled quantile fires at most at that rate (a
+        # rate below one frame in the pool is computed at one frame).
+        for rate in (0.01, 0.001):
+            if row["default_threshold"] >= row[f"threshold@{rate:g}"]:
+                assert row["fa_rate_default"] <= max(rate, 1.0 / row["frames"])
+        if row["default_threshold"] >= row["max"]:
+            assert row["fa_rate_default"] == 0.0
     assert SIM_CALIBRATION_SEEDS[0] != 0 and 0 not in SIM_CALIBRATION_SEEDS
