@@ -56,9 +56,15 @@ def _has_named_index(frame: pd.DataFrame) -> bool:
     return any(name is not None for name in frame.index.names)
 
 
+def _key(column: str) -> str:
+    return column.lower().replace("-", "_")
+
+
 def _is_fraction(column: str, table: Table) -> bool:
     names = RATE_COLUMNS if table.fraction_columns is None else table.fraction_columns
-    return column.lower().replace("-", "_") in names
+    # Both sides normalised: a table's own names ("F V_AIRPLANE_1") are matched
+    # case-insensitively too, not only the lower-case defaults.
+    return _key(column) in {_key(name) for name in names}
 
 
 def formatted(table: Table) -> pd.DataFrame:
