@@ -1,0 +1,133 @@
+"""The report's tables and texts from a hand-made `Results` with known counts.
+
+One sequence ``s`` of four frames 0.1 s apart, one 20 x 20 px target in each;
+detector ``a`` hits it in frames 0 and 1, raises a false alarm in frame 2 and
+reports nothing in frame 3: TP = 2, FP = 1, FN = 2. Detector ``b`` finished
+nothing (it failed on ``s``).
+"""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, TRUTH_COLUMNS
+from reports import build
+from reports.results import MetricsOptions, Results
+
+
+def _results(**changes) -> Results:
+    frames = pd.DataFrame({"sequence": ["s"] * 4, "frame": range(4), "t": 0.1 * np.arange(4)})
+    truth = pd.DataFrame(
+        [
+            ("s", f, 0.1 * f, 0, 20.0, 20.0, 40.0, 40.0, np.nan, 1.0, np.nan, False)
+            for f in range(4)
+        ],
+        columns=list(TRUTH_COLUMNS),
+    )
+    detections = pd.DataFrame(
+        [
+            ("a", "s", 0, 20.0, 20.0, 40.0, 40.0, 0.9, pd.NA),
+            ("a", "s", 1, 21.0, 20.0, 41.0, 40.0, 0.8, pd.NA),
+            ("a", "s", 2, 100.0, 100.0, 110.0, 110.0, 0.5, pd.NA),  # nowhere near the target
+        ],
+        columns=list(DETECTION_COLUMNS),
+    )
+    timings = pd.DataFrame(
+        [("a", "s", f, s) for f, s in zip(range(4), [0.01, 0.02, 0.03, 0.04])],
+        columns=list(TIMING_COLUMNS),
+    )
+    fields = dict(
+        name="tiny",
+        dataset="synthetic",
+        group_columns=("motion",),
+        meta=pd.DataFrame({"sequence": ["s"], "motion": ["diagonal"]}),
+        truth=truth.astype(TRUTH_COLUMNS),
+        frames=frames.astype(FRAME_COLUMNS),
+        detections=detections.astype(DETECTION_COLUMNS),
+        timings=timings.astype(TIMING_COLUMNS),
+        detectors={
+            "a": {"source": "builtin", "params_hash": "abc123"},
+            "b": {"source": "plugin b-pkg", "params_hash": "def456"},
+        },
+        finished={"a": ["s"], "b": []},
+        failures={"b/s": "ValueError: boom\nTraceback line"},
+        warnings={"s": ["first warning", "second warning"]},
+        examples={},
+        options=MetricsOptions(),
+        info={"seed": 3, "code_version": "c0ffee"},
+    )
+    fields.update(changes)
+    return Results(**fields)
+
+
+def test_only_detectors_with_a_finished_sequence_are_reported():
+    assert _results().detector_names == ["a"]
+    assert not _results().is_paper_grid()
+
+
+def test_the_comparison_has_the_hand_counted_scores_and_false_alarms_per_hour():
+    results = _results()
+    table = build.comparison_table(results, build.score(results))
+    row = table.frame.loc["a"]
+    assert list(table.frame.index) == ["a"]
+    assert (row["tp"], row["fp"], row["fn"], row["tn"]) == (2, 1, 2, 0)
+    assert row["precision"] == pytest.approx(2 / 3)
+    assert row["recall"] == pytest.approx(1 / 2)
+    assert row["f_score"] == pytest.approx(4 / 7)  # 2PR / (P + R)
+    assert row["accuracy"] == pytest.approx(2 / 5)
+    assert row["sequences"] == 1
+    # One false alarm in 0.4 s of footage (4 frames at 10 frames/s).
+    assert row["false_alarms_per_hour"] == pytest.approx(3600 / 0.4)
+    assert "Matching: paper rule" in table.caption
+
+
+def test_timing_is_per_finished_detector_in_milliseconds():
+    timing = build.timing_frame(_results())
+    assert timing["detector"].tolist() == ["a"]
+    row = timing.iloc[0]
+    assert row["frames"] == 4
+    assert row["ms_per_frame"] == pytest.approx(25.0)  # mean of 10, 20, 30, 40 ms
+    assert row["median_ms"] == pytest.approx(25.0)
+    assert row["p95_ms"] == pytest.approx(38.5)  # linear interpolation: 30 + 0.85 * 10
+    assert row["frames_per_s"] == pytest.approx(40.0)
+
+
+def test_timing_of_a_detector_with_no_timed_frame_is_nan_not_an_error():
+    timing = build.timing_frame(_results(timings=_results().timings.iloc[:0]))
+    row = timing.iloc[0]
+    assert row["frames"] == 0 and np.isnan(row["ms_per_frame"]) and np.isnan(row["frames_per_s"])
+
+
+def test_the_details_page_lists_every_detector_the_first_line_of_each_failure_and_warnings():
+    assert build.details_lines(_results()) == [
+        "Detectors (source, parameters hash, sequences finished):",
+        "    a: builtin, parameters abc123, 1 of 1 sequences",
+        "    b: plugin b-pkg, parameters def456, 0 of 1 sequences",
+        "",
+        "Failures (1; tracebacks in manifest.json):",
+        "    b/s: ValueError: boom",
+        "",
+        "Data warnings: 2 (listed in manifest.json)",
+    ]
+    clean = build.details_lines(_results(failures={}, warnings={}))
+    assert clean == build.details_lines(_results())[:3]
+
+
+def test_the_facts_state_the_run_and_the_configs_reaction_time():
+    results = _results()
+    first, rule, encounters = build.facts(results)
+    assert first.startswith(
+        "Experiment tiny: 1 detectors on dataset synthetic, 1 sequences, 4 frames"
+    )
+    assert "seed 3, code c0ffee." in first
+    assert rule == f"Matching: {results.options.match.describe()}."
+    assert "at least 12.5 s (the config's reaction_time_s)" in encounters
+    assert encounters.endswith("This footage has no range data, so no warning times.")
+
+
+def test_non_grid_data_gets_group_tables_and_no_published_comparison():
+    results = _results()
+    names = [t.name for t in build.all_tables(results, build.score(results))]
+    assert names[:2] == ["comparison", "a/by_motion"]
+    assert not any(n.startswith("published/") or "/table" in n for n in names)
+    assert "timing" in names and len(names) == len(set(names))
