@@ -6,13 +6,17 @@ reports nothing in frame 3: TP = 2, FP = 1, FN = 2. Detector ``b`` finished
 nothing (it failed on ``s``).
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
 
+from metrics.encounters import EncounterParams
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, TRUTH_COLUMNS
 from reports import build
 from reports.results import MetricsOptions, Results
+from reports.verdict import NO_RANGE
 
 
 def _results(**changes) -> Results:
@@ -131,3 +135,54 @@ def test_non_grid_data_gets_group_tables_and_no_published_comparison():
     assert names[:2] == ["comparison", "a/by_motion"]
     assert not any(n.startswith("published/") or "/table" in n for n in names)
     assert "timing" in names and len(names) == len(set(names))
+
+
+def _approaching(**options) -> Results:
+    """`_results`, the target now closing (range 1000 m falling 50 m a frame, closest
+    approach at t = 10 s) and hit in every frame: stably detected (3 hits in 5
+    frames) at its third hit, frame 2, t = 0.2 s, 900 m, 9.8 s before closest approach."""
+    base = _results(options=MetricsOptions(**options))
+    truth = base.truth.assign(
+        ttc_s=10.0 - base.truth["t"], range_m=1000.0 - 50.0 * base.truth["frame"]
+    )
+    hit = base.detections.iloc[0]
+    detections = pd.DataFrame([hit.to_dict() | {"frame": f} for f in range(4)])
+    return replace(base, truth=truth, detections=detections.astype(DETECTION_COLUMNS))
+
+
+def test_without_ranges_in_time_is_unknown_not_no():
+    results = _results()
+    encounters, summary = build.encounter_tables(results, build.score(results))[:2]
+    assert (encounters.name, summary.name) == ("encounters", "encounter_summary")
+    (row,) = encounters.frame.to_dict("records")
+    assert not bool(row["detected"])  # 2 hits: fewer than the 3 of a stable detection
+    assert row["in_time"] == NO_RANGE
+    assert summary.frame.loc["a", "in_time"] == NO_RANGE
+    assert summary.frame.loc["a", "encounters"] == 1 and summary.frame.loc["a", "detected"] == 0
+
+
+def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_ones():
+    results = _approaching()
+    encounters, summary = build.encounter_tables(results, build.score(results))[:2]
+    (row,) = encounters.frame.to_dict("records")
+    assert bool(row["detected"])
+    assert row["detect_t"] == pytest.approx(0.2)
+    assert row["detect_range_m"] == pytest.approx(900.0)
+    assert row["detect_size_px"] == pytest.approx(20.0)
+    assert row["warning_s"] == pytest.approx(9.8)
+    assert not bool(row["in_time"])  # 9.8 s < the default 12.5 s reaction time
+    assert row["min_range_m"] == pytest.approx(850.0)
+    assert summary.frame.loc["a", "detected"] == 1 and summary.frame.loc["a", "in_time"] == 0
+    assert summary.frame.loc["a", "median_warning_s"] == pytest.approx(9.8)
+
+
+def test_the_configs_reaction_time_decides_in_time_and_is_drawn_in_the_figure():
+    results = _approaching(encounter=EncounterParams(reaction_time_s=5.0))
+    scored = build.score(results)
+    encounters, summary = build.encounter_tables(results, scored)[:2]
+    assert bool(encounters.frame.loc[0, "in_time"]) and summary.frame.loc["a", "in_time"] == 1
+    assert "in time if >= 5 s" in encounters.caption
+    figures = dict(build.all_figures(results, scored))
+    assert "warning_times" in figures
+    (reaction,) = figures["warning_times"].axes[0].lines
+    assert list(reaction.get_ydata()) == [5.0, 5.0]
