@@ -1,76 +1,23 @@
-"""The report's tables and texts from a hand-made `Results` with known counts.
-
-One sequence ``s`` of four frames 0.1 s apart, one 20 x 20 px target in each;
-detector ``a`` hits it in frames 0 and 1, raises a false alarm in frame 2 and
-reports nothing in frame 3: TP = 2, FP = 1, FN = 2. Detector ``b`` finished
-nothing (it failed on ``s``).
-"""
-
-from dataclasses import replace
+"""The report's tables and texts from a hand-made `Results` with known counts
+(`tests.reports.handmade`: detector ``a`` with TP = 2, FP = 1, FN = 2 on four
+frames; detector ``b`` finished nothing)."""
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from metrics.encounters import EncounterParams
-from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, TRUTH_COLUMNS
 from reports import build
-from reports.results import MetricsOptions, Results
 from reports.verdict import NO_RANGE
-
-
-def _results(**changes) -> Results:
-    frames = pd.DataFrame({"sequence": ["s"] * 4, "frame": range(4), "t": 0.1 * np.arange(4)})
-    truth = pd.DataFrame(
-        [
-            ("s", f, 0.1 * f, 0, 20.0, 20.0, 40.0, 40.0, np.nan, 1.0, np.nan, False)
-            for f in range(4)
-        ],
-        columns=list(TRUTH_COLUMNS),
-    )
-    detections = pd.DataFrame(
-        [
-            ("a", "s", 0, 20.0, 20.0, 40.0, 40.0, 0.9, pd.NA),
-            ("a", "s", 1, 21.0, 20.0, 41.0, 40.0, 0.8, pd.NA),
-            ("a", "s", 2, 100.0, 100.0, 110.0, 110.0, 0.5, pd.NA),  # nowhere near the target
-        ],
-        columns=list(DETECTION_COLUMNS),
-    )
-    timings = pd.DataFrame(
-        [("a", "s", f, s) for f, s in zip(range(4), [0.01, 0.02, 0.03, 0.04])],
-        columns=list(TIMING_COLUMNS),
-    )
-    fields = dict(
-        name="tiny",
-        dataset="synthetic",
-        group_columns=("motion",),
-        meta=pd.DataFrame({"sequence": ["s"], "motion": ["diagonal"]}),
-        truth=truth.astype(TRUTH_COLUMNS),
-        frames=frames.astype(FRAME_COLUMNS),
-        detections=detections.astype(DETECTION_COLUMNS),
-        timings=timings.astype(TIMING_COLUMNS),
-        detectors={
-            "a": {"source": "builtin", "params_hash": "abc123"},
-            "b": {"source": "plugin b-pkg", "params_hash": "def456"},
-        },
-        finished={"a": ["s"], "b": []},
-        failures={"b/s": "ValueError: boom\nTraceback line"},
-        warnings={"s": ["first warning", "second warning"]},
-        examples={},
-        options=MetricsOptions(),
-        info={"seed": 3, "code_version": "c0ffee"},
-    )
-    fields.update(changes)
-    return Results(**fields)
+from tests.reports import handmade
 
 
 def test_only_detectors_with_a_finished_sequence_are_reported():
-    assert _results().detector_names == ["a"]
-    assert not _results().is_paper_grid()
+    assert handmade.results().detector_names == ["a"]
+    assert not handmade.results().is_paper_grid()
 
 
 def test_the_comparison_has_the_hand_counted_scores_and_false_alarms_per_hour():
-    results = _results()
+    results = handmade.results()
     table = build.comparison_table(results, build.score(results))
     row = table.frame.loc["a"]
     assert list(table.frame.index) == ["a"]
@@ -86,7 +33,7 @@ def test_the_comparison_has_the_hand_counted_scores_and_false_alarms_per_hour():
 
 
 def test_timing_is_per_finished_detector_in_milliseconds():
-    timing = build.timing_frame(_results())
+    timing = build.timing_frame(handmade.results())
     assert timing["detector"].tolist() == ["a"]
     row = timing.iloc[0]
     assert row["frames"] == 4
@@ -97,13 +44,13 @@ def test_timing_is_per_finished_detector_in_milliseconds():
 
 
 def test_timing_of_a_detector_with_no_timed_frame_is_nan_not_an_error():
-    timing = build.timing_frame(_results(timings=_results().timings.iloc[:0]))
+    timing = build.timing_frame(handmade.results(timings=handmade.results().timings.iloc[:0]))
     row = timing.iloc[0]
     assert row["frames"] == 0 and np.isnan(row["ms_per_frame"]) and np.isnan(row["frames_per_s"])
 
 
 def test_the_details_page_lists_every_detector_the_first_line_of_each_failure_and_warnings():
-    assert build.details_lines(_results()) == [
+    assert build.details_lines(handmade.results()) == [
         "Detectors (source, parameters hash, sequences finished):",
         "    a: builtin, parameters abc123, 1 of 1 sequences",
         "    b: plugin b-pkg, parameters def456, 0 of 1 sequences",
@@ -113,12 +60,12 @@ def test_the_details_page_lists_every_detector_the_first_line_of_each_failure_an
         "",
         "Data warnings: 2 (listed in manifest.json)",
     ]
-    clean = build.details_lines(_results(failures={}, warnings={}))
-    assert clean == build.details_lines(_results())[:3]
+    clean = build.details_lines(handmade.results(failures={}, warnings={}))
+    assert clean == build.details_lines(handmade.results())[:3]
 
 
 def test_the_facts_state_the_run_and_the_configs_reaction_time():
-    results = _results()
+    results = handmade.results()
     first, rule, encounters = build.facts(results)
     assert first.startswith(
         "Experiment tiny: 1 detectors on dataset synthetic, 1 sequences, 4 frames"
@@ -130,28 +77,15 @@ def test_the_facts_state_the_run_and_the_configs_reaction_time():
 
 
 def test_non_grid_data_gets_group_tables_and_no_published_comparison():
-    results = _results()
+    results = handmade.results()
     names = [t.name for t in build.all_tables(results, build.score(results))]
     assert names[:2] == ["comparison", "a/by_motion"]
     assert not any(n.startswith("published/") or "/table" in n for n in names)
     assert "timing" in names and len(names) == len(set(names))
 
 
-def _approaching(**options) -> Results:
-    """`_results`, the target now closing (range 1000 m falling 50 m a frame, closest
-    approach at t = 10 s) and hit in every frame: stably detected (3 hits in 5
-    frames) at its third hit, frame 2, t = 0.2 s, 900 m, 9.8 s before closest approach."""
-    base = _results(options=MetricsOptions(**options))
-    truth = base.truth.assign(
-        ttc_s=10.0 - base.truth["t"], range_m=1000.0 - 50.0 * base.truth["frame"]
-    )
-    hit = base.detections.iloc[0]
-    detections = pd.DataFrame([hit.to_dict() | {"frame": f} for f in range(4)])
-    return replace(base, truth=truth, detections=detections.astype(DETECTION_COLUMNS))
-
-
 def test_without_ranges_in_time_is_unknown_not_no():
-    results = _results()
+    results = handmade.results()
     encounters, summary = build.encounter_tables(results, build.score(results))[:2]
     assert (encounters.name, summary.name) == ("encounters", "encounter_summary")
     (row,) = encounters.frame.to_dict("records")
@@ -162,7 +96,7 @@ def test_without_ranges_in_time_is_unknown_not_no():
 
 
 def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_ones():
-    results = _approaching()
+    results = handmade.approaching()
     encounters, summary = build.encounter_tables(results, build.score(results))[:2]
     (row,) = encounters.frame.to_dict("records")
     assert bool(row["detected"])
@@ -177,7 +111,7 @@ def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_one
 
 
 def test_the_configs_reaction_time_decides_in_time_and_is_drawn_in_the_figure():
-    results = _approaching(encounter=EncounterParams(reaction_time_s=5.0))
+    results = handmade.approaching(encounter=EncounterParams(reaction_time_s=5.0))
     scored = build.score(results)
     encounters, summary = build.encounter_tables(results, scored)[:2]
     assert bool(encounters.frame.loc[0, "in_time"]) and summary.frame.loc["a", "in_time"] == 1

@@ -1,0 +1,78 @@
+"""The jitter study's scores and figures, on the hand-made results of `handmade`."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reports.jitter import figures, level_scores, write_study
+from tests.reports import handmade
+
+
+def test_a_levels_scores_are_the_hand_counted_ones():
+    summary, pd_range = level_scores(handmade.results(), 0.5)
+    (row,) = summary.to_dict("records")
+    assert (row["level_px"], row["detector"]) == (0.5, "a")
+    assert row["precision"] == pytest.approx(2 / 3) and row["recall"] == pytest.approx(1 / 2)
+    assert row["f_score"] == pytest.approx(4 / 7)
+    assert (row["encounters"], row["detected"]) == (1, 0)
+    assert np.isnan(row["warning_s"])  # never stably detected
+    assert set(pd_range["level_px"]) == {0.5}
+
+
+def test_the_median_warning_time_of_a_level_is_its_detected_encounters():
+    summary, pd_range = level_scores(handmade.approaching(), 2.0)
+    assert summary.loc[0, "detected"] == 1
+    assert summary.loc[0, "warning_s"] == pytest.approx(9.8)
+    # Every frame hit: detection probability 1 in every range bin that has targets.
+    assert (pd_range.loc[pd_range["targets"] > 0, "pd"] == 1.0).all()
+    assert pd_range.loc[pd_range["targets"] > 0, "hits"].sum() == 4
+
+
+def _summary() -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "level_px": [2.0, 0.0, 1.0, 0.0],
+            "detector": ["a", "a", "a", "b"],
+            "f_score": [0.2, 0.8, 0.5, 0.6],
+            "warning_s": [1.0, 9.0, 5.0, np.nan],
+        }
+    )
+
+
+def test_figures_plot_each_detector_against_the_jitter_in_increasing_order():
+    named = dict(figures(_summary(), pd.DataFrame()))
+    assert list(named) == ["jitter_f_score", "jitter_warning_s"]  # no range table: no third
+    a, b = named["jitter_f_score"].axes[0].lines
+    assert (a.get_label(), b.get_label()) == ("a", "b")
+    np.testing.assert_allclose(a.get_xdata(), [0.0, 1.0, 2.0])
+    np.testing.assert_allclose(a.get_ydata(), [0.8, 0.5, 0.2])
+    a_warn, _ = named["jitter_warning_s"].axes[0].lines
+    np.testing.assert_allclose(a_warn.get_ydata(), [9.0, 5.0, 1.0])
+
+
+def test_the_range_figure_draws_an_open_last_bin_at_a_quarter_past_its_start():
+    pd_range = pd.DataFrame(
+        {
+            "level_px": [0.0, 0.0],
+            "detector": ["a", "a"],
+            "lo": [0.0, 400.0],
+            "hi": [400.0, np.inf],
+            "pd": [0.9, 0.3],
+        }
+    )
+    named = dict(figures(_summary(), pd_range))
+    (line,) = named["jitter_pd_range"].axes[0].lines
+    np.testing.assert_allclose(line.get_xdata(), [200.0, 500.0])  # (400 + 1.5 * 400) / 2
+    np.testing.assert_allclose(line.get_ydata(), [0.9, 0.3])
+    assert line.get_label() == "0 px"
+
+
+def test_the_study_writes_one_summary_row_per_level_and_detector(tmp_path):
+    levels = [(0.0, handmade.approaching()), (1.5, handmade.results())]
+    written = write_study(levels, tmp_path, pdf=False)
+    assert [p.name for p in written] == ["jitter_summary.csv", "jitter_pd_range.csv"]
+    summary = pd.read_csv(written[0])
+    assert summary[["level_px", "detector", "detected"]].values.tolist() == [
+        [0.0, "a", 1],
+        [1.5, "a", 0],
+    ]
