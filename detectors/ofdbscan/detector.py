@@ -130,16 +130,7 @@ class OFDBSCANDetector:
         """Start a sequence: forget the previous frame and the flow average, reseed
         the generator."""
         self._rng = np.random.default_rng(self.seed)
-        self._flow = DenseFlow(self.params.flow)
-        self._kernel = cmo_kernel(self.params.cmo)
-        self._previous: np.ndarray | None = None
-        self._grid: Grid | None = None
-        foe = self.params.foe
-        self._average = (
-            FlowAverage(smoothing_weight(foe.smoothing_s, camera.fps))
-            if foe.smoothing_s > 0
-            else None
-        )
+        self._pairs = FramePairs(self.params, camera.fps)
 
     def process(self, frame: Frame) -> list[Detection]:
         """Detections in ``frame`` (none on the first frame of a sequence)."""
@@ -153,23 +144,62 @@ class OFDBSCANDetector:
     def _step(self, frame: Frame, explain: bool) -> tuple[list[Detection], dict | None]:
         if not hasattr(self, "_rng"):
             raise RuntimeError(f"{type(self).__name__}: call reset(camera) before process()")
-        p = self.params
-        height, width = frame.image.shape[:2]
-        cmo = cmo_image(frame.image, p.cmo, self._kernel)
-        current = self._flow.prepare(cmo)
-        previous, self._previous = self._previous, current
-        if self._grid is None or (self._grid.width, self._grid.height) != (width, height):
-            self._grid = make_grid(width, height, p.vectors.grid_step)
-        if previous is None or previous.shape != current.shape:
-            if self._average is not None:  # a new sequence or view: a new average
-                self._average.reset()
+        cmo, previous, current = self._pairs.advance(frame.image)
+        if previous is None:
             return [], ({"cmo": cmo} if explain else None)
-
-        flow = self._flow(previous, current)
-        result = analyse_flow(flow, cmo, self._grid, p, self._rng, self._average)
+        flow = self._pairs.flow(previous, current)
+        result = analyse_flow(
+            flow, cmo, self._pairs.grid, self.params, self._rng, self._pairs.average
+        )
         if not explain:
             return result.detections, None
         return result.detections, {"cmo": cmo, "flow": flow, "result": result}
+
+
+class FramePairs:
+    """Stages 1-2's per-sequence state, shared by `of-foe-dbscan` and `of-foe-ownship`:
+    the CMO of each frame, the flow's prepared previous frame, the vector grid and
+    the temporal flow average (``foe.smoothing_s > 0``).
+
+    Parameters
+    ----------
+    params : OFDBSCANParams
+        ``cmo``, ``flow``, ``vectors.grid_step`` and ``foe.smoothing_s`` are used.
+    fps : float
+        The sequence's frame rate (the average's weight).
+    """
+
+    def __init__(self, params: OFDBSCANParams, fps: float) -> None:
+        self.flow = DenseFlow(params.flow)
+        self.grid: Grid | None = None
+        self.average = (
+            FlowAverage(smoothing_weight(params.foe.smoothing_s, fps))
+            if params.foe.smoothing_s > 0
+            else None
+        )
+        self._params = params
+        self._kernel = cmo_kernel(params.cmo)
+        self._previous: np.ndarray | None = None
+
+    def advance(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Stage 1 on ``image`` (H, W, 3 uint8) and the pair for stage 2.
+
+        Returns ``(cmo, previous, current)``: the CMO frame and the flow's prepared
+        previous and current frames; ``previous`` is None on the first frame of a
+        sequence or one whose size changed (which only primes the detector and
+        starts a new average). ``grid`` is then that of this frame's size.
+        """
+        height, width = image.shape[:2]
+        cmo = cmo_image(image, self._params.cmo, self._kernel)
+        current = self.flow.prepare(cmo)
+        previous, self._previous = self._previous, current
+        if self.grid is None or (self.grid.width, self.grid.height) != (width, height):
+            self.grid = make_grid(width, height, self._params.vectors.grid_step)
+        if previous is None or previous.shape != current.shape:
+            if self.average is not None:  # a new sequence or view: a new average
+                self.average.reset()
+            return cmo, None, current
+        return cmo, previous, current
 
 
 @dataclass(frozen=True)
@@ -203,6 +233,140 @@ class FlowAnalysis:
     labels: np.ndarray
 
 
+@dataclass(frozen=True)
+class MeasuredVectors:
+    """Stage 3 of one frame: the grid's cell flow and the moving, textured vectors.
+
+    Attributes
+    ----------
+    cells : (rows, cols, 2) ndarray
+        Mean flow of each grid cell, full-resolution pixels per frame.
+    textured : (rows, cols) ndarray of bool
+        Cells with enough CMO texture for their flow to count.
+    n_textured : int
+        ``textured``'s count.
+    vectors : (M, 4) ndarray
+        The moving, textured grid vectors ``x, y, dx, dy``.
+    """
+
+    cells: np.ndarray
+    textured: np.ndarray
+    n_textured: int
+    vectors: np.ndarray
+
+
+def measure_vectors(
+    flow: np.ndarray,
+    cmo: np.ndarray,
+    grid: Grid,
+    params: VectorParams,
+    subtract: np.ndarray | None = None,
+) -> MeasuredVectors:
+    """Stage 3: cell flow, texture test and vector selection.
+
+    Parameters
+    ----------
+    flow : (h, w, 2) ndarray of float32
+        Flow between the previous and the current CMO frame (possibly of the
+        downscaled pair: ``w / grid.width`` is the scale).
+    cmo : (H, W) ndarray of uint8
+        The current CMO frame (the texture test).
+    grid : Grid
+        The vector grid of the full-resolution frame.
+    params : VectorParams
+    subtract : (rows, cols, 2) ndarray, optional
+        A known flow subtracted from every cell's before the selection
+        (`of-foe-ownship`'s gyro de-rotation). None: nothing subtracted.
+
+    Returns
+    -------
+    MeasuredVectors
+    """
+    textured = textured_cells(cmo, grid, params)
+    cells = cell_flow(flow, grid)
+    if subtract is not None:
+        cells = cells - subtract
+    vectors = select_vectors(cells, textured, grid, params.min_magnitude)
+    return MeasuredVectors(cells, textured, int(np.count_nonzero(textured)), vectors)
+
+
+def foe_voters(
+    measured: MeasuredVectors,
+    grid: Grid,
+    params: VectorParams,
+    average: FlowAverage | None,
+) -> np.ndarray:
+    """The vectors the FOE is estimated from: this frame's, or (``average`` given,
+    which is updated with this frame's cells) the averaged cells' vectors."""
+    if average is None:
+        return measured.vectors
+    background = average.update(measured.cells)
+    return select_vectors(background, measured.textured, grid, params.min_magnitude)
+
+
+def estimate_frame_foe(
+    measured: MeasuredVectors,
+    voters: np.ndarray,
+    grid: Grid,
+    params: FOEParams,
+    rng: np.random.Generator,
+) -> tuple[FocusOfExpansion | None, str]:
+    """Stage 4: the FOE of ``voters``, unless this frame's vectors say there is none
+    (a still camera, too little texture): ``(foe, reason)``, ``reason`` empty with
+    an FOE. Draws from ``rng`` only when it estimates."""
+    vectors = measured.vectors
+    n_moving = int(np.count_nonzero((vectors[:, 2] != 0) | (vectors[:, 3] != 0)))
+    reason = no_foe_reason(n_moving, measured.n_textured, params)
+    if reason is not None:
+        return None, reason
+    return estimate_foe(voters, grid.width, grid.height, params, rng)
+
+
+def cluster_candidates(
+    measured: MeasuredVectors,
+    foe: FocusOfExpansion | None,
+    reason: str,
+    grid: Grid,
+    params: OFDBSCANParams,
+    allowed: np.ndarray | None = None,
+) -> FlowAnalysis:
+    """Stages 5-6: the non-conforming vectors of ``foe`` (all moving ones without an
+    FOE) and their DBSCAN clusters.
+
+    Parameters
+    ----------
+    measured : MeasuredVectors
+    foe : FocusOfExpansion or None
+    reason : str
+        Why there is no FOE (empty with one), passed on to the result.
+    grid : Grid
+    params : OFDBSCANParams
+        ``vectors`` (the conformance test) and ``cluster``.
+    allowed : (M,) ndarray of bool, optional
+        Which of ``measured.vectors`` may be candidates at all (`of-foe-ownship`'s
+        horizon mask). None: all.
+
+    Returns
+    -------
+    FlowAnalysis
+    """
+    vectors = measured.vectors
+    width, height = grid.width, grid.height
+    foe_h = foe.array if foe is not None else None
+    deviation = deviation_angles(vectors, foe_h)
+    long_enough = np.hypot(vectors[:, 2], vectors[:, 3]) >= params.vectors.min_candidate_magnitude
+    candidate = long_enough & (deviation > math.radians(params.vectors.max_deviation_deg))
+    if allowed is not None:
+        candidate &= allowed
+    kept = vectors[candidate]
+    labels = cluster_labels(kept, params.cluster)
+    residual = residual_flow(kept, foe_h)
+    detections = cluster_detections(
+        kept, labels, deviation[candidate], residual, grid.cell, (width, height), params.cluster
+    )
+    return FlowAnalysis(detections, vectors, measured.n_textured, foe, reason, kept, labels)
+
+
 def analyse_flow(
     flow: np.ndarray,
     cmo: np.ndarray,
@@ -211,7 +375,8 @@ def analyse_flow(
     rng: np.random.Generator,
     average: FlowAverage | None = None,
 ) -> FlowAnalysis:
-    """From a dense flow field to detections: vectors, FOE, candidates, clusters.
+    """From a dense flow field to detections: vectors, FOE, candidates, clusters
+    (`measure_vectors`, `foe_voters`, `estimate_frame_foe`, `cluster_candidates`).
 
     Parameters
     ----------
@@ -236,33 +401,10 @@ def analyse_flow(
     -------
     FlowAnalysis
     """
-    width, height = grid.width, grid.height
-    textured = textured_cells(cmo, grid, params.vectors)
-    n_textured = int(np.count_nonzero(textured))
-    cells = cell_flow(flow, grid)
-    vectors = select_vectors(cells, textured, grid, params.vectors.min_magnitude)
-    n_moving = int(np.count_nonzero((vectors[:, 2] != 0) | (vectors[:, 3] != 0)))
-    reason = no_foe_reason(n_moving, n_textured, params.foe)
-    if average is not None:
-        background = average.update(cells)
-        voters = select_vectors(background, textured, grid, params.vectors.min_magnitude)
-    else:
-        voters = vectors
-    if reason is None:
-        foe, reason = estimate_foe(voters, width, height, params.foe, rng)
-    else:
-        foe = None
-    foe_h = foe.array if foe is not None else None
-    deviation = deviation_angles(vectors, foe_h)
-    long_enough = np.hypot(vectors[:, 2], vectors[:, 3]) >= params.vectors.min_candidate_magnitude
-    candidate = long_enough & (deviation > math.radians(params.vectors.max_deviation_deg))
-    kept = vectors[candidate]
-    labels = cluster_labels(kept, params.cluster)
-    residual = residual_flow(kept, foe_h)
-    detections = cluster_detections(
-        kept, labels, deviation[candidate], residual, grid.cell, (width, height), params.cluster
-    )
-    return FlowAnalysis(detections, vectors, n_textured, foe, reason, kept, labels)
+    measured = measure_vectors(flow, cmo, grid, params.vectors)
+    voters = foe_voters(measured, grid, params.vectors, average)
+    foe, reason = estimate_frame_foe(measured, voters, grid, params.foe, rng)
+    return cluster_candidates(measured, foe, reason, grid, params)
 
 
 @register("of-foe-dbscan-fast")

@@ -27,7 +27,6 @@ known, the image's otherwise) are dropped before clustering: ground clutter.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import cv2
@@ -43,21 +42,19 @@ from detectors.horizon import (
     estimate_horizon,
     signed_distance,
 )
-from detectors.ofdbscan.clustering import cluster_detections, cluster_labels
-from detectors.ofdbscan.cmo import cmo_image, cmo_kernel
-from detectors.ofdbscan.detector import FlowAnalysis, OFDBSCANParams, _explanation
-from detectors.ofdbscan.flow import DenseFlow
-from detectors.ofdbscan.foe import FocusOfExpansion, estimate_foe, no_foe_reason
-from detectors.ofdbscan.temporal import FlowAverage, smoothing_weight
-from detectors.ofdbscan.vectors import (
-    Grid,
-    cell_flow,
-    deviation_angles,
-    make_grid,
-    residual_flow,
-    select_vectors,
-    textured_cells,
+from detectors.ofdbscan.detector import (
+    FlowAnalysis,
+    FramePairs,
+    OFDBSCANParams,
+    _explanation,
+    cluster_candidates,
+    estimate_frame_foe,
+    foe_voters,
+    measure_vectors,
 )
+from detectors.ofdbscan.foe import FocusOfExpansion
+from detectors.ofdbscan.temporal import FlowAverage
+from detectors.ofdbscan.vectors import Grid
 from detectors.ofownship.egomotion import (
     OwnshipParams,
     predicted_foe,
@@ -191,42 +188,24 @@ def analyse_ownship_flow(
         ``vectors`` are the de-rotated ones.
     """
     p = params.ofdbscan
-    width, height = grid.width, grid.height
-    textured = textured_cells(cmo, grid, p.vectors)
-    n_textured = int(np.count_nonzero(textured))
-    cells = cell_flow(flow, grid)
+    rotational = None
     if ego.rotation is not None:
-        cells = cells - rotational_flow(ego.rotation, grid.x, grid.y)
-    vectors = select_vectors(cells, textured, grid, p.vectors.min_magnitude)
-    voters = vectors
-    if average is not None:
-        background = average.update(cells)
-        voters = select_vectors(background, textured, grid, p.vectors.min_magnitude)
+        rotational = rotational_flow(ego.rotation, grid.x, grid.y)
+    measured = measure_vectors(flow, cmo, grid, p.vectors, subtract=rotational)
+    # Updated even with a predicted FOE: the average stays that of every frame.
+    voters = foe_voters(measured, grid, p.vectors, average)
     if ego.still:
         foe, reason = None, "ownship still (navigation data)"
     elif ego.foe is not None:
         foe, reason = ego.foe, ""
     else:
-        n_moving = int(np.count_nonzero((vectors[:, 2] != 0) | (vectors[:, 3] != 0)))
-        reason = no_foe_reason(n_moving, n_textured, p.foe)
-        if reason is None:
-            foe, reason = estimate_foe(voters, width, height, p.foe, rng)
-        else:
-            foe = None
-    foe_h = foe.array if foe is not None else None
-    deviation = deviation_angles(vectors, foe_h)
-    long_enough = np.hypot(vectors[:, 2], vectors[:, 3]) >= p.vectors.min_candidate_magnitude
-    candidate = long_enough & (deviation > math.radians(p.vectors.max_deviation_deg))
+        foe, reason = estimate_frame_foe(measured, voters, grid, p.foe, rng)
+    allowed = None
     if ego.horizon is not None:
+        vectors = measured.vectors
         distance = signed_distance(ego.horizon, vectors[:, 0], vectors[:, 1])
-        candidate &= distance >= -params.horizon.margin_px
-    kept = vectors[candidate]
-    labels = cluster_labels(kept, p.cluster)
-    residual = residual_flow(kept, foe_h)
-    detections = cluster_detections(
-        kept, labels, deviation[candidate], residual, grid.cell, (width, height), p.cluster
-    )
-    return FlowAnalysis(detections, vectors, n_textured, foe, reason, kept, labels)
+        allowed = distance >= -params.horizon.margin_px
+    return cluster_candidates(measured, foe, reason, grid, p, allowed)
 
 
 @register("of-foe-ownship")
@@ -256,19 +235,10 @@ class OFOwnshipDetector:
 
     def reset(self, camera: Camera) -> None:
         """Start a sequence: keep the intrinsics, forget the previous frame, reseed."""
-        p = self.params.ofdbscan
         self._camera = camera
         self._mount = self.params.ownship.mount
         self._rng = np.random.default_rng(self.seed)
-        self._flow = DenseFlow(p.flow)
-        self._kernel = cmo_kernel(p.cmo)
-        self._previous: np.ndarray | None = None
-        self._grid: Grid | None = None
-        self._average = (
-            FlowAverage(smoothing_weight(p.foe.smoothing_s, camera.fps))
-            if p.foe.smoothing_s > 0
-            else None
-        )
+        self._pairs = FramePairs(self.params.ofdbscan, camera.fps)
 
     def process(self, frame: Frame) -> list[Detection]:
         """Detections in ``frame`` (none on the first frame of a sequence)."""
@@ -308,16 +278,9 @@ class OFOwnshipDetector:
     def _step(self, frame: Frame, explain: bool) -> tuple[list[Detection], dict | None]:
         if not hasattr(self, "_rng"):
             raise RuntimeError(f"{type(self).__name__}: call reset(camera) before process()")
-        p = self.params.ofdbscan
         height, width = frame.image.shape[:2]
-        cmo = cmo_image(frame.image, p.cmo, self._kernel)
-        current = self._flow.prepare(cmo)
-        previous, self._previous = self._previous, current
-        if self._grid is None or (self._grid.width, self._grid.height) != (width, height):
-            self._grid = make_grid(width, height, p.vectors.grid_step)
-        if previous is None or previous.shape != current.shape:
-            if self._average is not None:
-                self._average.reset()
+        cmo, previous, current = self._pairs.advance(frame.image)
+        if previous is None:
             return [], ({"cmo": cmo} if explain else None)
         camera = _camera_for(self._camera, width, height)
         ego = self.ego_motion(frame, camera)
@@ -333,9 +296,9 @@ class OFOwnshipDetector:
             derotated = True
         else:
             derotated = ego.rotation is not None
-        flow = self._flow(previous, current)
+        flow = self._pairs.flow(previous, current)
         result = analyse_ownship_flow(
-            flow, cmo, self._grid, self.params, ego, self._rng, self._average
+            flow, cmo, self._pairs.grid, self.params, ego, self._rng, self._pairs.average
         )
         if not explain:
             return result.detections, None
