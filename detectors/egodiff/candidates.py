@@ -35,6 +35,7 @@ import numpy as np
 
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
 from detectors.registration import warp_previous
+from plumbing.checks import check_fields
 
 #: 1 / Phi^-1(3/4): turns a median absolute deviation into a Gaussian sigma.
 MAD_TO_SIGMA = 1.4826
@@ -106,11 +107,7 @@ class CandidateParams:
             ("max_changed_fraction", 0 < self.max_changed_fraction <= 1, "in (0, 1]"),
             ("max_candidates", self.max_candidates >= 1, ">= 1"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"CandidateParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ import numpy as np
 
 from detectors.egodiff.background import BackgroundMotion
 from detectors.egodiff.candidates import Candidates
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -110,11 +111,7 @@ class ParallaxParams:
             ("probe_min_eigenvalue", self.probe_min_eigenvalue > 0, "> 0"),
             ("probe_fb_px", self.probe_fb_px > 0, "> 0"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"ParallaxParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 def probe_residuals(

@@ -25,6 +25,7 @@ from filterpy.kalman import KalmanFilter
 from scipy.optimize import linear_sum_assignment
 
 from detectors.egodiff.candidates import Candidates
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -69,11 +70,7 @@ class TrackParams:
             ("acceleration_px", self.acceleration_px > 0, "> 0"),
             ("initial_speed_px", self.initial_speed_px > 0, "> 0"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"TrackParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 @dataclass

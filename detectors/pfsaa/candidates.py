@@ -23,6 +23,7 @@ import numpy as np
 
 from datasets.params import search
 from detectors.registration import warp_previous
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -108,11 +109,7 @@ class CandidateParams:
             ("max_candidates", self.max_candidates >= 1, ">= 1"),
             ("cmo_length", self.cmo_length == 0 or self.cmo_length >= 3, "0 (off) or >= 3"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"CandidateParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 @dataclass(frozen=True)

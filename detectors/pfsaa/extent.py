@@ -33,6 +33,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from detectors.pfsaa.candidates import Candidates
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -107,11 +108,7 @@ class ExtentParams:
             ("hysteresis", 0 < self.hysteresis <= 1, "in (0, 1]"),
             ("max_extent_fraction", 0 < self.max_extent_fraction <= 1, "in (0, 1]"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"ExtentParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 def silhouette_box(

@@ -36,6 +36,7 @@ import numpy as np
 
 from datasets.params import search
 from detectors.pfsaa.candidates import Candidates
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -112,11 +113,7 @@ class ParallaxParams:
             ("iterations", self.iterations >= 1, ">= 1"),
             ("max_tested", self.max_tested >= 1, ">= 1"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"ParallaxParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 @dataclass(frozen=True)

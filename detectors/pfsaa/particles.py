@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from datasets.params import search
+from plumbing.checks import check_fields
 
 
 @dataclass(frozen=True)
@@ -130,11 +131,7 @@ class FilterParams:
             ("extraction_threshold", 0 < self.extraction_threshold < 1, "in (0, 1)"),
             ("prune_mass", self.prune_mass >= 0, ">= 0"),
         ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(
-                    f"FilterParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-                )
+        check_fields(self, checks)
 
 
 @dataclass(frozen=True)
