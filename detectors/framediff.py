@@ -33,6 +33,7 @@ import numpy as np
 from datasets.model import Camera, Frame
 from datasets.params import search
 from detectors.base import Detection
+from detectors.changes import changed_components
 from detectors.registry import register
 
 
@@ -100,17 +101,13 @@ class FrameDifferenceDetector:
         if previous is None or previous.shape != gray.shape:
             return []
         diff = cv2.absdiff(gray, previous)
-        mask = (diff > p.threshold).astype(np.uint8)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-        if p.merge_px > 0:
-            size = 2 * p.merge_px + 1
-            mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        # A 3x3 opening (stage 3) against isolated noisy pixels.
+        stats, mean = changed_components(diff, p.threshold, 3, p.merge_px)
+        count = len(stats)
         if count <= 1:
             return []
-        sums = np.bincount(labels.ravel(), weights=diff.ravel(), minlength=count)
         areas = stats[:, cv2.CC_STAT_AREA]
-        scores = sums / np.maximum(areas, 1) / 255.0
+        scores = mean / 255.0
         keep = [i for i in range(1, count) if areas[i] >= p.min_area]
         keep.sort(key=lambda i: (-scores[i], i))
         detections = []

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from detectors.changes import changed_components
 from detectors.registration import RegistrationParams, estimate_homography, warp_previous
 
 
@@ -195,19 +196,11 @@ class DifferenceEvidence:
         # The median of |d| of a zero-mean difference is 0.6745 sigma.
         noise = 1.4826 * float(np.median(diff))
         level = max(p.threshold, p.noise_sigmas * noise)
-        mask = (diff > level).astype(np.uint8)
-        if p.open_px > 1:
-            kernel = np.ones((p.open_px, p.open_px), np.uint8)
-            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-        if p.merge_px > 0:
-            size = 2 * p.merge_px + 1
-            mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        if count <= 1:
+        stats, mean = changed_components(diff, level, p.open_px, p.merge_px)
+        if len(stats) <= 1:
             return []
-        sums = np.bincount(labels.ravel(), weights=diff.ravel(), minlength=count)
         areas = stats[:, cv2.CC_STAT_AREA]
-        evidence = sums / np.maximum(areas, 1) / max(level, 1.0)
+        evidence = mean / max(level, 1.0)
         keep = np.flatnonzero(areas >= p.min_area)
         keep = keep[keep > 0]
         keep = keep[np.argsort(-evidence[keep], kind="stable")][: p.max_blobs]
