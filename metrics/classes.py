@@ -29,13 +29,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from metrics.counting import COUNT_DTYPES, frame_counts
+from metrics.counting import count_detectors
 from metrics.footage import SECONDS_PER_HOUR, footage_seconds
 from metrics.matching import (
     MatchParams,
-    candidate_pairs,
     counted_targets,
-    match_detector,
     prepare,
 )
 from metrics.protocol import scores_from_counts
@@ -94,35 +92,7 @@ def class_counts(
         )
     tclass = prep.truth["sequence"].map(dict(classes)).to_numpy(dtype=object)
     counted = counted_targets(prep.truth, params) & ~np.isin(tclass, list(ignored))
-    tboxes = prep.truth[["x0", "y0", "x1", "y1"]].to_numpy(dtype=float).reshape(-1, 4)
-    names = prep.detections["detector"].to_numpy()
-    dboxes = prep.detections[["x0", "y0", "x1", "y1"]].to_numpy(dtype=float).reshape(-1, 4)
-    status = np.full(len(prep.detections), "", dtype=object)
-    parts = []
-    for name in prep.detectors:
-        rows = np.flatnonzero(names == name)
-        fid = prep.det_fid[rows]
-        keep = np.ones(len(rows), dtype=bool)
-        pairs = candidate_pairs(tboxes, prep.truth_fid, dboxes[rows], fid, params)
-        dm = match_detector(pairs, counted, len(rows), params, keep)
-        status[rows] = dm.status
-        counts = frame_counts(len(prep.frames), prep.truth_fid, counted, fid, dm.status, keep)
-        parts.append(
-            pd.DataFrame(
-                {
-                    "detector": name,
-                    "sequence": prep.frames["sequence"].to_numpy(),
-                    "frame": prep.frames["frame"].to_numpy(),
-                    **counts,
-                }
-            )
-        )
-    columns = ["detector", "sequence", "frame", *COUNT_DTYPES]
-    counts_df = (
-        pd.concat(parts, ignore_index=True).astype(COUNT_DTYPES)
-        if parts
-        else pd.DataFrame({c: pd.Series(dtype=COUNT_DTYPES.get(c, object)) for c in columns})
-    )
+    counts_df, status = count_detectors(prep, params, counted)
     return counts_df, prep.detections.assign(status=status)
 
 

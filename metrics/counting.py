@@ -76,11 +76,37 @@ def frame_counts(
 
 def count_prepared(prep: Prepared, params: MatchParams) -> pd.DataFrame:
     """`count_frames` on already validated tables."""
+    return count_detectors(prep, params, counted_targets(prep.truth, params))[0]
+
+
+def count_detectors(
+    prep: Prepared, params: MatchParams, counted: np.ndarray
+) -> tuple[pd.DataFrame, np.ndarray]:
+    """Match each detector of ``prep`` on its own and count its frames.
+
+    Parameters
+    ----------
+    prep : Prepared
+        Validated tables (`metrics.matching.prepare`).
+    params : MatchParams
+    counted : (T,) ndarray of bool
+        Which truth rows are counted targets (the others are don't care:
+        `metrics.matching.counted_targets`, minus ignored classes in
+        `metrics.classes`).
+
+    Returns
+    -------
+    counts : pandas.DataFrame
+        ``detector, sequence, frame, tp, fp, fn, tn``, one row per frame per
+        detector (`empty_counts` without detectors).
+    status : (D,) ndarray of object
+        Each detection row's status (``"tp"``, ``"fp"``, ``"ignored"``, ...).
+    """
     n_frames = len(prep.frames)
     tboxes = prep.truth[["x0", "y0", "x1", "y1"]].to_numpy(dtype=float).reshape(-1, 4)
-    counted = counted_targets(prep.truth, params)
     names = prep.detections["detector"].to_numpy()
     dboxes = prep.detections[["x0", "y0", "x1", "y1"]].to_numpy(dtype=float).reshape(-1, 4)
+    status = np.full(len(prep.detections), "", dtype=object)
     parts = []
     for name in prep.detectors:
         rows = np.flatnonzero(names == name)
@@ -88,6 +114,7 @@ def count_prepared(prep: Prepared, params: MatchParams) -> pd.DataFrame:
         keep = np.ones(len(rows), dtype=bool)
         pairs = candidate_pairs(tboxes, prep.truth_fid, dboxes[rows], fid, params)
         dm = match_detector(pairs, counted, len(rows), params, keep)
+        status[rows] = dm.status
         counts = frame_counts(n_frames, prep.truth_fid, counted, fid, dm.status, keep)
         parts.append(
             pd.DataFrame(
@@ -100,8 +127,8 @@ def count_prepared(prep: Prepared, params: MatchParams) -> pd.DataFrame:
             )
         )
     if not parts:
-        return empty_counts()
-    return pd.concat(parts, ignore_index=True).astype(COUNT_DTYPES)
+        return empty_counts(), status
+    return pd.concat(parts, ignore_index=True).astype(COUNT_DTYPES), status
 
 
 def empty_counts() -> pd.DataFrame:
