@@ -266,13 +266,8 @@ def measure_vectors(
 
     Parameters
     ----------
-    flow : (h, w, 2) ndarray of float32
-        Flow between the previous and the current CMO frame (possibly of the
-        downscaled pair: ``w / grid.width`` is the scale).
-    cmo : (H, W) ndarray of uint8
-        The current CMO frame (the texture test).
-    grid : Grid
-        The vector grid of the full-resolution frame.
+    flow, cmo, grid
+        As in `analyse_flow`.
     params : VectorParams
     subtract : (rows, cols, 2) ndarray, optional
         A known flow subtracted from every cell's before the selection
