@@ -47,7 +47,7 @@ paper: noise-free, only the lens blur, no compression.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 def _check(name: str, value: float, lo: float, hi: float, unit: str) -> None:
@@ -128,19 +128,21 @@ class CameraProfile:
             )
 
 
+_REALISTIC = CameraProfile(
+    "realistic",
+    read_noise=2.0,
+    shot_noise=0.12,
+    chroma_noise=0.5,
+    exposure_s=0.004,
+    blur_sigma_px=0.9,
+    vignetting=0.25,
+    jpeg_quality=85,
+    ae_lag_s=0.5,
+)
+
 PROFILES: dict[str, CameraProfile] = {
     "ideal": CameraProfile("ideal"),
-    "realistic": CameraProfile(
-        "realistic",
-        read_noise=2.0,
-        shot_noise=0.12,
-        chroma_noise=0.5,
-        exposure_s=0.004,
-        blur_sigma_px=0.9,
-        vignetting=0.25,
-        jpeg_quality=85,
-        ae_lag_s=0.5,
-    ),
+    "realistic": _REALISTIC,
     "harsh": CameraProfile(
         "harsh",
         read_noise=4.0,
@@ -152,18 +154,8 @@ PROFILES: dict[str, CameraProfile] = {
         jpeg_quality=50,
         ae_lag_s=1.0,
     ),
-    "realistic-rs": CameraProfile(
-        "realistic-rs",
-        read_noise=2.0,
-        shot_noise=0.12,
-        chroma_noise=0.5,
-        exposure_s=0.004,
-        blur_sigma_px=0.9,
-        vignetting=0.25,
-        jpeg_quality=85,
-        ae_lag_s=0.5,
-        readout_s=0.025,
-    ),
+    # "realistic" with a rolling shutter.
+    "realistic-rs": replace(_REALISTIC, name="realistic-rs", readout_s=0.025),
 }
 
 
