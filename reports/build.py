@@ -48,6 +48,7 @@ from metrics.encounters import (
 from metrics.footage import footage_hours
 from metrics.matching import match
 from metrics.protocol import grouped
+from plumbing.atomic import write_text
 from reports import daa_report, figures
 from reports.gallery import (
     ClusterParams,
@@ -57,7 +58,7 @@ from reports.gallery import (
     gallery_figure,
     miss_gallery,
 )
-from reports.html import write_html
+from reports.html import report_html
 from reports.pdf import table_pages, text_pages, write_pdf
 from reports.real_footage import footage_tables
 from reports.results import Results
@@ -633,8 +634,7 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             pages += table_pages(table)
         write_pdf(root / "report.pdf", pages)
         written.append(root / "report.pdf")
-        write_html(
-            root / "report.html",
+        html_page = report_html(
             f"airprox report: {results.name}",
             facts(results),
             list(lines.values()),
@@ -651,6 +651,7 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
                 fraction_columns=frozenset({"f_score"}),
             ),
         )
+        write_text(root / "report.html", html_page)
         written.append(root / "report.html")
     return written
 

@@ -13,11 +13,9 @@ import base64
 import html
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import pandas as pd
 
-from plumbing.atomic import write_text
 from reports.tables import Table, _flat, formatted
 from reports.typeset import header, highlighted
 
@@ -174,17 +172,3 @@ def _figure(name: str, png: bytes, caption: str) -> str:
         f'src="data:image/png;base64,{data}"><figcaption>{html.escape(caption)}</figcaption>'
         "</figure>"
     )
-
-
-def write_html(
-    path: Path,
-    title: str,
-    facts: Sequence[str],
-    verdict: Sequence[str],
-    details: Sequence[str],
-    figures: Sequence[tuple[str, bytes]],
-    tables: Sequence[Table],
-    verdict_table: Table | None = None,
-) -> None:
-    """Write `report_html` to ``path`` atomically."""
-    write_text(path, report_html(title, facts, verdict, details, figures, tables, verdict_table))
