@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from datasets.params import make_params
+from plumbing.params import make_params
 
 IN_TREE = "in-tree"
 
@@ -241,7 +241,7 @@ class Registry:
 
         Raises
         ------
-        datasets.params.ParamError
+        plumbing.params.ParamError
             An override names no field of the plugin's ``Params`` (the message
             lists the valid names) or has the wrong type.
         """

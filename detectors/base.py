@@ -27,7 +27,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from datasets.model import Camera, Frame
-from datasets.params import check_params_class
+from plumbing.params import check_params_class
 
 
 @dataclass(frozen=True)

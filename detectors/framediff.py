@@ -31,10 +31,10 @@ import cv2
 import numpy as np
 
 from datasets.model import Camera, Frame
-from datasets.params import search
 from detectors.base import Detection
 from detectors.changes import changed_components
 from detectors.registry import register
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

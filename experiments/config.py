@@ -172,7 +172,7 @@ class TuneOptions:
         Seed of the TPE sampler, default 0.
     space : dict of str to dict
         Per detector, a search space replacing the declared one
-        (`datasets.params.parse_space`).
+        (`plumbing.params.parse_space`).
     """
 
     trials: int = 50

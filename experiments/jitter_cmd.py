@@ -123,9 +123,9 @@ def load_study(path: str | Path) -> tuple[ExperimentConfig, dict[str, Any]]:
 def level_params(config: ExperimentConfig, spec: dict[str, Any], level_px: float) -> dict:
     """The dataset parameters of one level: the attitude jitter whose RMS per
     axis is ``level_px`` pixels of the resolved camera's focal length."""
-    from datasets.params import make_params
     from datasets.sim import SimParams
     from datasets.sim.scene import sim_camera
+    from plumbing.params import make_params
 
     fx = sim_camera(make_params(SimParams, config.dataset_params, "dataset 'sim'")).fx
     deg = math.degrees(level_px / fx)

@@ -18,7 +18,6 @@ from typing import Any
 import pandas as pd
 import pyarrow.parquet as pq
 
-from datasets.params import ParamError, make_params
 from experiments.code_keys import code_hash
 from experiments.config import ConfigError
 from experiments.crops import crops_frame
@@ -29,6 +28,7 @@ from experiments.store import (
     stored_key,
     write_json,
 )
+from plumbing.params import ParamError, make_params
 from plumbing.schema import (
     CROP_COLUMNS,
     DETECTION_COLUMNS,

@@ -29,10 +29,10 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import Frame
-from datasets.params import ParamError, make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.params import ALTITUDES, CLOUDS, ENVIRONMENTS, NONE_SCENARIO, SCENARIOS
 from experiments.progress import track
+from plumbing.params import ParamError, make_params
 
 VIDEO_SUFFIXES = {".mp4": "mp4v", ".avi": "MJPG"}
 #: Colour of the truth boxes (BGR): green.

@@ -1,7 +1,7 @@
 """Tuning a detector on the validation split: ``python -m experiments tune``.
 
 A study (Optuna, a seeded TPE sampler) searches the detector's declared search
-space (`datasets.params.search_space`, or the config's ``[tune.space.DETECTOR]``)
+space (`plumbing.params.search_space`, or the config's ``[tune.space.DETECTOR]``)
 for the parameters that maximise the objective on the config's **validation
 split** only (``[splits] validation``; default simulator seeds 1-3). Each trial
 runs the detector with its parameters on every validation sequence through the
@@ -58,7 +58,9 @@ from optuna.distributions import (
 )
 from optuna.trial import TrialState
 
-from datasets.params import (
+from experiments.config import ConfigError, ExperimentConfig, Split
+from experiments.jobs import OK, DetectorJob, Job, JobResult, derived_seed
+from plumbing.params import (
     ParamError,
     SearchRange,
     Space,
@@ -71,8 +73,6 @@ from datasets.params import (
     parse_space,
     search_space,
 )
-from experiments.config import ConfigError, ExperimentConfig, Split
-from experiments.jobs import OK, DetectorJob, Job, JobResult, derived_seed
 
 Executor = Callable[[Iterable[Job]], Iterator[JobResult]]
 #: Called after each finished trial with the study and the trial (Optuna's callback).
@@ -214,7 +214,7 @@ def resolve_tune(detector: str, config: ExperimentConfig, out: Path) -> TuneSpec
     if not space:
         raise ConfigError(
             f"{where}: {cls.Params.__name__} declares no search space; declare one on its "
-            "fields (datasets.params.search) or give [tune.space." + detector + "] in the config"
+            "fields (plumbing.params.search) or give [tune.space." + detector + "] in the config"
         )
     base = dict(config.detector_params.get(detector, {}))
     unknown_params = set(config.detector_params) - {detector}

@@ -3,7 +3,7 @@
 Every field has a default (the paper's set-up, section 4.1, where the paper gives
 one) and is overridable by name from a config table, nested tables for the nested
 dataclasses (``[params.camera] width = 1280``). Range checks live in each
-``__post_init__`` and name the field; `datasets.params.make_params` adds the path
+``__post_init__`` and name the field; `plumbing.params.make_params` adds the path
 (``dataset 'sim'.camera: ...``).
 
 Units: SI inside the simulator. The few fields the paper states in aviation units

@@ -21,8 +21,8 @@ import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
-from datasets.params import search
 from detectors.base import Detection
+from plumbing.params import search
 
 ScoreRule = Literal["count", "mean_deviation", "mean_residual"]
 

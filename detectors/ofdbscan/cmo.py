@@ -15,8 +15,8 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from datasets.params import search
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
+from plumbing.params import search
 
 CMOShape = Literal["rect", "ellipse", "cross", "lines"]
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from datasets.params import search
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from datasets.params import search
 from detectors.registration import warp_previous
 from plumbing.checks import check_fields
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from datasets.params import search
 from detectors.pfsaa.candidates import Candidates
 from plumbing.checks import check_fields
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from datasets.params import search
 from plumbing.checks import check_fields
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from datasets.params import search
 from detectors.base import Detection
 from detectors.pfsaa.candidates import Candidates
 from detectors.pfsaa.particles import ParticleSet, label_summary
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,6 @@ import cv2
 import numpy as np
 
 from datasets.model import Camera, Frame
-from datasets.params import search
 from detectors.base import Detection
 from detectors.registration import RegistrationParams, estimate_homography
 from detectors.registry import register
@@ -35,6 +34,7 @@ from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhou
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
 from detectors.tbd.transitions import filter_bank_patches, velocity_filters
 from detectors.tbd.viterbi import Method
+from plumbing.params import search
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,6 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import Camera, Frame
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from detectors.base import Detection
 from detectors.ofdbscan import OFDBSCANParams
@@ -38,6 +37,7 @@ from detectors.ofdbscan.flow import FlowParams
 from detectors.registry import registry
 from experiments.bench import BenchOptions, Row, benchmark
 from metrics import count_frames, scores
+from plumbing.params import make_params
 from plumbing.schema import DETECTION_COLUMNS
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))

@@ -16,7 +16,6 @@ import time
 import cv2
 import numpy as np
 
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from detectors.horizon import (
     HorizonParams,
@@ -27,6 +26,7 @@ from detectors.horizon import (
 )
 from experiments.bench import BenchOptions, Row, benchmark
 from experiments.benchmarks.detectors import ENVIRONMENTS, SIZES
+from plumbing.params import make_params
 
 
 def _frames(width: int, height: int, n_frames: int, environments):

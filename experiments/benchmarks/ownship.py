@@ -22,7 +22,6 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.scene import sim_camera
 from detectors.horizon import (
@@ -39,6 +38,7 @@ from detectors.ofdbscan.vectors import make_grid
 from detectors.ofownship import OFOwnshipDetector
 from experiments.bench import BenchOptions, Row, benchmark
 from experiments.benchmarks.detectors import ENVIRONMENTS
+from plumbing.params import make_params
 
 #: The seed the studies are reported on (the tests and the design used seed 1).
 SEED = 0

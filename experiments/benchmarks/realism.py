@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from datasets.halmstad import HalmstadDataset, HalmstadParams
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.camera import PROFILES
 from datasets.sim.realism import frame_statistics, h264_roundtrip
 from experiments.bench import BenchOptions, Row, benchmark
+from plumbing.params import make_params
 
 BUNDLED = Path(__file__).resolve().parents[2] / "datasets" / "data" / "halmstad"
 #: Bit rate of the low-rate video recording the Halmstad clips went through

@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import time
 
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.params import NONE_MANOEUVRES
 from experiments.bench import BenchOptions, Row, benchmark
 from experiments.benchmarks.detectors import time_flow
+from plumbing.params import make_params
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 #: Camera profiles timed per size ("" = no profile).

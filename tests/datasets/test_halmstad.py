@@ -9,8 +9,8 @@ import pytest
 
 from datasets.halmstad import HalmstadParams
 from datasets.model import DataWarning
-from datasets.params import ParamError
 from datasets.registry import create
+from plumbing.params import ParamError
 from tests.datasets.footage import BUNDLED, CHECKOUT, CLIPS, copy_clip, truncate
 
 

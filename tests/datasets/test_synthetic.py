@@ -3,9 +3,9 @@ import hashlib
 import numpy as np
 import pytest
 
-from datasets.params import ParamError
 from datasets.registry import create
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
+from plumbing.params import ParamError
 
 
 def test_truth_box_matches_the_dark_blob():

@@ -8,9 +8,9 @@ import pytest
 
 from datasets.labels import read_halmstad_csv
 from datasets.model import DataWarning
-from datasets.params import ParamError
 from datasets.registry import create
 from datasets.video import sequence_id_from_name
+from plumbing.params import ParamError
 from tests.datasets.footage import BUNDLED, copy_clip, decode_all, mjpg_copy, truncate
 
 

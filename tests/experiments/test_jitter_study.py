@@ -8,13 +8,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimParams
 from datasets.sim.jitter import make_jitter
 from datasets.sim.scene import sim_camera
 from experiments.cli import main
 from experiments.config import ConfigError, parse_config
 from experiments.jitter_cmd import level_params, load_study, parse_jitter
+from plumbing.params import make_params
 
 SHIPPED = Path(__file__).resolve().parents[2] / "experiments" / "configs" / "jitter.toml"
 

@@ -1,10 +1,10 @@
 import pandas as pd
 import pytest
 
-from datasets.params import make_params
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.registry import registry
 from experiments.jobs import FAILED, OK, TIMEOUT, DetectorJob, Job, derived_seed, run_job
+from plumbing.params import make_params
 from tests.experiments.plugins import install_broken
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimParams
+from plumbing.params import make_params
 
 QUICK = SimParams(profile="quick")
 #: Paper geometry at the quick image size, frozen sea (for the optical-flow test).

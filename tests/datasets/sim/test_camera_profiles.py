@@ -7,7 +7,6 @@ import cv2
 import numpy as np
 import pytest
 
-from datasets.params import ParamError, make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.blur import camera_rays, displacement, motion_blur, sample_offsets
 from datasets.sim.camera import PROFILES, CameraProfile, camera_profile
@@ -16,6 +15,7 @@ from datasets.sim.geometry import project
 from datasets.sim.motion import motion_field
 from datasets.sim.scene import derive_seed
 from datasets.sim.sensor import expose
+from plumbing.params import ParamError, make_params
 
 from .conftest import QUICK
 

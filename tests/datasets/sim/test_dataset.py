@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from datasets.model import Sequence
-from datasets.params import make_params
 from datasets.registry import create, get
 from datasets.sim import SimDataset, SimParams, SimSequence
 from datasets.sim.clouds import CloudSprite
 from datasets.tables import TRUTH_COLUMNS, validate_truth
+from plumbing.params import make_params
 
 from .conftest import QUICK
 

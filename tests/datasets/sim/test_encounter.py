@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimDataset, SimParams, SimSequence
 from datasets.sim.encounter import closest_approach, frame_count, make_encounter
 from datasets.sim.params import FT, KT
+from plumbing.params import make_params
 
 from .conftest import QUICK
 

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimDataset, SimParams, SimSequence
 from datasets.sim.encounter import G, Track
 from datasets.sim.geometry import body_rotation, project
 from datasets.sim.imu import GyroParams
 from datasets.sim.params import KT
+from plumbing.params import make_params
 
 V = 108 * KT  # the default ownship speed, m/s
 W = math.radians(3.0)  # standard rate

@@ -9,12 +9,12 @@ from scipy.signal import welch
 from scipy.spatial.transform import Rotation
 
 from datasets.model import Ownship
-from datasets.params import ParamError, make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation
 from datasets.sim.imu import GyroParams, integrate, true_rates
 from datasets.sim.jitter import OVERSAMPLE, JitterParams, airframe_psd, make_jitter
 from datasets.sim.scene import mount_rotation
+from plumbing.params import ParamError, make_params
 
 from .test_physics import intruder_over_flat_background, pixel_extent
 

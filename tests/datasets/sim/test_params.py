@@ -1,8 +1,8 @@
 import pytest
 
-from datasets.params import ParamError, make_params
 from datasets.registry import create
 from datasets.sim import CameraParams, SimParams
+from plumbing.params import ParamError, make_params
 
 
 @pytest.mark.parametrize(

@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimDataset, SimParams, SimSequence
 from datasets.sim.geometry import focus_of_expansion, project
 from datasets.sim.motion import motion_field
+from plumbing.params import make_params
 
 from .conftest import CLEAN, QUICK, STILL_SEA
 

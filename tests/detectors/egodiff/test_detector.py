@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from datasets.params import ParamError
 from detectors.egodiff import EgoDiffDetector, EgoDiffParams, ParallaxParams, TrackParams
 from detectors.registry import create, registry
 from detectors.testing import check_detector, run_detector
+from plumbing.params import ParamError
 from tests.detectors.egodiff.scenes import (
     Scene,
     TwoDepthScene,

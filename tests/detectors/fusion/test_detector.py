@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from datasets.params import ParamError, make_params
 from detectors.explain import check_explain
 from detectors.fusion import FusionDetector, FusionParams, confirmed_by
 from detectors.registry import registry
 from detectors.tbd import CmoHmmParams
 from detectors.tbd.calibration import NOISE_THRESHOLDS
 from detectors.testing import check_detector, conformance_sequences
+from plumbing.params import ParamError, make_params
 from tests.detectors.fusion.scenes import disk_sequence
 from tests.detectors.tbd.scenes import dim_target
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from datasets.model import Camera
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from detectors.horizon import (
     Horizon,
@@ -18,6 +17,7 @@ from detectors.horizon import (
     horizon_from_rotation,
     line_errors,
 )
+from plumbing.params import make_params
 
 RIDGE = HorizonParams(image_method="ridge")
 

@@ -6,7 +6,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from datasets.params import ParamError
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.explain import Explanation, check_explain
 from detectors.ofdbscan import (
@@ -22,6 +21,7 @@ from detectors.ofdbscan.foe import FOEParams
 from detectors.ofdbscan.temporal import FlowAverage
 from detectors.ofdbscan.vectors import VectorParams, cell_flow, make_grid, sample_vectors
 from detectors.registry import registry
+from plumbing.params import ParamError
 from tests.detectors.ofdbscan.fields import expansion_flow, moving_scene, patch_box
 
 DETECTORS = [OFDBSCANDetector, OFDBSCANFastDetector]

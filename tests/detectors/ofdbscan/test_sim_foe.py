@@ -26,11 +26,11 @@ from functools import cache
 import numpy as np
 import pytest
 
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.params import REALISTIC_NOISE
 from detectors.ofdbscan import OFDBSCANDetector, OFDBSCANParams
 from detectors.ofdbscan.foe import FOEParams
+from plumbing.params import make_params
 
 PARAMS = make_params(
     SimParams,

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from datasets.model import Camera
-from datasets.params import ParamError, make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.horizon import Horizon
@@ -21,6 +20,7 @@ from detectors.ofownship.detector import EgoMotion, _camera_for, analyse_ownship
 from detectors.ofownship.egomotion import predicted_foe
 from detectors.registry import create
 from detectors.testing import check_detector, run_detector
+from plumbing.params import ParamError, make_params
 
 
 def test_conforms():

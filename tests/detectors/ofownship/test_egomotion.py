@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from datasets.model import Camera, Ownship
-from datasets.params import make_params
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.geometry import (
     body_rotation,
@@ -30,6 +29,7 @@ from detectors.ofownship.egomotion import (
     warp_previous,
     world_from_camera,
 )
+from plumbing.params import make_params
 
 CAMERA = Camera.from_fov(640, 480, hfov_deg=50.0, fps=15.0)
 

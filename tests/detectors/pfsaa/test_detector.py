@@ -4,13 +4,13 @@ import pytest
 
 from datasets.memory import InMemorySequence
 from datasets.model import Camera, Frame, Ownship
-from datasets.params import ParamError
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.horizon import HorizonParams
 from detectors.pfsaa.candidates import CandidateParams
 from detectors.pfsaa.detector import PfSaaDetector, PfSaaParams, opencv_to_project
 from detectors.registry import create
 from detectors.testing import check_detector, run_detector
+from plumbing.params import ParamError
 from tests.detectors.pfsaa.scenes import Scene, sequence, target_box
 
 #: Frames before the first report: candidates start at frame 1 (a difference needs

@@ -6,7 +6,6 @@ import pytest
 
 from datasets.memory import InMemorySequence
 from datasets.model import Camera, Frame
-from datasets.params import ParamError
 from detectors.registry import create, registry
 from detectors.tbd import CmoHmmDetector, CmoHmmParams, CmoViterbiDetector, CmoViterbiParams
 from detectors.tbd.calibration import (
@@ -18,6 +17,7 @@ from detectors.tbd.calibration import (
 )
 from detectors.tbd.measurement import cmo_response
 from detectors.testing import check_detector, run_detector
+from plumbing.params import ParamError
 from tests.detectors.tbd.scenes import dim_target
 
 DETECTORS = (CmoHmmDetector, CmoViterbiDetector)

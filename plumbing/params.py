@@ -4,8 +4,8 @@ Every detector and dataset keeps its parameters in a frozen dataclass with a
 default for every field. Configs (TOML) and ``create(name, **overrides)`` change
 fields by name; this module turns such overrides into a new dataclass instance, and
 refuses unknown names and wrong types with an error that names the field and the
-valid choices. It lives in `datasets` because `detectors` depends on `datasets`
-(and not the other way round), so both can use it.
+valid choices. It lives in `plumbing` because datasets, detectors and experiments
+all use it, and none of them should import another for it.
 
 Examples
 --------
@@ -19,7 +19,7 @@ P(threshold=1.0, size=(5, 5))
 >>> make_params(P, {"treshold": 1}, where="example")
 Traceback (most recent call last):
 ...
-datasets.params.ParamError: example: unknown parameter 'treshold'; valid names: size, threshold
+plumbing.params.ParamError: example: unknown parameter 'treshold'; valid names: size, threshold
 """
 
 from __future__ import annotations
@@ -33,6 +33,8 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+import numpy as np
 
 
 class ParamError(ValueError):
@@ -197,6 +199,218 @@ def _type_name(annotation: Any) -> str:
     return str(annotation).replace("typing.", "")
 
 
+# --- Constraints -----------------------------------------------------------------
+#
+# A field's valid values are declared beside its default, with its search space
+# when it has one, and one function (`validate`, called from ``__post_init__``)
+# checks them all with one message format::
+#
+#     @dataclass(frozen=True)
+#     class FarnebackParams:
+#         pyr_scale: float = param(0.5, gt=0, lt=1)
+#         levels: int = param(3, integer=True, ge=1, search=search(1, 5))
+#         poly_n: int = param(5, choices=(5, 7))
+#
+#         def __post_init__(self) -> None:
+#             validate(self)
+#
+# Hand-written rather than pydantic: the Params must stay plain frozen dataclasses
+# (third-party plugins keep theirs, `dataclasses.replace` and hashing work as
+# before), and the rules are few (bounds, integers, choices, finiteness).
+
+#: The key of a field's metadata that holds its `Constraint`.
+CONSTRAINT_KEY = "airprox.constraint"
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """The valid values of one parameter field.
+
+    Attributes
+    ----------
+    gt, ge, lt, le : float or None
+        Strict and inclusive bounds (None: unbounded on that side).
+    choices : tuple or None
+        The only valid values.
+    integer : bool
+        The value must be an integer (a Python or NumPy int, not a bool).
+    finite : bool
+        The value must be a finite number (implied by nothing else: a bound alone
+        lets ``inf`` through where it is on the right side).
+    each : bool
+        The rules apply to every element of a tuple value instead of the value.
+    allow_none : bool
+        None is valid too.
+    """
+
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    choices: tuple[Any, ...] | None = None
+    integer: bool = False
+    finite: bool = False
+    each: bool = False
+    allow_none: bool = False
+
+    def rule(self) -> str:
+        """The rule in words, as it appears after "must be" in messages."""
+        if self.choices is not None:
+            words = "one of " + ", ".join(map(repr, self.choices))
+        else:
+            kind = "an integer" if self.integer else ("a finite number" if self.finite else "")
+            low = (f"> {self.gt:g}" if self.gt is not None else None) or (
+                f">= {self.ge:g}" if self.ge is not None else None
+            )
+            high = (f"< {self.lt:g}" if self.lt is not None else None) or (
+                f"<= {self.le:g}" if self.le is not None else None
+            )
+            if low and high:
+                left = "(" if self.gt is not None else "["
+                right = ")" if self.lt is not None else "]"
+                lo = self.gt if self.gt is not None else self.ge
+                hi = self.lt if self.lt is not None else self.le
+                bounds = f"in {left}{lo:g}, {hi:g}{right}"
+            else:
+                bounds = low or high or ""
+            words = " ".join(w for w in (kind, bounds) if w) or "a number"
+        if self.each:
+            words = f"a tuple whose elements are each {words}"
+        if self.allow_none:
+            words += " or None"
+        return words
+
+    def accepts(self, value: Any) -> bool:
+        """Whether ``value`` satisfies the constraint."""
+        if value is None:
+            return self.allow_none
+        if self.each:
+            return isinstance(value, tuple) and all(self._accepts_one(v) for v in value)
+        return self._accepts_one(value)
+
+    def _accepts_one(self, value: Any) -> bool:
+        if self.choices is not None:
+            return value in self.choices
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            return False
+        if self.integer and not isinstance(value, int | np.integer):
+            return False
+        if math.isnan(value) or (self.finite and not math.isfinite(value)):
+            return False
+        return (
+            (self.gt is None or value > self.gt)
+            and (self.ge is None or value >= self.ge)
+            and (self.lt is None or value < self.lt)
+            and (self.le is None or value <= self.le)
+        )
+
+
+def param(
+    default: Any = dataclasses.MISSING,
+    *,
+    default_factory: Any = dataclasses.MISSING,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[Any, ...] | None = None,
+    integer: bool = False,
+    finite: bool = False,
+    each: bool = False,
+    allow_none: bool = False,
+    search: Mapping[str, Space] | Space | None = None,
+) -> Any:
+    """A dataclass field with its valid values (and optionally its search space).
+
+    Parameters
+    ----------
+    default, default_factory
+        As for `dataclasses.field`.
+    gt, ge, lt, le, choices, integer, finite, each, allow_none
+        The `Constraint`; `validate` checks it.
+    search : SearchRange, SearchChoices or the mapping `search` returns, optional
+        The field's search space for ``python -m experiments tune``.
+
+    Examples
+    --------
+    >>> @dataclass(frozen=True)
+    ... class P:
+    ...     sigma: float = param(1.0, gt=0, search=search(0.5, 2.0))
+    ...     def __post_init__(self) -> None:
+    ...         validate(self)
+    >>> P(sigma=0)
+    Traceback (most recent call last):
+    ...
+    plumbing.params.ParamError: P.sigma: must be > 0, got 0
+    >>> search_space(P)
+    {'sigma': SearchRange(low=0.5, high=2.0, log=False, step=None)}
+    """
+    constraint = Constraint(
+        gt=gt,
+        ge=ge,
+        lt=lt,
+        le=le,
+        choices=None if choices is None else tuple(choices),
+        integer=integer,
+        finite=finite,
+        each=each,
+        allow_none=allow_none,
+    )
+    metadata: dict[str, Any] = {CONSTRAINT_KEY: constraint}
+    if search is not None:
+        metadata[SEARCH_KEY] = search[SEARCH_KEY] if isinstance(search, Mapping) else search
+    return dataclasses.field(default=default, default_factory=default_factory, metadata=metadata)
+
+
+def fail(params: object, name: str, rule: str) -> typing.NoReturn:
+    """Raise the one message format: ``<Params>.<field>: must be <rule>, got <value>``."""
+    raise ParamError(
+        f"{type(params).__name__}.{name}: must be {rule}, got {getattr(params, name)!r}"
+    )
+
+
+def validate(
+    params: object, checks: typing.Iterable[tuple[str, bool | typing.Callable[[], bool], str]] = ()
+) -> None:
+    """Check every declared `Constraint` of ``params``, then the cross-field ``checks``.
+
+    Parameters
+    ----------
+    params : dataclass instance
+        Usually ``self`` in ``__post_init__``.
+    checks : iterable of (str, bool or callable, str)
+        Rules that involve several fields: ``(field, valid, rule in words)``. Pass a
+        callable (a ``lambda``) as ``valid`` when it must not run before the
+        per-field constraints hold.
+
+    Raises
+    ------
+    ParamError
+        ``"<Params>.<field>: must be <rule>, got <value!r>"`` for the first rule
+        that fails (fields in declaration order, then ``checks`` in order).
+
+    Examples
+    --------
+    >>> @dataclass(frozen=True)
+    ... class Band:
+    ...     low: float = param(1.0, ge=0)
+    ...     high: float = param(2.0, ge=0)
+    ...     def __post_init__(self) -> None:
+    ...         validate(self, [("high", lambda: self.high > self.low, "> low")])
+    >>> Band(low=3.0)
+    Traceback (most recent call last):
+    ...
+    plumbing.params.ParamError: Band.high: must be > low, got 2.0
+    """
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        constraint = f.metadata.get(CONSTRAINT_KEY)
+        if constraint is not None and not constraint.accepts(getattr(params, f.name)):
+            fail(params, f.name, constraint.rule())
+    for name, valid, rule in checks:
+        if not (valid() if callable(valid) else valid):
+            fail(params, name, rule)
+
+
 # --- Search spaces ---------------------------------------------------------------
 #
 # A field's search space (for `python -m experiments tune`) is declared beside its
@@ -336,7 +550,7 @@ def _declared(cls: type, prefix: str) -> typing.Iterator[tuple[str, Space]]:
             if not isinstance(declared, SearchRange | SearchChoices):
                 raise ParamError(
                     f"{cls.__name__}: field '{f.name}' has search metadata {declared!r}; "
-                    "declare it with datasets.params.search() or search_choices()"
+                    "declare it with plumbing.params.search() or search_choices()"
                 )
             yield name, declared
         if dataclasses.is_dataclass(hints[f.name]):

@@ -1,4 +1,4 @@
-"""Search spaces declared beside the parameters (`datasets.params.search`)."""
+"""Search spaces declared beside the parameters (`plumbing.params.search`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from datasets.params import (
+from detectors.registry import registry
+from plumbing.params import (
     ParamError,
     SearchChoices,
     SearchRange,
@@ -17,7 +18,6 @@ from datasets.params import (
     search_choices,
     search_space,
 )
-from detectors.registry import registry
 
 IN_TREE = ("cmo-hmm", "cmo-viterbi", "frame-diff", "pf-saa", "of-foe-dbscan", "of-foe-dbscan-fast")
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from datasets.params import (
+from plumbing.params import (
     ParamError,
     check_params_class,
     make_params,
