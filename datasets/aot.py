@@ -64,6 +64,7 @@ from datasets.model import (
 )
 from datasets.registry import register
 from datasets.tables import truth_frame
+from plumbing.params import param, validate
 
 GROUNDTRUTH = Path("ImageSets") / "groundtruth.json"
 
@@ -358,14 +359,11 @@ class AotParams:
 
     root: str = "data/aot/part1"
     flights: tuple[str, ...] = ()
-    max_flights: int = 0
-    hfov_deg: float = 60.0
+    max_flights: int = param(0, integer=True, ge=0)
+    hfov_deg: float = param(60.0, gt=0, lt=180)
 
     def __post_init__(self) -> None:
-        if self.max_flights < 0:
-            raise ValueError(f"max_flights must be >= 0 (0: all), got {self.max_flights}")
-        if not 0 < self.hfov_deg < 180:
-            raise ValueError(f"hfov_deg must be in (0, 180) degrees, got {self.hfov_deg}")
+        validate(self)
 
 
 @register("aot")

@@ -59,6 +59,7 @@ from datasets.labels import read_halmstad_csv
 from datasets.model import Camera, DataWarning, Sequence
 from datasets.registry import register
 from datasets.video import VideoFileSequence
+from plumbing.params import param, validate
 
 #: Halmstad label (file names and label column) to ``meta["label"]``.
 LABELS: dict[str, str] = {
@@ -147,30 +148,26 @@ class HalmstadParams:
 
     root: str = BUNDLED_ROOT
     labels_root: str = ""
-    labels: tuple[str, ...] = tuple(LABELS)
+    labels: tuple[str, ...] = param(tuple(LABELS), choices=tuple(LABELS), each=True)
     clips: tuple[str, ...] = ()
-    split: Literal["auto", "test", "validation", "all"] = "auto"
-    hfov_deg: float = 60.0
-    max_bad_frames: int = 5
+    split: Literal["auto", "test", "validation", "all"] = param(
+        "auto", choices=("auto", "all", *SPLITS)
+    )
+    hfov_deg: float = param(60.0, gt=0, lt=180)
+    max_bad_frames: int = param(5, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        unknown = [label for label in self.labels if label not in LABELS]
-        if unknown or not self.labels:
-            raise ValueError(
-                f"labels must be a non-empty list of {', '.join(LABELS)}; got {list(self.labels)}"
-            )
-        if self.split not in ("auto", "all", *SPLITS):
-            raise ValueError(
-                f"split must be one of auto, all, {', '.join(SPLITS)}; got {self.split!r}"
-            )
-        if self.split in SPLITS and self.clips:
-            raise ValueError(
-                f"give either clips ({list(self.clips)}) or split = {self.split!r}, not both"
-            )
-        if not 0 < self.hfov_deg < 180:
-            raise ValueError(f"hfov_deg must be in (0, 180) degrees, got {self.hfov_deg}")
-        if self.max_bad_frames < 1:
-            raise ValueError(f"max_bad_frames must be >= 1, got {self.max_bad_frames}")
+        validate(
+            self,
+            [
+                ("labels", len(self.labels) > 0, "non-empty"),
+                (
+                    "clips",
+                    lambda: not (self.split in SPLITS and self.clips),
+                    f"empty with split = {self.split!r} (give either clips or a named split)",
+                ),
+            ],
+        )
 
 
 @register("halmstad")

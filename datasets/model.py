@@ -19,19 +19,20 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from plumbing.params import ParamError, param, validate
+
 if TYPE_CHECKING:
     import pandas as pd
 
 
-def _require_positive(where: str, field: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{where}: field '{field}' must be a finite number > 0, got {value!r}")
-
-
 def _vector3(where: str, field: str, value: object) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
+    """``value`` as a tuple of 3 floats (a record's normalised form), or ParamError."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(0, np.nan)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{where}: field '{field}' must be 3 finite numbers, got {value!r}")
+        raise ParamError(f"{where}.{field}: must be 3 finite numbers, got {value!r}")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
@@ -58,34 +59,24 @@ class Camera:
     (686.2, 320.0, 240.0)
     """
 
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    fps: float
+    width: int = param(integer=True, gt=0)
+    height: int = param(integer=True, gt=0)
+    fx: float = param(gt=0, finite=True)
+    fy: float = param(gt=0, finite=True)
+    cx: float = param(finite=True)
+    cy: float = param(finite=True)
+    fps: float = param(gt=0, finite=True)
 
     def __post_init__(self) -> None:
-        for name in ("width", "height"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
-                raise ValueError(f"Camera: field '{name}' must be an integer > 0, got {value!r}")
-        for name in ("fx", "fy", "fps"):
-            _require_positive("Camera", name, getattr(self, name))
-        for name in ("cx", "cy"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"Camera: field '{name}' must be a finite number, got {value!r}")
+        validate(self)
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, fps: float) -> Camera:
         """Square-pixel camera with the given horizontal field of view (degrees)."""
-        if not (isinstance(hfov_deg, int | float) and 0.0 < hfov_deg < 180.0):
-            raise ValueError(
-                f"Camera: field 'hfov_deg' must be in the open interval (0, 180) degrees, "
-                f"got {hfov_deg!r}"
-            )
+        if isinstance(hfov_deg, bool) or not (
+            isinstance(hfov_deg, int | float) and 0.0 < hfov_deg < 180.0
+        ):
+            raise ParamError(f"Camera.hfov_deg: must be in (0, 180) degrees, got {hfov_deg!r}")
         f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
         return cls(width, height, f, f, width / 2.0, height / 2.0, float(fps))
 
@@ -127,15 +118,15 @@ class Ownship:
         (issue 16). None where no gyro was logged (real footage).
     """
 
-    t: float
+    t: float = param(finite=True)
     position: tuple[float, float, float]
     velocity: tuple[float, float, float]
     attitude: tuple[float, float, float]
     angular_rate: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.t, int | float) and math.isfinite(self.t)):
-            raise ValueError(f"Ownship: field 't' must be a finite number, got {self.t!r}")
+        validate(self)
+        # The vectors are normalised to tuples of floats (any 3-sequence is taken).
         for name in ("position", "velocity", "attitude"):
             object.__setattr__(self, name, _vector3("Ownship", name, getattr(self, name)))
         if self.angular_rate is not None:
@@ -160,18 +151,14 @@ class Frame:
         Navigation data, where the dataset has it.
     """
 
-    index: int
-    t: float
+    index: int = param(integer=True, ge=0)
+    t: float = param(finite=True)
     image: np.ndarray
     ownship: Ownship | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.index, int | np.integer) or self.index < 0:
-            raise ValueError(f"Frame: field 'index' must be an integer >= 0, got {self.index!r}")
-        if not (isinstance(self.t, int | float) and math.isfinite(self.t)):
-            raise ValueError(
-                f"Frame {self.index}: field 't' must be a finite number, got {self.t!r}"
-            )
+        validate(self)
+        # The image is data, not a parameter: its message names the frame.
         image = self.image
         if not isinstance(image, np.ndarray):
             raise ValueError(f"Frame {self.index}: field 'image' must be a numpy array")

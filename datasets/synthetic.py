@@ -20,6 +20,7 @@ import pandas as pd
 from datasets.model import Camera, Frame, Sequence, validate_sequence_id
 from datasets.registry import register
 from datasets.tables import truth_frame
+from plumbing.params import param, validate
 
 #: Blob motions, as image velocity directions (unit vectors, x right, y down).
 MOTIONS: dict[str, tuple[float, float]] = {
@@ -58,26 +59,19 @@ class SyntheticSequenceParams:
         Gaussian sensor noise, gray levels RMS.
     """
 
-    width: int = 320
-    height: int = 240
-    n_frames: int = 24
-    fps: float = 15.0
-    zoom_per_frame: float = 0.01
+    width: int = param(320, integer=True, ge=16)
+    height: int = param(240, integer=True, ge=16)
+    n_frames: int = param(24, integer=True, ge=1)
+    fps: float = param(15.0, gt=0)
+    zoom_per_frame: float = param(0.01, ge=0)
     foe: tuple[float, float] = (0.5, 0.45)
     blob_size: tuple[float, float] = (40.0, 24.0)
-    blob_speed: float = 5.0
-    motion: str = "left-to-right"
-    noise_sigma: float = 2.0
+    blob_speed: float = param(5.0, ge=0)
+    motion: str = param("left-to-right", choices=tuple(MOTIONS))
+    noise_sigma: float = param(2.0, ge=0)
 
     def __post_init__(self) -> None:
-        if self.width < 16 or self.height < 16:
-            raise ValueError(f"width and height must be >= 16 px, got {self.width}x{self.height}")
-        if self.n_frames < 1 or self.fps <= 0:
-            raise ValueError("n_frames must be >= 1 and fps > 0")
-        if self.motion not in MOTIONS:
-            raise ValueError(f"motion {self.motion!r} is not one of {', '.join(MOTIONS)}")
-        if self.zoom_per_frame < 0 or self.noise_sigma < 0 or self.blob_speed < 0:
-            raise ValueError("zoom_per_frame, noise_sigma and blob_speed must be >= 0")
+        validate(self)
 
 
 class SyntheticSequence(Sequence):
@@ -207,15 +201,13 @@ class SyntheticParams:
         Everything else, shared by the sequences.
     """
 
-    motions: tuple[str, ...] = ("left-to-right", "diagonal")
+    motions: tuple[str, ...] = param(
+        ("left-to-right", "diagonal"), choices=tuple(MOTIONS), each=True
+    )
     sequence: SyntheticSequenceParams = SyntheticSequenceParams()
 
     def __post_init__(self) -> None:
-        unknown = [m for m in self.motions if m not in MOTIONS]
-        if unknown or not self.motions:
-            raise ValueError(
-                f"motions must be a non-empty list of {', '.join(MOTIONS)}; got {self.motions}"
-            )
+        validate(self, [("motions", len(self.motions) > 0, "non-empty")])
 
 
 @register("synthetic")

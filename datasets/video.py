@@ -40,6 +40,7 @@ from datasets.labels import labels_to_truth, read_labels
 from datasets.model import Camera, Frame, Sequence, validate_sequence_id
 from datasets.registry import register
 from datasets.tables import empty_truth
+from plumbing.params import param, validate
 
 
 def sequence_id_from_name(name: str) -> str:
@@ -219,22 +220,18 @@ class VideoParams:
 
     path: str = ""
     labels: str = ""
-    labels_format: Literal["auto", "csv", "mot", "halmstad"] = "auto"
+    labels_format: Literal["auto", "csv", "mot", "halmstad"] = param(
+        "auto", choices=("auto", "csv", "mot", "halmstad")
+    )
     sequence_id: str = ""
-    fps: float = 0.0
-    hfov_deg: float = 60.0
-    start_number: int = -1
-    max_bad_frames: int = 5
+    fps: float = param(0.0, ge=0)
+    hfov_deg: float = param(60.0, gt=0, lt=180)
+    start_number: int = param(-1, integer=True, ge=-1)
+    max_bad_frames: int = param(5, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if not self.fps >= 0:
-            raise ValueError(f"fps must be >= 0 (0: from the video), got {self.fps}")
-        if not 0 < self.hfov_deg < 180:
-            raise ValueError(f"hfov_deg must be in (0, 180) degrees, got {self.hfov_deg}")
-        if self.start_number < -1:
-            raise ValueError(f"start_number must be >= 0, or -1 for auto; got {self.start_number}")
-        if self.max_bad_frames < 1:
-            raise ValueError(f"max_bad_frames must be >= 1, got {self.max_bad_frames}")
+        validate(self)
+        # The id's own rule (`validate_sequence_id`) says what it may hold.
         if self.sequence_id:
             validate_sequence_id(self.sequence_id)
 

@@ -363,10 +363,15 @@ def param(
 
 
 def fail(params: object, name: str, rule: str) -> typing.NoReturn:
-    """Raise the one message format: ``<Params>.<field>: must be <rule>, got <value>``."""
-    raise ParamError(
-        f"{type(params).__name__}.{name}: must be {rule}, got {getattr(params, name)!r}"
-    )
+    """Raise the one message format: ``<Params>.<field>: must be <rule>, got <value>``.
+
+    ``name`` may be a dotted path into nested Params (``"intruder.speed_kt"``), for
+    a rule of an outer class about a field of an inner one.
+    """
+    value = params
+    for part in name.split("."):
+        value = getattr(value, part)
+    raise ParamError(f"{type(params).__name__}.{name}: must be {rule}, got {value!r}")
 
 
 def validate(
@@ -381,7 +386,9 @@ def validate(
     checks : iterable of (str, bool or callable, str)
         Rules that involve several fields: ``(field, valid, rule in words)``. Pass a
         callable (a ``lambda``) as ``valid`` when it must not run before the
-        per-field constraints hold.
+        per-field constraints hold (or a generator of the triples, when a rule's
+        words are computed from the fields). ``field`` may be a dotted path into
+        nested Params (``"intruder.speed_kt"``).
 
     Raises
     ------

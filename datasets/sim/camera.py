@@ -46,16 +46,9 @@ paper: noise-free, only the lens blur, no compression.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
-
-def _check(name: str, value: float, lo: float, hi: float, unit: str) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
-        raise ValueError(
-            f"CameraProfile: field '{name}' must be a number in [{lo:g}, {hi:g}] {unit}, "
-            f"got {value!r}"
-        )
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -94,38 +87,20 @@ class CameraProfile:
     """
 
     name: str
-    read_noise: float = 0.0
-    shot_noise: float = 0.0
-    chroma_noise: float = 0.0
-    exposure_s: float = 0.0
-    blur_samples: int = 8
-    blur_sigma_px: float = 0.7
-    vignetting: float = 0.0
-    jpeg_quality: int = 0
-    ae_lag_s: float = 0.0
-    ae_target: float = 0.45
-    readout_s: float = 0.0
+    read_noise: float = param(0.0, ge=0.0, le=100.0)
+    shot_noise: float = param(0.0, ge=0.0, le=10.0)
+    chroma_noise: float = param(0.0, ge=0.0, le=4.0)
+    exposure_s: float = param(0.0, ge=0.0, le=1.0)
+    blur_samples: int = param(8, integer=True, ge=1, le=64)
+    blur_sigma_px: float = param(0.7, ge=0.0, le=20.0)
+    vignetting: float = param(0.0, ge=0.0, le=0.95)
+    jpeg_quality: int = param(0, integer=True, ge=0, le=100)
+    ae_lag_s: float = param(0.0, ge=0.0, le=10.0)
+    ae_target: float = param(0.45, ge=0.05, le=0.95)
+    readout_s: float = param(0.0, ge=0.0, le=0.1)
 
     def __post_init__(self) -> None:
-        _check("readout_s", self.readout_s, 0.0, 0.1, "seconds")
-        _check("ae_lag_s", self.ae_lag_s, 0.0, 10.0, "seconds")
-        _check("ae_target", self.ae_target, 0.05, 0.95, "(mean luma, fraction of full scale)")
-        _check("read_noise", self.read_noise, 0.0, 100.0, "gray levels RMS")
-        _check("shot_noise", self.shot_noise, 0.0, 10.0, "gray levels^2 per gray level")
-        _check("chroma_noise", self.chroma_noise, 0.0, 4.0, "(fraction of the luma noise)")
-        _check("exposure_s", self.exposure_s, 0.0, 1.0, "seconds")
-        _check("blur_sigma_px", self.blur_sigma_px, 0.0, 20.0, "pixels")
-        _check("vignetting", self.vignetting, 0.0, 0.95, "(fraction lost at the corners)")
-        if not isinstance(self.blur_samples, int) or not 1 <= self.blur_samples <= 64:
-            raise ValueError(
-                "CameraProfile: field 'blur_samples' must be an integer in [1, 64], got "
-                f"{self.blur_samples!r}"
-            )
-        if not isinstance(self.jpeg_quality, int) or not 0 <= self.jpeg_quality <= 100:
-            raise ValueError(
-                "CameraProfile: field 'jpeg_quality' must be an integer in [0, 100] (0 = no "
-                f"compression), got {self.jpeg_quality!r}"
-            )
+        validate(self)
 
 
 _REALISTIC = CameraProfile(

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from plumbing.params import param, validate
+
 
 @dataclass(frozen=True)
 class GyroParams:
@@ -34,16 +36,11 @@ class GyroParams:
         Std of the constant per-sequence bias per axis, deg/s.
     """
 
-    noise_dps_rt_hz: float = 0.014
-    bias_dps: float = 0.1
+    noise_dps_rt_hz: float = param(0.014, ge=0.0, le=10.0)
+    bias_dps: float = param(0.1, ge=0.0, le=100.0)
 
     def __post_init__(self) -> None:
-        for name, hi in (("noise_dps_rt_hz", 10.0), ("bias_dps", 100.0)):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value <= hi):
-                raise ValueError(
-                    f"GyroParams: field '{name}' must be a number in [0, {hi:g}], got {value!r}"
-                )
+        validate(self)
 
 
 def true_rates(r_wb: np.ndarray, dt: float) -> np.ndarray:

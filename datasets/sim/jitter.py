@@ -32,16 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
+from plumbing.params import param, validate
+
 #: Fine-grid samples of the airframe process per frame interval.
 OVERSAMPLE = 32
-
-
-def _check(name: str, value: float, lo: float, hi: float, unit: str) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
-        raise ValueError(
-            f"JitterParams: field '{name}' must be a number in [{lo:g}, {hi:g}] {unit}, "
-            f"got {value!r}"
-        )
 
 
 @dataclass(frozen=True)
@@ -68,24 +62,14 @@ class JitterParams:
         nose rolls less than it pitches and yaws.
     """
 
-    airframe_deg_rms: float = 0.0
-    airframe_corner_hz: float = 0.5
-    vibration_deg_rms: float = 0.0
-    vibration_hz: float = 5.0
-    axes: tuple[float, float, float] = (0.5, 1.0, 1.0)
+    airframe_deg_rms: float = param(0.0, ge=0.0, le=2.0)
+    airframe_corner_hz: float = param(0.5, ge=0.01, le=100.0)
+    vibration_deg_rms: float = param(0.0, ge=0.0, le=2.0)
+    vibration_hz: float = param(5.0, ge=0.1, le=1000.0)
+    axes: tuple[float, float, float] = param((0.5, 1.0, 1.0), ge=0.0, le=1.0, each=True)
 
     def __post_init__(self) -> None:
-        _check("airframe_deg_rms", self.airframe_deg_rms, 0.0, 2.0, "degrees RMS")
-        _check("airframe_corner_hz", self.airframe_corner_hz, 0.01, 100.0, "Hz")
-        _check("vibration_deg_rms", self.vibration_deg_rms, 0.0, 2.0, "degrees RMS")
-        _check("vibration_hz", self.vibration_hz, 0.1, 1000.0, "Hz")
-        if len(self.axes) != 3:
-            raise ValueError(
-                "JitterParams: field 'axes' must be 3 weights (roll, pitch, yaw), got "
-                f"{self.axes!r}"
-            )
-        for w in self.axes:
-            _check("axes", w, 0.0, 1.0, "(weight)")
+        validate(self, [("axes", len(self.axes) == 3, "3 weights (roll, pitch, yaw)")])
 
     @property
     def enabled(self) -> bool:
@@ -95,25 +79,6 @@ class JitterParams:
         """Largest attitude offset on any axis, radians (4 sigma of the airframe
         process, where it is clipped, plus the vibration's amplitude)."""
         return math.radians(4 * self.airframe_deg_rms + math.sqrt(2) * self.vibration_deg_rms)
-
-
-def check_sampling(params: JitterParams, fps: float, exposure_s: float) -> None:
-    """Refuse a vibration above the Nyquist frequency of the frame rate when no
-    exposure smears it.
-
-    Raises
-    ------
-    ValueError
-        Naming ``vibration_hz``, its valid range and the exposure it needs.
-    """
-    nyquist = fps / 2
-    if params.vibration_deg_rms > 0 and params.vibration_hz > nyquist and exposure_s <= 0:
-        raise ValueError(
-            f"JitterParams: field 'vibration_hz' is {params.vibration_hz:g} Hz, above the "
-            f"Nyquist frequency {nyquist:g} Hz of {fps:g} frames/s; without exposure smearing "
-            f"it must be in [0.1, {nyquist:g}] Hz (or choose a camera profile with an exposure "
-            "time > 0)"
-        )
 
 
 def airframe_psd(params: JitterParams, f: np.ndarray, weight: float = 1.0) -> np.ndarray:

@@ -2,9 +2,11 @@
 
 Every field has a default (the paper's set-up, section 4.1, where the paper gives
 one) and is overridable by name from a config table, nested tables for the nested
-dataclasses (``[params.camera] width = 1280``). Range checks live in each
-``__post_init__`` and name the field; `plumbing.params.make_params` adds the path
-(``dataset 'sim'.camera: ...``).
+dataclasses (``[params.camera] width = 1280``). Each field declares its valid
+values beside its default (`plumbing.params.param`); ``__post_init__`` checks them
+and the rules across fields with `plumbing.params.validate`, whose messages name
+the class and the field (``CameraParams.fps: must be in [1, 1000], got 0``);
+`plumbing.params.make_params` adds the path (``dataset 'sim'.camera: ...``).
 
 Units: SI inside the simulator. The few fields the paper states in aviation units
 keep them and say so in their name (``_ft``, ``_kt``); `FT` and `KT` convert them
@@ -14,12 +16,14 @@ once, in `datasets.sim.encounter`.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
-from datasets.sim.camera import camera_profile as _camera_profile
+from datasets.sim.camera import PROFILES
 from datasets.sim.imu import GyroParams
-from datasets.sim.jitter import JitterParams, check_sampling
+from datasets.sim.jitter import JitterParams
+from plumbing.params import param, validate
 
 #: 1 ft and 1 kt in SI units.
 FT = 0.3048
@@ -42,49 +46,31 @@ NONE_SCENARIO = "none"
 DAA_SCENARIOS: tuple[str, ...] = ("converging-45", "converging-135", "climbing", "descending")
 #: Which encounter construction a grid uses.
 ENCOUNTER_GRIDS: tuple[str, ...] = ("paper", "daa")
+#: The named cameras (`datasets.sim.camera.PROFILES`) `SimParams.camera_profile` may name.
+CAMERA_PROFILES: tuple[str, ...] = tuple(PROFILES)
 
 
-def _finite(cls: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value)):
-        raise ValueError(f"{cls}: field '{name}' must be a finite number, got {value!r}")
+#: A colour: blue, green, red in [0, 1].
+_COLOUR = {"ge": 0.0, "le": 1.0, "each": True}
 
 
-def _positive(cls: str, name: str, value: float) -> None:
-    _finite(cls, name, value)
-    if value <= 0:
-        raise ValueError(f"{cls}: field '{name}' must be > 0, got {value!r}")
+def _colour_checks(params: object, *names: str) -> list[tuple[str, bool, str]]:
+    return [(n, len(getattr(params, n)) == 3, "3 numbers (blue, green, red)") for n in names]
 
 
-def _non_negative(cls: str, name: str, value: float) -> None:
-    _finite(cls, name, value)
-    if value < 0:
-        raise ValueError(f"{cls}: field '{name}' must be >= 0, got {value!r}")
+def _distinct(params: object, *names: str) -> list[tuple[str, bool, str]]:
+    return [
+        (n, len(set(getattr(params, n))) == len(getattr(params, n)), "free of repeated values")
+        for n in names
+    ]
 
 
-def _in_range(cls: str, name: str, value: float, lo: float, hi: float) -> None:
-    _finite(cls, name, value)
-    if not lo <= value <= hi:
-        raise ValueError(f"{cls}: field '{name}' must be in [{lo:g}, {hi:g}], got {value!r}")
+def _non_empty(params: object, *names: str) -> list[tuple[str, bool, str]]:
+    return [(n, len(getattr(params, n)) > 0, "non-empty") for n in names]
 
 
-def _colour(cls: str, name: str, value: tuple[float, float, float]) -> None:
-    if len(value) != 3 or not all(isinstance(c, int | float) and 0.0 <= c <= 1.0 for c in value):
-        raise ValueError(
-            f"{cls}: field '{name}' must be 3 numbers in [0, 1] (blue, green, red), got {value!r}"
-        )
-
-
-def _choices(cls: str, name: str, values: tuple[str, ...], valid: tuple[str, ...]) -> None:
-    if not values:
-        raise ValueError(f"{cls}: field '{name}' must not be empty; valid values: {valid}")
-    unknown = [v for v in values if v not in valid]
-    if unknown:
-        raise ValueError(
-            f"{cls}: field '{name}' has the unknown value {unknown[0]!r}; valid values: "
-            f"{', '.join(valid)}"
-        )
-    if len(set(values)) != len(values):
-        raise ValueError(f"{cls}: field '{name}' lists a value twice: {values!r}")
+def _boolean(params: object, *names: str) -> list[tuple[str, bool, str]]:
+    return [(n, isinstance(getattr(params, n), bool), "true or false") for n in names]
 
 
 @dataclass(frozen=True)
@@ -109,32 +95,16 @@ class CameraParams:
         of a level view, whose margin grows with them); yaw to +-90 deg.
     """
 
-    width: int = 640
-    height: int = 480
-    hfov_deg: float = 50.0
-    fps: float = 15.0
-    roll_deg: float = 0.0
-    pitch_deg: float = 0.0
-    yaw_deg: float = 0.0
+    width: int = param(640, integer=True, ge=16, le=8192)
+    height: int = param(480, integer=True, ge=16, le=8192)
+    hfov_deg: float = param(50.0, gt=0.0, lt=180.0)
+    fps: float = param(15.0, ge=1.0, le=1000.0)
+    roll_deg: float = param(0.0, ge=-20.0, le=20.0)
+    pitch_deg: float = param(0.0, ge=-20.0, le=20.0)
+    yaw_deg: float = param(0.0, ge=-90.0, le=90.0)
 
     def __post_init__(self) -> None:
-        for name in ("width", "height"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or not 16 <= value <= 8192:
-                raise ValueError(
-                    f"CameraParams: field '{name}' must be an integer in [16, 8192] pixels, "
-                    f"got {value!r}"
-                )
-        _finite("CameraParams", "hfov_deg", self.hfov_deg)
-        if not 0.0 < self.hfov_deg < 180.0:
-            raise ValueError(
-                "CameraParams: field 'hfov_deg' must be in the open interval (0, 180) "
-                f"degrees, got {self.hfov_deg!r}"
-            )
-        _in_range("CameraParams", "fps", self.fps, 1.0, 1000.0)
-        _in_range("CameraParams", "roll_deg", self.roll_deg, -20.0, 20.0)
-        _in_range("CameraParams", "pitch_deg", self.pitch_deg, -20.0, 20.0)
-        _in_range("CameraParams", "yaw_deg", self.yaw_deg, -90.0, 90.0)
+        validate(self)
 
 
 #: Largest bank of an ownship manoeuvre, degrees (gentle turns: the rendering
@@ -211,36 +181,30 @@ class OwnshipParams:
         ``vz = climb_mps sin(2 pi t / T)``, which starts and ends level.
     """
 
-    height_ft: float = 1000.0
-    speed_kt: float = 108.0
-    turn_rate_dps: float = 0.0
-    weave_period_s: float = 0.0
-    climb_mps: float = 0.0
-    climb_period_s: float = 0.0
+    height_ft: float = param(1000.0, ge=50.0, le=20000.0)
+    speed_kt: float = param(108.0, ge=1.0, le=1000.0)
+    turn_rate_dps: float = param(0.0, ge=-6.0, le=6.0)
+    weave_period_s: float = param(0.0, ge=0.0, le=600.0)
+    climb_mps: float = param(0.0, ge=-10.0, le=10.0)
+    climb_period_s: float = param(0.0, ge=0.0, le=3600.0)
 
     def __post_init__(self) -> None:
-        _in_range("OwnshipParams", "height_ft", self.height_ft, 50.0, 20000.0)
-        _positive("OwnshipParams", "speed_kt", self.speed_kt)
-        _in_range("OwnshipParams", "speed_kt", self.speed_kt, 1.0, 1000.0)
-        _in_range("OwnshipParams", "turn_rate_dps", self.turn_rate_dps, -6.0, 6.0)
-        _in_range("OwnshipParams", "climb_mps", self.climb_mps, -10.0, 10.0)
+        validate(self, self._checks())
+
+    def _checks(self) -> Iterator[tuple[str, bool, str]]:
+        # A generator: the bank is computed only once the fields are numbers.
         for name, hi in (("weave_period_s", 600.0), ("climb_period_s", 3600.0)):
             value = getattr(self, name)
-            _finite("OwnshipParams", name, value)
-            if value != 0.0 and not 10.0 <= value <= hi:
-                raise ValueError(
-                    f"OwnshipParams: field '{name}' must be 0 (constant rate) or in "
-                    f"[10, {hi:g}] s, got {value!r}"
-                )
+            yield name, value == 0.0 or value >= 10.0, f"0 (constant rate) or in [10, {hi:g}] s"
         bank = math.degrees(
             math.atan(self.speed_kt * KT * math.radians(self.turn_rate_dps) / 9.80665)
         )
-        if abs(bank) > MAX_BANK_DEG:
-            raise ValueError(
-                f"OwnshipParams: field 'turn_rate_dps' {self.turn_rate_dps:g} deg/s at "
-                f"{self.speed_kt:g} kt banks {abs(bank):.1f} deg; a gentle turn banks at most "
-                f"{MAX_BANK_DEG:g} deg (lower the rate)"
-            )
+        yield (
+            "turn_rate_dps",
+            abs(bank) <= MAX_BANK_DEG,
+            f"a gentle turn, banking at most {MAX_BANK_DEG:g} deg (at speed_kt "
+            f"{self.speed_kt:g} it banks {abs(bank):.1f} deg: lower the rate)",
+        )
 
     @property
     def manoeuvring(self) -> bool:
@@ -276,25 +240,18 @@ class IntruderParams:
         Colour of the fin, the stabiliser and the wing tips; default dark red.
     """
 
-    speed_kt: float = 108.0
-    overtaken_speed_kt: float = 60.0
-    overtaking_speed_kt: float = 156.0
-    altitude_offset_ft: float = 65.0
-    length_m: float = 8.28
-    wingspan_m: float = 11.0
-    height_m: float = 2.72
-    colour: tuple[float, float, float] = (0.86, 0.88, 0.9)
-    trim_colour: tuple[float, float, float] = (0.15, 0.15, 0.6)
+    speed_kt: float = param(108.0, ge=1.0, le=1000.0)
+    overtaken_speed_kt: float = param(60.0, ge=1.0, le=1000.0)
+    overtaking_speed_kt: float = param(156.0, ge=1.0, le=1000.0)
+    altitude_offset_ft: float = param(65.0, ge=0.0, le=5000.0)
+    length_m: float = param(8.28, ge=0.5, le=100.0)
+    wingspan_m: float = param(11.0, ge=0.5, le=100.0)
+    height_m: float = param(2.72, ge=0.5, le=100.0)
+    colour: tuple[float, float, float] = param((0.86, 0.88, 0.9), **_COLOUR)
+    trim_colour: tuple[float, float, float] = param((0.15, 0.15, 0.6), **_COLOUR)
 
     def __post_init__(self) -> None:
-        _in_range("IntruderParams", "speed_kt", self.speed_kt, 1.0, 1000.0)
-        _in_range("IntruderParams", "overtaken_speed_kt", self.overtaken_speed_kt, 1.0, 1000.0)
-        _in_range("IntruderParams", "overtaking_speed_kt", self.overtaking_speed_kt, 1.0, 1000.0)
-        _in_range("IntruderParams", "altitude_offset_ft", self.altitude_offset_ft, 0.0, 5000.0)
-        for name in ("length_m", "wingspan_m", "height_m"):
-            _in_range("IntruderParams", name, getattr(self, name), 0.5, 100.0)
-        _colour("IntruderParams", "colour", self.colour)
-        _colour("IntruderParams", "trim_colour", self.trim_colour)
+        validate(self, _colour_checks(self, "colour", "trim_colour"))
 
 
 @dataclass(frozen=True)
@@ -343,26 +300,17 @@ class EncounterParams:
         wingspans of 5.5 m: the aircraft touch).
     """
 
-    head_on_range_m: float = 3000.0
-    crossing_ahead_m: float = 250.0
-    crossing_at_s: float = 9.0
-    crossing_duration_s: float = 13.4
-    close_in_range_m: float = 300.0
-    overtaking_lateral_m: float = 15.0
-    none_duration_s: float = 13.4
-    collision_distance_m: float = 11.0
+    head_on_range_m: float = param(3000.0, ge=50.0, le=50000.0)
+    crossing_ahead_m: float = param(250.0, ge=-5000.0, le=5000.0)
+    crossing_at_s: float = param(9.0, ge=0.0, le=600.0)
+    crossing_duration_s: float = param(13.4, ge=0.1, le=600.0)
+    close_in_range_m: float = param(300.0, ge=20.0, le=50000.0)
+    overtaking_lateral_m: float = param(15.0, ge=-5000.0, le=5000.0)
+    none_duration_s: float = param(13.4, ge=0.1, le=600.0)
+    collision_distance_m: float = param(11.0, ge=0.0, le=1000.0)
 
     def __post_init__(self) -> None:
-        _in_range("EncounterParams", "head_on_range_m", self.head_on_range_m, 50.0, 50000.0)
-        _in_range("EncounterParams", "crossing_ahead_m", self.crossing_ahead_m, -5000.0, 5000.0)
-        _in_range("EncounterParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)
-        _in_range("EncounterParams", "crossing_duration_s", self.crossing_duration_s, 0.1, 600.0)
-        _in_range("EncounterParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0)
-        _in_range(
-            "EncounterParams", "overtaking_lateral_m", self.overtaking_lateral_m, -5000.0, 5000.0
-        )
-        _in_range("EncounterParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
-        _in_range("EncounterParams", "collision_distance_m", self.collision_distance_m, 0.0, 1000.0)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -402,21 +350,14 @@ class DaaGridParams:
         the nose (behind the wing) are left out of the grid.
     """
 
-    start_size_px: float = 2.0
-    max_lead_s: float = 45.0
-    visible_size_px: float = 1.0
-    climb_mps: float = 5.0
+    start_size_px: float = param(2.0, ge=0.1, le=1000.0)
+    max_lead_s: float = param(45.0, ge=1.0, le=600.0)
+    visible_size_px: float = param(1.0, ge=0.01, le=1000.0)
+    climb_mps: float = param(5.0, ge=0.0, le=100.0)
     aim_camera: bool = True
 
     def __post_init__(self) -> None:
-        _in_range("DaaGridParams", "start_size_px", self.start_size_px, 0.1, 1000.0)
-        _in_range("DaaGridParams", "max_lead_s", self.max_lead_s, 1.0, 600.0)
-        _in_range("DaaGridParams", "visible_size_px", self.visible_size_px, 0.01, 1000.0)
-        _in_range("DaaGridParams", "climb_mps", self.climb_mps, 0.0, 100.0)
-        if not isinstance(self.aim_camera, bool):
-            raise ValueError(
-                f"DaaGridParams: field 'aim_camera' must be true or false, got {self.aim_camera!r}"
-            )
+        validate(self, _boolean(self, "aim_camera"))
 
 
 @dataclass(frozen=True)
@@ -449,30 +390,16 @@ class QuickParams:
         also 65 ft higher or lower, and shrinks from about 50 to 25 px across.
     """
 
-    width: int = 320
-    height: int = 240
-    frames: int = 50
-    head_on_end_s: float = 0.7
-    close_in_end_s: float = 2.3
-    crossing_start_s: float = 0.3
-    overtaking_start_s: float = 3.0
+    width: int = param(320, integer=True, ge=16, le=8192)
+    height: int = param(240, integer=True, ge=16, le=8192)
+    frames: int = param(50, integer=True, ge=2, le=100000)
+    head_on_end_s: float = param(0.7, ge=0.0, le=600.0)
+    close_in_end_s: float = param(2.3, ge=0.0, le=600.0)
+    crossing_start_s: float = param(0.3, ge=-600.0, le=600.0)
+    overtaking_start_s: float = param(3.0, ge=0.0, le=600.0)
 
     def __post_init__(self) -> None:
-        for name in ("width", "height"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or not 16 <= value <= 8192:
-                raise ValueError(
-                    f"QuickParams: field '{name}' must be an integer in [16, 8192] pixels, "
-                    f"got {value!r}"
-                )
-        if not isinstance(self.frames, int) or not 2 <= self.frames <= 100000:
-            raise ValueError(
-                f"QuickParams: field 'frames' must be an integer >= 2, got {self.frames!r}"
-            )
-        _in_range("QuickParams", "head_on_end_s", self.head_on_end_s, 0.0, 600.0)
-        _in_range("QuickParams", "close_in_end_s", self.close_in_end_s, 0.0, 600.0)
-        _in_range("QuickParams", "crossing_start_s", self.crossing_start_s, -600.0, 600.0)
-        _in_range("QuickParams", "overtaking_start_s", self.overtaking_start_s, 0.0, 600.0)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -495,18 +422,14 @@ class SkyParams:
         Brightness of the direct sun relative to the sky ambient, default 1.0.
     """
 
-    zenith_colour: tuple[float, float, float] = (0.78, 0.52, 0.28)
-    horizon_colour: tuple[float, float, float] = (0.93, 0.86, 0.80)
-    sun_azimuth_deg: float = -35.0
-    sun_elevation_deg: float = 32.0
-    sun_intensity: float = 1.0
+    zenith_colour: tuple[float, float, float] = param((0.78, 0.52, 0.28), **_COLOUR)
+    horizon_colour: tuple[float, float, float] = param((0.93, 0.86, 0.80), **_COLOUR)
+    sun_azimuth_deg: float = param(-35.0, ge=-360.0, le=360.0)
+    sun_elevation_deg: float = param(32.0, ge=1.0, le=90.0)
+    sun_intensity: float = param(1.0, ge=0.0, le=10.0)
 
     def __post_init__(self) -> None:
-        _colour("SkyParams", "zenith_colour", self.zenith_colour)
-        _colour("SkyParams", "horizon_colour", self.horizon_colour)
-        _in_range("SkyParams", "sun_azimuth_deg", self.sun_azimuth_deg, -360.0, 360.0)
-        _in_range("SkyParams", "sun_elevation_deg", self.sun_elevation_deg, 1.0, 90.0)
-        _in_range("SkyParams", "sun_intensity", self.sun_intensity, 0.0, 10.0)
+        validate(self, _colour_checks(self, "zenith_colour", "horizon_colour"))
 
 
 @dataclass(frozen=True)
@@ -550,35 +473,19 @@ class SeaParams:
         the image points away from the scene's.
     """
 
-    texel_m: float = 0.25
-    tile_texels: int = 1024
-    wavelength_m: float = 30.0
-    slope_rms: float = 0.18
-    wind_deg: float = 60.0
-    drift_mps: float = 0.0
-    water_colour: tuple[float, float, float] = (0.32, 0.22, 0.06)
-    glint_sharpness: float = 400.0
+    texel_m: float = param(0.25, ge=0.01, le=10.0)
+    tile_texels: int = param(1024, choices=(128, 256, 512, 1024, 2048))
+    wavelength_m: float = param(30.0, ge=0.5, le=500.0)
+    slope_rms: float = param(0.18, ge=0.0, le=0.5)
+    wind_deg: float = param(60.0, ge=-360.0, le=360.0)
+    drift_mps: float = param(0.0, ge=0.0, le=50.0)
+    water_colour: tuple[float, float, float] = param((0.32, 0.22, 0.06), **_COLOUR)
+    glint_sharpness: float = param(400.0, ge=1.0, le=1e5)
     whitecaps: bool = False
-    mip_footprint: Literal["larger", "mean"] = "larger"
+    mip_footprint: Literal["larger", "mean"] = param("larger", choices=("larger", "mean"))
 
     def __post_init__(self) -> None:
-        _in_range("SeaParams", "texel_m", self.texel_m, 0.01, 10.0)
-        if self.tile_texels not in (128, 256, 512, 1024, 2048):
-            raise ValueError(
-                "SeaParams: field 'tile_texels' must be one of 128, 256, 512, 1024, 2048, "
-                f"got {self.tile_texels!r}"
-            )
-        _in_range("SeaParams", "wavelength_m", self.wavelength_m, 0.5, 500.0)
-        _in_range("SeaParams", "slope_rms", self.slope_rms, 0.0, 0.5)
-        _in_range("SeaParams", "wind_deg", self.wind_deg, -360.0, 360.0)
-        _in_range("SeaParams", "drift_mps", self.drift_mps, 0.0, 50.0)
-        _colour("SeaParams", "water_colour", self.water_colour)
-        _in_range("SeaParams", "glint_sharpness", self.glint_sharpness, 1.0, 1e5)
-        if not isinstance(self.whitecaps, bool):
-            raise ValueError(
-                f"SeaParams: field 'whitecaps' must be true or false, got {self.whitecaps!r}"
-            )
-        _choices("SeaParams", "mip_footprint", (self.mip_footprint,), ("larger", "mean"))
+        validate(self, [*_colour_checks(self, "water_colour"), *_boolean(self, "whitecaps")])
 
 
 @dataclass(frozen=True)
@@ -630,42 +537,23 @@ class TerrainParams:
         texture it removes is what the flow needed there.
     """
 
-    texel_m: float = 16.0
-    tile_texels: int = 2048
-    peak_m: float = 1500.0
-    valley_half_width_m: float = 1000.0
-    floor_relief_m: float = 25.0
-    detail_texel_m: float = 1.0
-    max_distance_m: float = 32000.0
-    step_growth: float = 0.016
-    refine_steps: int = 0
-    mip_footprint: Literal["across", "larger"] = "across"
+    texel_m: float = param(16.0, ge=1.0, le=200.0)
+    tile_texels: int = param(2048, choices=(256, 512, 1024, 2048, 4096))
+    peak_m: float = param(1500.0, ge=0.0, le=8000.0)
+    valley_half_width_m: float = param(1000.0, ge=100.0, le=20000.0)
+    floor_relief_m: float = param(25.0, ge=0.0, le=500.0)
+    detail_texel_m: float = param(1.0, ge=0.05, le=20.0)
+    max_distance_m: float = param(32000.0, ge=500.0, le=200000.0)
+    step_growth: float = param(0.016, ge=0.001, le=0.1)
+    refine_steps: int = param(0, integer=True, ge=0, le=5)
+    mip_footprint: Literal["across", "larger"] = param("across", choices=("across", "larger"))
 
     def __post_init__(self) -> None:
-        _in_range("TerrainParams", "texel_m", self.texel_m, 1.0, 200.0)
-        if self.tile_texels not in (256, 512, 1024, 2048, 4096):
-            raise ValueError(
-                "TerrainParams: field 'tile_texels' must be one of 256, 512, 1024, 2048, "
-                f"4096, got {self.tile_texels!r}"
-            )
-        _in_range("TerrainParams", "peak_m", self.peak_m, 0.0, 8000.0)
-        _in_range("TerrainParams", "valley_half_width_m", self.valley_half_width_m, 100.0, 20000.0)
-        _in_range("TerrainParams", "floor_relief_m", self.floor_relief_m, 0.0, 500.0)
-        _in_range("TerrainParams", "detail_texel_m", self.detail_texel_m, 0.05, 20.0)
+        validate(self, [("detail_texel_m", self._power_of_two, "texel_m / 2^k (k = 0, 1, 2, ...)")])
+
+    def _power_of_two(self) -> bool:
         ratio = self.texel_m / self.detail_texel_m
-        if ratio < 1 or abs(math.log2(ratio) - round(math.log2(ratio))) > 1e-9:
-            raise ValueError(
-                "TerrainParams: field 'detail_texel_m' must be texel_m divided by a power of "
-                f"two (1, 2, 4, ...), got {self.detail_texel_m!r} for texel_m {self.texel_m!r}"
-            )
-        _in_range("TerrainParams", "max_distance_m", self.max_distance_m, 500.0, 200000.0)
-        _in_range("TerrainParams", "step_growth", self.step_growth, 0.001, 0.1)
-        if not isinstance(self.refine_steps, int) or not 0 <= self.refine_steps <= 5:
-            raise ValueError(
-                f"TerrainParams: field 'refine_steps' must be an integer in [0, 5], got "
-                f"{self.refine_steps!r}"
-            )
-        _choices("TerrainParams", "mip_footprint", (self.mip_footprint,), ("across", "larger"))
+        return ratio >= 1 and abs(math.log2(ratio) - round(math.log2(ratio))) <= 1e-9
 
 
 @dataclass(frozen=True)
@@ -700,34 +588,23 @@ class CloudParams:
         environments use `WorldParams.visibility_m`).
     """
 
-    layer_height_m: float = 1100.0
-    layer_cover: float = 0.55
-    layer_scale_m: float = 1500.0
-    scattered_per_km2: float = 0.2
-    scattered_radius_m: tuple[float, float] = (60.0, 220.0)
-    scattered_band_m: tuple[float, float] = (-60.0, 260.0)
-    track_clearance_m: float = 40.0
-    visibility_m: float = 18000.0
+    layer_height_m: float = param(1100.0, ge=10.0, le=20000.0)
+    layer_cover: float = param(0.55, ge=0.0, le=1.0)
+    layer_scale_m: float = param(1500.0, ge=50.0, le=50000.0)
+    scattered_per_km2: float = param(0.2, ge=0.0, le=10.0)
+    scattered_radius_m: tuple[float, float] = param((60.0, 220.0), ge=5.0, finite=True, each=True)
+    scattered_band_m: tuple[float, float] = param((-60.0, 260.0), finite=True, each=True)
+    track_clearance_m: float = param(40.0, ge=0.0, le=5000.0)
+    visibility_m: float = param(18000.0, ge=100.0, le=500000.0)
 
     def __post_init__(self) -> None:
-        _in_range("CloudParams", "layer_height_m", self.layer_height_m, 10.0, 20000.0)
-        _in_range("CloudParams", "layer_cover", self.layer_cover, 0.0, 1.0)
-        _in_range("CloudParams", "layer_scale_m", self.layer_scale_m, 50.0, 50000.0)
-        _in_range("CloudParams", "scattered_per_km2", self.scattered_per_km2, 0.0, 10.0)
-        for name in ("scattered_radius_m", "scattered_band_m"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ValueError(
-                    f"CloudParams: field '{name}' must be (low, high) with low <= high, "
-                    f"got {getattr(self, name)!r}"
-                )
-        if self.scattered_radius_m[0] < 5.0:
-            raise ValueError(
-                "CloudParams: field 'scattered_radius_m' must be >= 5 m, got "
-                f"{self.scattered_radius_m!r}"
-            )
-        _in_range("CloudParams", "track_clearance_m", self.track_clearance_m, 0.0, 5000.0)
-        _in_range("CloudParams", "visibility_m", self.visibility_m, 100.0, 500000.0)
+        validate(self, [(n, lambda n=n: self._ordered(n), "(low, high)") for n in self._RANGES])
+
+    _RANGES = ("scattered_radius_m", "scattered_band_m")
+
+    def _ordered(self, name: str) -> bool:
+        value = getattr(self, name)
+        return isinstance(value, tuple) and len(value) == 2 and value[0] <= value[1]
 
 
 @dataclass(frozen=True)
@@ -746,16 +623,15 @@ class WorldParams:
         The parts, see their classes.
     """
 
-    visibility_m: float = 30000.0
-    earth_radius_m: float = 6371000.0
+    visibility_m: float = param(30000.0, ge=100.0, le=500000.0)
+    earth_radius_m: float = param(6371000.0, ge=1e5, le=1e9)
     sky: SkyParams = SkyParams()
     sea: SeaParams = SeaParams()
     terrain: TerrainParams = TerrainParams()
     clouds: CloudParams = CloudParams()
 
     def __post_init__(self) -> None:
-        _in_range("WorldParams", "visibility_m", self.visibility_m, 100.0, 500000.0)
-        _in_range("WorldParams", "earth_radius_m", self.earth_radius_m, 1e5, 1e9)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -789,24 +665,15 @@ class SensorParams:
         JPEG compression quality 1-100; default 0, no compression.
     """
 
-    blur_sigma_px: float = 0.7
-    read_noise: float = 0.0
-    shot_noise: float = 0.0
-    jitter_deg_rms: float = 0.0
-    jitter_correlation: float = 0.6
-    jpeg_quality: int = 0
+    blur_sigma_px: float = param(0.7, ge=0.0, le=20.0)
+    read_noise: float = param(0.0, ge=0.0, le=100.0)
+    shot_noise: float = param(0.0, ge=0.0, le=10.0)
+    jitter_deg_rms: float = param(0.0, ge=0.0, le=2.0)
+    jitter_correlation: float = param(0.6, ge=0.0, le=0.99)
+    jpeg_quality: int = param(0, integer=True, ge=0, le=100)
 
     def __post_init__(self) -> None:
-        _in_range("SensorParams", "blur_sigma_px", self.blur_sigma_px, 0.0, 20.0)
-        _in_range("SensorParams", "read_noise", self.read_noise, 0.0, 100.0)
-        _in_range("SensorParams", "shot_noise", self.shot_noise, 0.0, 10.0)
-        _in_range("SensorParams", "jitter_deg_rms", self.jitter_deg_rms, 0.0, 2.0)
-        _in_range("SensorParams", "jitter_correlation", self.jitter_correlation, 0.0, 0.99)
-        if not isinstance(self.jpeg_quality, int) or not 0 <= self.jpeg_quality <= 100:
-            raise ValueError(
-                "SensorParams: field 'jpeg_quality' must be an integer in [0, 100] (0 = no "
-                f"compression), got {self.jpeg_quality!r}"
-            )
+        validate(self)
 
 
 #: Sensor noise of a small CMOS machine-vision camera (the simulator's default
@@ -888,18 +755,22 @@ class SimParams:
         Errors of the rate gyro logged with every frame (`datasets.sim.imu`).
     """
 
-    profile: Literal["paper", "quick"] = "paper"
-    environments: tuple[str, ...] = ENVIRONMENTS
-    clouds: tuple[str, ...] = CLOUDS
-    scenarios: tuple[str, ...] = PAPER_SCENARIOS
-    altitudes: tuple[str, ...] = ALTITUDES
+    profile: Literal["paper", "quick"] = param("paper", choices=("paper", "quick"))
+    environments: tuple[str, ...] = param(ENVIRONMENTS, choices=ENVIRONMENTS, each=True)
+    clouds: tuple[str, ...] = param(CLOUDS, choices=CLOUDS, each=True)
+    scenarios: tuple[str, ...] = param(
+        PAPER_SCENARIOS, choices=SCENARIOS + DAA_SCENARIOS, each=True
+    )
+    altitudes: tuple[str, ...] = param(ALTITUDES, choices=ALTITUDES, each=True)
     include_none: bool = False
-    encounters: str = "paper"
-    ownship_speeds_kt: tuple[float, ...] = ()
-    none_flights: int = 1
-    none_heights_ft: tuple[float, ...] = ()
-    none_manoeuvres: tuple[str, ...] = NONE_MANOEUVRE_MIX
-    none_spacing_m: float = 7919.0
+    encounters: str = param("paper", choices=ENCOUNTER_GRIDS)
+    ownship_speeds_kt: tuple[float, ...] = param((), ge=1.0, le=1000.0, each=True)
+    none_flights: int = param(1, integer=True, ge=1, le=10000)
+    none_heights_ft: tuple[float, ...] = param((), ge=50.0, le=20000.0, each=True)
+    none_manoeuvres: tuple[str, ...] = param(
+        NONE_MANOEUVRE_MIX, choices=tuple(NONE_MANOEUVRES), each=True
+    )
+    none_spacing_m: float = param(7919.0, ge=0.0, le=20000.0)
     camera: CameraParams = CameraParams()
     ownship: OwnshipParams = OwnshipParams()
     intruder: IntruderParams = IntruderParams()
@@ -908,100 +779,64 @@ class SimParams:
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()
     daa: DaaGridParams = DaaGridParams()
-    camera_profile: str = ""
+    camera_profile: str = param("", choices=("", *CAMERA_PROFILES))
     attitude_jitter: JitterParams = field(default_factory=JitterParams)
     gyro: GyroParams = field(default_factory=GyroParams)
 
     def __post_init__(self) -> None:
-        exposure_s = _camera_profile(self.camera_profile).exposure_s if self.camera_profile else 0.0
-        check_sampling(self.attitude_jitter, self.camera.fps, exposure_s)
-        if self.profile not in ("paper", "quick"):
-            raise ValueError(
-                f"SimParams: field 'profile' must be 'paper' or 'quick', got {self.profile!r}"
-            )
-        if self.encounters not in ENCOUNTER_GRIDS:
-            raise ValueError(
-                f"SimParams: field 'encounters' must be one of {', '.join(ENCOUNTER_GRIDS)}, "
-                f"got {self.encounters!r}"
-            )
-        _choices("SimParams", "environments", self.environments, ENVIRONMENTS)
-        _choices("SimParams", "clouds", self.clouds, CLOUDS)
+        validate(self, self._checks())
+
+    def _checks(self) -> Iterator[tuple[str, bool, str]]:
+        # A generator: the rules below read fields the per-field constraints checked.
+        yield from _non_empty(self, "environments", "clouds", "scenarios", "altitudes")
+        yield from _non_empty(self, "none_manoeuvres")
+        yield from _distinct(self, "environments", "clouds", "scenarios", "altitudes")
+        yield from _distinct(self, "ownship_speeds_kt", "none_heights_ft")
+        yield from _boolean(self, "include_none")
         daa = self.encounters == "daa"
-        if not daa and set(self.scenarios) & set(DAA_SCENARIOS):
-            kind = sorted(set(self.scenarios) & set(DAA_SCENARIOS))[0]
-            raise ValueError(
-                f"SimParams: field 'scenarios': {kind!r} is a detect-and-avoid kind; set "
-                f'encounters = "daa" to use it (paper kinds: {", ".join(SCENARIOS)})'
-            )
-        _choices(
-            "SimParams",
+        yield (
             "scenarios",
-            self.scenarios,
-            SCENARIOS + DAA_SCENARIOS if daa else SCENARIOS,
+            daa or not set(self.scenarios) & set(DAA_SCENARIOS),
+            f"of the paper kinds ({', '.join(SCENARIOS)}); the detect-and-avoid kinds "
+            f'({", ".join(DAA_SCENARIOS)}) need encounters = "daa"',
         )
-        _choices("SimParams", "altitudes", self.altitudes, ALTITUDES)
-        if self.ownship_speeds_kt and not daa:
-            raise ValueError(
-                "SimParams: field 'ownship_speeds_kt' needs encounters = \"daa\" (the paper "
-                "grid has the one ownship.speed_kt)"
-            )
-        for name in ("ownship_speeds_kt", "none_heights_ft"):
-            values = getattr(self, name)
-            if len(set(values)) != len(values):
-                raise ValueError(f"SimParams: field '{name}' lists a value twice: {values!r}")
-        for speed in self.ownship_speeds_kt:
-            _in_range("SimParams", "ownship_speeds_kt", speed, 1.0, 1000.0)
-        for height in self.none_heights_ft:
-            _in_range("SimParams", "none_heights_ft", height, 50.0, 20000.0)
-        if (
-            not isinstance(self.none_flights, int)
-            or isinstance(self.none_flights, bool)
-            or not 1 <= self.none_flights <= 10000
-        ):
-            raise ValueError(
-                "SimParams: field 'none_flights' must be an integer in [1, 10000], got "
-                f"{self.none_flights!r}"
-            )
-        if (self.none_flights > 1 or self.none_heights_ft) and not daa:
-            raise ValueError(
-                "SimParams: fields 'none_flights' > 1 and 'none_heights_ft' need encounters = "
-                '"daa"'
-            )
-        _in_range("SimParams", "none_spacing_m", self.none_spacing_m, 0.0, 20000.0)
-        if not self.none_manoeuvres:
-            raise ValueError(
-                "SimParams: field 'none_manoeuvres' must not be empty; valid values: "
-                f"{', '.join(NONE_MANOEUVRES)}"
-            )
-        for name in self.none_manoeuvres:
-            if name not in NONE_MANOEUVRES:
-                raise ValueError(
-                    f"SimParams: field 'none_manoeuvres' has the unknown value {name!r}; valid "
-                    f"values: {', '.join(NONE_MANOEUVRES)}"
-                )
+        yield (
+            "ownship_speeds_kt",
+            daa or not self.ownship_speeds_kt,
+            'empty unless encounters = "daa" (the paper grid has the one ownship.speed_kt)',
+        )
+        yield "none_flights", daa or self.none_flights == 1, '1 unless encounters = "daa"'
+        yield "none_heights_ft", daa or not self.none_heights_ft, 'empty unless encounters = "daa"'
+        exposure_s = PROFILES[self.camera_profile].exposure_s if self.camera_profile else 0.0
+        nyquist = self.camera.fps / 2
+        jitter = self.attitude_jitter
+        yield (
+            "attitude_jitter.vibration_hz",
+            jitter.vibration_deg_rms == 0 or jitter.vibration_hz <= nyquist or exposure_s > 0,
+            f"in [0.1, {nyquist:g}] Hz, below the Nyquist frequency of camera.fps "
+            f"{self.camera.fps:g} frames/s, without exposure smearing (or choose a "
+            "camera_profile with an exposure time > 0)",
+        )
         # (In the daa grid the dataset leaves out a close-in faster than the ownship.)
-        if not daa and self.intruder.overtaken_speed_kt >= self.ownship.speed_kt:
-            raise ValueError(
-                "SimParams: field 'intruder.overtaken_speed_kt' must be below "
-                f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the ownship to overtake, "
-                f"got {self.intruder.overtaken_speed_kt}"
-            )
-        if self.intruder.overtaking_speed_kt <= self.ownship.speed_kt:
-            raise ValueError(
-                "SimParams: field 'intruder.overtaking_speed_kt' must be above "
-                f"'ownship.speed_kt' ({self.ownship.speed_kt}) for the intruder to overtake, "
-                f"got {self.intruder.overtaking_speed_kt}"
-            )
+        yield (
+            "intruder.overtaken_speed_kt",
+            daa or self.intruder.overtaken_speed_kt < self.ownship.speed_kt,
+            f"below ownship.speed_kt ({self.ownship.speed_kt:g}) for the ownship to overtake",
+        )
+        yield (
+            "intruder.overtaking_speed_kt",
+            self.intruder.overtaking_speed_kt > self.ownship.speed_kt,
+            f"above ownship.speed_kt ({self.ownship.speed_kt:g}) for the intruder to overtake",
+        )
         own_height = max((self.ownship.height_ft, *self.none_heights_ft)) * FT
         offset = self.intruder.altitude_offset_ft * FT
         band = self.world.clouds.scattered_band_m
         radius = self.world.clouds.scattered_radius_m[1]
-        if self.world.clouds.layer_height_m <= own_height + max(offset, band[1] + radius) + 10:
-            # The renderer composites the layer behind everything near the flight
-            # level; that is exact only while the layer lies above all of it.
-            raise ValueError(
-                "SimParams: field 'world.clouds.layer_height_m' must lie above the ownship, "
-                "the intruder and the scattered clouds (> "
-                f"{own_height + max(offset, band[1] + radius) + 10:.0f} m), got "
-                f"{self.world.clouds.layer_height_m}"
-            )
+        lowest = own_height + max(offset, band[1] + radius) + 10
+        # The renderer composites the layer behind everything near the flight
+        # level; that is exact only while the layer lies above all of it.
+        yield (
+            "world.clouds.layer_height_m",
+            self.world.clouds.layer_height_m > lowest,
+            f"above the ownship, the intruder and the scattered clouds (> {lowest:.0f} m)",
+        )

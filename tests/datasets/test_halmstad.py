@@ -75,7 +75,11 @@ def test_selection_by_label_and_clip():
         ValueError, match=r"no V_\*\.mp4 clip with a _LABELS\.csv file of the classes BIRD"
     ):
         create("halmstad", root=str(BUNDLED), labels=["BIRD"]).sequences()
-    with pytest.raises(ParamError, match="labels must be a non-empty list of AIRPLANE"):
+    with pytest.raises(
+        ParamError,
+        match=r"HalmstadParams\.labels: must be a tuple whose elements are each one of "
+        r"'AIRPLANE'.*got \('UFO',\)",
+    ):
         create("halmstad", labels=["UFO"])
     with pytest.raises(ValueError, match=r"root folder .* does not exist"):
         create("halmstad", root="/no/such/folder").sequences()
@@ -219,7 +223,16 @@ def test_a_named_split_missing_from_root_names_the_split_and_the_clips(tmp_path)
 
 
 def test_bad_split_and_split_with_clips_are_errors():
-    with pytest.raises(ParamError, match=r"split"):
+    with pytest.raises(
+        ParamError,
+        match=r"parameter 'split': 'train' is not one of 'auto', 'test', 'validation', 'all'",
+    ):
         create("halmstad", split="train")
-    with pytest.raises(ValueError, match=r"either clips .* or split = 'test', not both"):
+    with pytest.raises(ParamError, match=r"^HalmstadParams\.split: must be one of 'auto', 'all'"):
+        HalmstadParams(split="train")
+    with pytest.raises(
+        ValueError,
+        match=r"^HalmstadParams\.clips: must be empty with split = 'test' \(give either clips or "
+        r"a named split\), got \('V_AIRPLANE_001',\)$",
+    ):
         HalmstadParams(clips=("V_AIRPLANE_001",), split="test")

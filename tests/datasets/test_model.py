@@ -28,13 +28,13 @@ def test_camera_from_fov_matches_pinhole_geometry():
 )
 def test_camera_rejects_bad_fields_by_name(kwargs, field):
     base = {"width": 64, "height": 48, "fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "fps": 15.0}
-    with pytest.raises(ValueError, match=f"'{field}'"):
+    with pytest.raises(ValueError, match=rf"^Camera\.{field}: must be .*, got "):
         Camera(**{**base, **kwargs})
 
 
 @pytest.mark.parametrize("fov", [0.0, 180.0, -5.0, 200.0])
 def test_camera_field_of_view_outside_open_interval_is_refused(fov):
-    with pytest.raises(ValueError, match=r"hfov_deg.*\(0, 180\)"):
+    with pytest.raises(ValueError, match=r"^Camera\.hfov_deg: must be in \(0, 180\) degrees, got "):
         Camera.from_fov(64, 48, fov, 15.0)
 
 
@@ -59,18 +59,20 @@ def test_frame_rejects_images_that_are_not_bgr_uint8(image):
 
 def test_frame_rejects_negative_index_and_nan_time():
     img = np.zeros((2, 2, 3), np.uint8)
-    with pytest.raises(ValueError, match="'index'"):
+    with pytest.raises(ValueError, match=r"^Frame\.index: must be an integer >= 0, got -1$"):
         Frame(-1, 0.0, img)
-    with pytest.raises(ValueError, match="'t'"):
+    with pytest.raises(ValueError, match=r"^Frame\.t: must be a finite number, got nan$"):
         Frame(0, float("nan"), img)
 
 
 def test_ownship_normalises_vectors_and_rejects_bad_ones():
     own = Ownship(1.0, np.array([1, 2, 3]), [55.6, 0, 0], (0, 0, 0.5))
     assert own.position == (1.0, 2.0, 3.0) and isinstance(own.velocity, tuple)
-    with pytest.raises(ValueError, match="'velocity'"):
+    with pytest.raises(
+        ValueError, match=r"^Ownship\.velocity: must be 3 finite numbers, got \(1, 2\)$"
+    ):
         Ownship(0.0, (0, 0, 0), (1, 2), (0, 0, 0))
-    with pytest.raises(ValueError, match="'attitude'"):
+    with pytest.raises(ValueError, match=r"^Ownship\.attitude: must be 3 finite numbers, got "):
         Ownship(0.0, (0, 0, 0), (0, 0, 0), (0, float("nan"), 0))
 
 

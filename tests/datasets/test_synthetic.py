@@ -33,5 +33,8 @@ def test_same_seed_same_bytes_other_seed_other_bytes():
 def test_dataset_has_one_sequence_per_motion_and_checks_names():
     ds = create("synthetic", motions=["top-to-bottom", "diagonal"])
     assert [s.meta["motion"] for s in ds.sequences()] == ["top-to-bottom", "diagonal"]
-    with pytest.raises(ParamError, match="motions must be a non-empty list of left-to-right"):
+    with pytest.raises(
+        ParamError,
+        match=r"SyntheticParams\.motions: must be .*one of 'left-to-right'.*got \('sideways',\)",
+    ):
         create("synthetic", motions=["sideways"])

@@ -150,7 +150,9 @@ def test_image_folder_needs_fps_and_a_readable_image(tmp_path):
 def test_video_params_errors():
     with pytest.raises(ValueError, match="parameter 'path' is required"):
         create("video")
-    with pytest.raises(ParamError, match="hfov_deg must be in"):
+    with pytest.raises(
+        ParamError, match=r"VideoParams\.hfov_deg: must be in \(0, 180\), got 200\.0"
+    ):
         create("video", path="x.mp4", hfov_deg=200.0)
     with pytest.raises(ParamError, match="is not one of 'auto', 'csv', 'mot'"):
         create("video", path="x.mp4", labels_format="yolo")

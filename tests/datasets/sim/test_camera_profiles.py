@@ -176,7 +176,11 @@ def test_vignetting_loses_the_stated_fraction_at_the_corners():
 
 
 def test_unknown_profile_names_the_field_and_the_choices():
-    with pytest.raises(ParamError, match=r"camera_profile.*'fisheye'.*ideal, realistic, harsh"):
+    with pytest.raises(
+        ParamError,
+        match=r"SimParams\.camera_profile: must be one of '', 'ideal', 'realistic', 'harsh'"
+        r".*got 'fisheye'",
+    ):
         make_params(SimParams, {"camera_profile": "fisheye"}, "dataset 'sim'")
     with pytest.raises(ValueError, match="valid values"):
         camera_profile("")
@@ -185,13 +189,13 @@ def test_unknown_profile_names_the_field_and_the_choices():
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("exposure_s", -0.001, r"'exposure_s' must be a number in \[0, 1\] seconds"),
-        ("read_noise", -1.0, r"'read_noise' must be a number in \[0, 100\]"),
-        ("shot_noise", -0.1, r"'shot_noise' must be a number in \[0, 10\]"),
-        ("chroma_noise", float("nan"), r"'chroma_noise'"),
-        ("vignetting", 1.0, r"'vignetting' must be a number in \[0, 0.95\]"),
-        ("jpeg_quality", 101, r"'jpeg_quality' must be an integer in \[0, 100\]"),
-        ("blur_samples", 0, r"'blur_samples' must be an integer in \[1, 64\]"),
+        ("exposure_s", -0.001, r"^CameraProfile\.exposure_s: must be in \[0, 1\], got -0\.001$"),
+        ("read_noise", -1.0, r"^CameraProfile\.read_noise: must be in \[0, 100\], got -1\.0$"),
+        ("shot_noise", -0.1, r"^CameraProfile\.shot_noise: must be in \[0, 10\], got -0\.1$"),
+        ("chroma_noise", float("nan"), r"^CameraProfile\.chroma_noise: must be in .*, got nan$"),
+        ("vignetting", 1.0, r"^CameraProfile\.vignetting: must be in \[0, 0\.95\], got 1\.0$"),
+        ("jpeg_quality", 101, r"^CameraProfile\.jpeg_quality: must be an integer in \[0, 100\]"),
+        ("blur_samples", 0, r"^CameraProfile\.blur_samples: must be an integer in \[1, 64\]"),
     ],
 )
 def test_bad_profile_values_name_the_field_and_its_range(field, value, message):
@@ -294,7 +298,11 @@ def test_auto_exposure_frames_render_alone_to_the_streamed_bytes():
 
 
 def test_bad_auto_exposure_values_name_the_field():
-    with pytest.raises(ValueError, match=r"'ae_lag_s' must be a number in \[0, 10\] seconds"):
+    with pytest.raises(
+        ValueError, match=r"CameraProfile\.ae_lag_s: must be in \[0, 10\], got -1\.0"
+    ):
         CameraProfile("x", ae_lag_s=-1.0)
-    with pytest.raises(ValueError, match=r"'ae_target' must be a number in \[0.05, 0.95\]"):
+    with pytest.raises(
+        ValueError, match=r"CameraProfile\.ae_target: must be in \[0\.05, 0\.95\], got 0\.0"
+    ):
         CameraProfile("x", ae_target=0.0)

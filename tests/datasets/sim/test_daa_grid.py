@@ -177,11 +177,25 @@ def test_intruder_free_flights():
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        ({"scenarios": ("climbing",)}, 'encounters = "daa"'),
-        ({"ownship_speeds_kt": (40.0,)}, "ownship_speeds_kt"),
-        ({"none_flights": 3}, "none_flights"),
-        ({"encounters": "airprox"}, "encounters"),
-        ({"encounters": "daa", "ownship_speeds_kt": (40.0, 40.0)}, "twice"),
+        (
+            {"scenarios": ("climbing",)},
+            r"^SimParams\.scenarios: must be of the paper kinds .*need encounters = \"daa\", "
+            r"got \('climbing',\)$",
+        ),
+        (
+            {"ownship_speeds_kt": (40.0,)},
+            r"^SimParams\.ownship_speeds_kt: must be empty unless .*got \(40\.0,\)$",
+        ),
+        ({"none_flights": 3}, r"^SimParams\.none_flights: must be 1 unless .*, got 3$"),
+        (
+            {"encounters": "airprox"},
+            r"^SimParams\.encounters: must be one of 'paper', 'daa', got 'airprox'$",
+        ),
+        (
+            {"encounters": "daa", "ownship_speeds_kt": (40.0, 40.0)},
+            r"^SimParams\.ownship_speeds_kt: must be free of repeated values, "
+            r"got \(40\.0, 40\.0\)$",
+        ),
     ],
 )
 def test_bad_grid_parameters(overrides, match):

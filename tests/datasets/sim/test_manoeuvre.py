@@ -316,10 +316,22 @@ def test_intruder_free_flights_fly_a_deterministic_mix_of_manoeuvres():
 @pytest.mark.parametrize(
     ("table", "match"),
     [
-        ({"ownship": {"turn_rate_dps": 6.0, "speed_kt": 200.0}}, "banks"),
-        ({"ownship": {"weave_period_s": 5.0}}, "weave_period_s"),
-        ({"ownship": {"climb_mps": 12.0}}, "climb_mps"),
-        ({"none_manoeuvres": ["loop"]}, "none_manoeuvres"),
+        (
+            {"ownship": {"turn_rate_dps": 6.0, "speed_kt": 200.0}},
+            r"OwnshipParams\.turn_rate_dps: must be a gentle turn, banking at most 30 deg "
+            r"\(at speed_kt 200 it banks 47\.7 deg.*got 6\.0$",
+        ),
+        (
+            {"ownship": {"weave_period_s": 5.0}},
+            r"OwnshipParams\.weave_period_s: must be 0 \(constant rate\) or in \[10, 600\] s, "
+            r"got 5\.0$",
+        ),
+        ({"ownship": {"climb_mps": 12.0}}, r"OwnshipParams\.climb_mps: must be in \[-10, 10\]"),
+        (
+            {"none_manoeuvres": ["loop"]},
+            r"SimParams\.none_manoeuvres: must be .*one of 'level', 'weave-left'.*got \('loop',\)",
+        ),
+        ({"none_manoeuvres": []}, r"SimParams\.none_manoeuvres: must be non-empty, got \(\)"),
     ],
 )
 def test_bad_manoeuvre_parameters(table, match):

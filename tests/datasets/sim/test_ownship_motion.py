@@ -150,10 +150,14 @@ def test_without_attitude_jitter_the_logged_attitude_is_the_track():
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("airframe_deg_rms", -0.1, r"'airframe_deg_rms' must be a number in \[0, 2\] degrees"),
-        ("vibration_deg_rms", -0.1, r"'vibration_deg_rms' must be a number in \[0, 2\]"),
-        ("vibration_hz", 0.0, r"'vibration_hz' must be a number in \[0.1, 1000\] Hz"),
-        ("airframe_corner_hz", float("inf"), r"'airframe_corner_hz'"),
+        (
+            "airframe_deg_rms",
+            -0.1,
+            r"^JitterParams\.airframe_deg_rms: must be in \[0, 2\], got -0\.1$",
+        ),
+        ("vibration_deg_rms", -0.1, r"^JitterParams\.vibration_deg_rms: must be in \[0, 2\]"),
+        ("vibration_hz", 0.0, r"^JitterParams\.vibration_hz: must be in \[0\.1, 1000\], got 0\.0$"),
+        ("airframe_corner_hz", float("inf"), r"^JitterParams\.airframe_corner_hz: .* got inf$"),
     ],
 )
 def test_bad_jitter_names_the_field_and_its_range(field, value, message):
@@ -162,13 +166,19 @@ def test_bad_jitter_names_the_field_and_its_range(field, value, message):
 
 
 def test_negative_gyro_noise_is_refused():
-    with pytest.raises(ValueError, match=r"'noise_dps_rt_hz' must be a number in \[0, 10\]"):
+    with pytest.raises(
+        ValueError, match=r"GyroParams\.noise_dps_rt_hz: must be in \[0, 10\], got -1\.0"
+    ):
         GyroParams(noise_dps_rt_hz=-1.0)
 
 
 def test_vibration_above_nyquist_needs_an_exposure():
     table = {"attitude_jitter": {"vibration_deg_rms": 0.1, "vibration_hz": 80.0}}
-    with pytest.raises(ParamError, match=r"'vibration_hz'.*Nyquist.*\[0.1, 7.5\] Hz"):
+    with pytest.raises(
+        ParamError,
+        match=r"SimParams\.attitude_jitter\.vibration_hz: must be in \[0\.1, 7\.5\] Hz"
+        r".*Nyquist.*got 80\.0",
+    ):
         make_params(SimParams, table, "dataset 'sim'")
     smeared = make_params(SimParams, {**table, "camera_profile": "realistic"}, "dataset 'sim'")
     assert smeared.attitude_jitter.vibration_hz == 80.0

@@ -8,22 +8,59 @@ from plumbing.params import ParamError, make_params
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"environments": ["desert"]}, r"environments.*'desert'.*valid values: ocean, mountains"),
-        ({"scenarios": ["loop"]}, r"scenarios.*'loop'.*head-on, crossing, close-in"),
-        ({"altitudes": ["above"]}, r"altitudes.*'above'.*higher, same, lower"),
-        ({"clouds": ["maybe"]}, r"clouds.*'maybe'.*no, yes"),
-        ({"environments": []}, r"environments.*must not be empty"),
+        (
+            {"environments": ["desert"]},
+            r"SimParams\.environments: must be .*one of 'ocean', 'mountains', got \('desert',\)",
+        ),
+        (
+            {"scenarios": ["loop"]},
+            r"SimParams\.scenarios: must be .*one of 'head-on', 'crossing', .*got \('loop',\)",
+        ),
+        (
+            {"altitudes": ["above"]},
+            r"SimParams\.altitudes: must be .*'higher', 'same', 'lower', got \('above',\)",
+        ),
+        ({"clouds": ["maybe"]}, r"SimParams\.clouds: must be .*'no', 'yes', got \('maybe',\)"),
+        ({"environments": []}, r"SimParams\.environments: must be non-empty, got \(\)"),
+        ({"clouds": ["no", "no"]}, r"SimParams\.clouds: must be free of repeated values"),
         ({"profile": "fast"}, r"profile.*'fast' is not one of 'paper', 'quick'"),
-        ({"ownship": {"speed_kt": -10.0}}, r"ownship.*speed_kt.*> 0"),
-        ({"intruder": {"speed_kt": 0.0}}, r"intruder.*speed_kt"),
-        ({"camera": {"hfov_deg": 180.0}}, r"hfov_deg.*open interval \(0, 180\)"),
-        ({"camera": {"hfov_deg": 0.0}}, r"hfov_deg.*open interval \(0, 180\)"),
-        ({"camera": {"width": 0}}, r"camera.*width.*integer in \[16, 8192\]"),
+        (
+            {"ownship": {"speed_kt": -10.0}},
+            r"dataset 'sim'\.ownship: OwnshipParams\.speed_kt: must be in \[1, 1000\], got -10\.0",
+        ),
+        ({"intruder": {"speed_kt": 0.0}}, r"IntruderParams\.speed_kt: must be in \[1, 1000\]"),
+        (
+            {"camera": {"hfov_deg": 180.0}},
+            r"CameraParams\.hfov_deg: must be in \(0, 180\), got 180",
+        ),
+        ({"camera": {"hfov_deg": 0.0}}, r"CameraParams\.hfov_deg: must be in \(0, 180\), got 0\.0"),
+        (
+            {"camera": {"width": 0}},
+            r"camera: CameraParams\.width: must be an integer in \[16, 8192\], got 0",
+        ),
         ({"camera": {"zoom": 2}}, r"unknown parameter 'zoom'; valid names: fps, height, hfov_deg"),
-        ({"sensor": {"jpeg_quality": 101}}, r"jpeg_quality.*\[0, 100\]"),
-        ({"world": {"terrain": {"detail_texel_m": 3.0}}}, r"detail_texel_m.*power of two"),
-        ({"intruder": {"overtaken_speed_kt": 120.0}}, r"overtaken_speed_kt.*below.*ownship"),
-        ({"world": {"clouds": {"layer_height_m": 400.0}}}, r"layer_height_m.*above the ownship"),
+        ({"sensor": {"jpeg_quality": 101}}, r"SensorParams\.jpeg_quality: .*\[0, 100\], got 101"),
+        (
+            {"world": {"terrain": {"detail_texel_m": 3.0}}},
+            r"TerrainParams\.detail_texel_m: must be texel_m / 2\^k .*got 3\.0",
+        ),
+        (
+            {"intruder": {"overtaken_speed_kt": 120.0}},
+            r"SimParams\.intruder\.overtaken_speed_kt: must be below ownship\.speed_kt \(108\)"
+            r".*got 120\.0",
+        ),
+        (
+            {"world": {"clouds": {"layer_height_m": 400.0}}},
+            r"SimParams\.world\.clouds\.layer_height_m: must be above the ownship.*got 400\.0",
+        ),
+        (
+            {"world": {"clouds": {"scattered_radius_m": [300.0, 100.0]}}},
+            r"CloudParams\.scattered_radius_m: must be \(low, high\), got \(300\.0, 100\.0\)",
+        ),
+        (
+            {"intruder": {"colour": [0.5, 0.5, 1.5]}},
+            r"IntruderParams\.colour: must be a tuple whose elements are each in \[0, 1\]",
+        ),
     ],
 )
 def test_bad_parameters_name_the_field_and_the_valid_values(overrides, message):
