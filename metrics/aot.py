@@ -51,7 +51,6 @@ All rates are NaN when their denominator is zero (the scorer reports 0).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +59,7 @@ import pandas as pd
 from metrics.footage import SECONDS_PER_HOUR, footage_seconds
 from metrics.matching import MatchParams, Prepared, candidate_pairs, prepare
 from metrics.validation import validate_frames, validate_truth
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -93,34 +93,31 @@ class AotParams:
         Extended-IoU matching (0.2, 0.02, 100 px^2), see `metrics.boxes`.
     """
 
-    max_range_m: float = 700.0
-    max_gap_frames: int = 3
-    min_frames: int = 30
-    min_closest_m: float = 330.0
-    detect_range_m: float = 300.0
-    fast_s: float = 3.0
-    window_frames: int = 30
-    min_window_rate: float = 0.5
+    max_range_m: float = param(700.0, ge=0, finite=True)
+    max_gap_frames: int = param(3, integer=True, ge=1)
+    min_frames: int = param(30, integer=True, ge=1)
+    min_closest_m: float = param(330.0, ge=0, finite=True)
+    detect_range_m: float = param(300.0, ge=0, finite=True)
+    fast_s: float = param(3.0, ge=0, finite=True)
+    window_frames: int = param(30, integer=True, ge=1)
+    min_window_rate: float = param(0.5, gt=0, le=1)
     same_track: bool = True
-    iou_match: float = 0.2
-    iou_no_match: float = 0.02
-    min_area_px: float = 100.0
+    # The extended-IoU rule's own bounds (`MatchParams`), named here.
+    iou_match: float = param(0.2, gt=0, le=1)
+    iou_no_match: float = param(0.02, gt=0, le=1)
+    min_area_px: float = param(100.0, gt=0, finite=True)
 
     def __post_init__(self) -> None:
-        for name in ("max_range_m", "min_closest_m", "detect_range_m", "fast_s", "min_area_px"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"AotParams.{name} must be a finite number >= 0, got {value}")
-        for name in ("max_gap_frames", "min_frames", "window_frames"):
-            value = getattr(self, name)
-            if not (isinstance(value, int) and value >= 1):
-                raise ValueError(f"AotParams.{name} must be an integer >= 1, got {value!r}")
-        if not 0 < self.min_window_rate <= 1:
-            raise ValueError(
-                f"AotParams.min_window_rate must be in (0, 1], got {self.min_window_rate}"
-            )
-        # MatchParams checks the IoU thresholds.
-        self.match_params()
+        validate(
+            self,
+            [
+                (
+                    "iou_no_match",
+                    lambda: self.iou_no_match <= self.iou_match,
+                    f"<= iou_match ({self.iou_match!r})",
+                )
+            ],
+        )
 
     def match_params(self) -> MatchParams:
         """The extended-IoU rule these metrics match with."""

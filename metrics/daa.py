@@ -55,11 +55,11 @@ from metrics.footage import footage_hours
 from metrics.matching import MatchParams, MatchResult, match
 from metrics.operating_point import (
     check_hours,
-    check_target,
     false_track_curve,
     operating_points,
 )
 from metrics.rates import format_rate, rate_per_hour
+from plumbing.params import param, validate
 
 NONE = "none"
 RANKED_NOTE = (
@@ -92,21 +92,14 @@ class DaaParams:
     """
 
     enabled: bool = False
-    target_false_alarms_per_hour: float = 0.5
-    soc_points: int = 12
-    confidence: float = 0.95
+    # > 0: at 0 no detector could report anything (`check_target`'s rule).
+    target_false_alarms_per_hour: float = param(0.5, gt=0, finite=True)
+    soc_points: int = param(12, integer=True, ge=2, le=1000)
+    confidence: float = param(0.95, gt=0, lt=1)
     tracks: TrackParams = field(default_factory=TrackParams)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"[metrics.daa] enabled must be true or false, got {self.enabled!r}")
-        check_target(self.target_false_alarms_per_hour)
-        if not (isinstance(self.soc_points, int) and 2 <= self.soc_points <= 1000):
-            raise ValueError(
-                f"[metrics.daa] soc_points must be an integer in [2, 1000], got {self.soc_points!r}"
-            )
-        if not 0 < self.confidence < 1:
-            raise ValueError(f"[metrics.daa] confidence must be in (0, 1), got {self.confidence!r}")
+        validate(self, [("enabled", isinstance(self.enabled, bool), "true or false")])
 
 
 @dataclass

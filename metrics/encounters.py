@@ -37,6 +37,7 @@ from scipy.stats import binomtest
 from metrics.footage import SECONDS_PER_HOUR, footage_seconds
 from metrics.matching import FP, MatchResult
 from metrics.protocol import ratio
+from plumbing.params import param, validate
 
 #: Default range bins in metres (the last bin is open-ended).
 RANGE_BINS_M: tuple[float, ...] = (0, 250, 500, 750, 1000, 1500, 2000, 3000, math.inf)
@@ -67,28 +68,15 @@ class EncounterParams:
         Level of the Wilson intervals of detection probabilities. Default 0.95.
     """
 
-    m: int = 3
-    n: int = 5
-    reaction_time_s: float = 12.5
-    edr_range_m: float = 300.0
-    edr_within_s: float = 3.0
-    confidence: float = 0.95
+    m: int = param(3, integer=True, ge=1)
+    n: int = param(5, integer=True, ge=1)
+    reaction_time_s: float = param(12.5, ge=0, finite=True)
+    edr_range_m: float = param(300.0, ge=0, finite=True)
+    edr_within_s: float = param(3.0, ge=0, finite=True)
+    confidence: float = param(0.95, gt=0, lt=1)
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n, int) and self.n >= 1):
-            raise ValueError(f"EncounterParams.n must be an integer >= 1, got {self.n!r}")
-        if not (isinstance(self.m, int) and 1 <= self.m <= self.n):
-            raise ValueError(
-                f"EncounterParams.m must be an integer in [1, n={self.n}], got {self.m!r}"
-            )
-        for name in ("reaction_time_s", "edr_range_m", "edr_within_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(
-                    f"EncounterParams.{name} must be a finite number >= 0, got {value}"
-                )
-        if not 0 < self.confidence < 1:
-            raise ValueError(f"EncounterParams.confidence must be in (0, 1), got {self.confidence}")
+        validate(self, [("m", lambda: self.m <= self.n, f"<= n ({self.n!r})")])
 
 
 def first_detections(result: MatchResult, params: EncounterParams | None = None) -> pd.DataFrame:

@@ -26,13 +26,14 @@ it once is the choice of this definition and is stated in every table header.)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+
+from plumbing.params import param, validate
 
 #: Columns of `false_tracks`.
 TRACK_COLUMNS: tuple[str, ...] = (
@@ -57,19 +58,11 @@ class TrackParams:
         by a pixel or two per frame is one track, not one per frame.
     """
 
-    max_gap_frames: int = 1
-    link_margin_px: float = 2.0
+    max_gap_frames: int = param(1, integer=True, ge=1)
+    link_margin_px: float = param(2.0, ge=0, finite=True)
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.max_gap_frames, int) and self.max_gap_frames >= 1):
-            raise ValueError(
-                f"TrackParams.max_gap_frames must be an integer >= 1, got {self.max_gap_frames!r}"
-            )
-        if not (math.isfinite(self.link_margin_px) and self.link_margin_px >= 0):
-            raise ValueError(
-                f"TrackParams.link_margin_px must be a finite number >= 0, got "
-                f"{self.link_margin_px!r}"
-            )
+        validate(self)
 
     def describe(self) -> str:
         """One sentence for table headers."""

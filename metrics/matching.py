@@ -53,6 +53,7 @@ from metrics.validation import (
     validate_frames,
     validate_truth,
 )
+from plumbing.params import param, validate
 
 RULES: tuple[str, ...] = ("paper", "aot")
 
@@ -112,41 +113,31 @@ class MatchParams:
         below this is a false positive. Default 0.02 (the challenge's ``is_no_match``).
     """
 
-    rule: Literal["paper", "aot"] = "paper"
-    max_area_ratio: float = 25.0
-    min_area_px: float = 100.0
-    min_size_px: float = 2.0
-    min_visible: float = 0.5
-    min_target_px: float = 0.0
-    iou_match: float = 0.2
-    iou_no_match: float = 0.02
+    rule: Literal["paper", "aot"] = param("paper", choices=RULES)
+    max_area_ratio: float = param(25.0, gt=0, finite=True)
+    min_area_px: float = param(100.0, gt=0, finite=True)
+    min_size_px: float = param(2.0, ge=0, finite=True)
+    min_visible: float = param(0.5, ge=0, le=1)
+    min_target_px: float = param(0.0, ge=0, finite=True)
+    iou_match: float = param(0.2, gt=0, le=1)
+    iou_no_match: float = param(0.02, gt=0, le=1)
 
     def __post_init__(self) -> None:
-        if self.rule not in RULES:
-            raise ValueError(f"MatchParams.rule: unknown rule {self.rule!r}; choose from {RULES}")
-        for name in ("max_area_ratio", "min_area_px"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"MatchParams.{name} must be a finite number > 0, got {value}")
-        if not (math.isfinite(self.min_size_px) and self.min_size_px >= 0):
-            raise ValueError(f"MatchParams.min_size_px must be >= 0, got {self.min_size_px}")
-        if not (math.isfinite(self.min_target_px) and self.min_target_px >= 0):
-            raise ValueError(f"MatchParams.min_target_px must be >= 0, got {self.min_target_px}")
-        if self.min_target_px > 0 and self.rule != "paper":
-            raise ValueError(
-                "MatchParams.min_target_px is an option of the 'paper' rule (the paper's "
-                f"counting convention); it must be 0 with rule {self.rule!r}, got "
-                f"{self.min_target_px}"
-            )
-        if not 0 <= self.min_visible <= 1:
-            raise ValueError(f"MatchParams.min_visible must be in [0, 1], got {self.min_visible}")
-        if not 0 < self.iou_match <= 1:
-            raise ValueError(f"MatchParams.iou_match must be in (0, 1], got {self.iou_match}")
-        if not 0 < self.iou_no_match <= self.iou_match:
-            raise ValueError(
-                "MatchParams.iou_no_match must be in (0, iou_match], "
-                f"got {self.iou_no_match} (iou_match {self.iou_match})"
-            )
+        validate(
+            self,
+            [
+                (
+                    "min_target_px",
+                    lambda: self.min_target_px == 0 or self.rule == "paper",
+                    "0 unless rule = 'paper' (it is the paper's counting convention)",
+                ),
+                (
+                    "iou_no_match",
+                    lambda: self.iou_no_match <= self.iou_match,
+                    f"<= iou_match ({self.iou_match!r})",
+                ),
+            ],
+        )
 
     def describe(self) -> str:
         """One line stating the rule and its parameters, for reports."""

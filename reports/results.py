@@ -18,6 +18,7 @@ from metrics.aot import AotParams
 from metrics.daa import DaaParams
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -44,13 +45,12 @@ class MetricsOptions:
 
     match: MatchParams = field(default_factory=MatchParams)
     encounter: EncounterParams = field(default_factory=EncounterParams)
-    pr_points: int = 21
+    pr_points: int = param(21, integer=True, ge=2)
     daa: DaaParams = field(default_factory=DaaParams)
     aot: AotParams = field(default_factory=lambda: AotParams(same_track=False))
 
     def __post_init__(self) -> None:
-        if self.pr_points < 2:
-            raise ValueError(f"pr_points must be >= 2, got {self.pr_points}")
+        validate(self)
 
 
 @dataclass

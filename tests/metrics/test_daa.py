@@ -171,5 +171,9 @@ def test_no_intruder_free_footage_is_an_error():
 
 @pytest.mark.parametrize("target", [0.0, -0.5])
 def test_target_must_be_positive(target):
-    with pytest.raises(ValueError, match="target_false_alarms_per_hour"):
+    with pytest.raises(
+        ValueError,
+        match=rf"^DaaParams\.target_false_alarms_per_hour: must be a finite number > 0, "
+        rf"got {target}$",
+    ):
         DaaParams(target_false_alarms_per_hour=target)

@@ -173,10 +173,14 @@ def test_simple_encounter_detection_rate():
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"m": 6}, "EncounterParams.m"),
-        ({"n": 0}, "EncounterParams.n"),
-        ({"reaction_time_s": -1.0}, "reaction_time_s"),
-        ({"confidence": 1.0}, "confidence"),
+        ({"m": 6}, r"^EncounterParams\.m: must be <= n \(5\), got 6$"),
+        ({"m": 0}, r"^EncounterParams\.m: must be an integer >= 1, got 0$"),
+        ({"n": 0}, r"^EncounterParams\.n: must be an integer >= 1, got 0$"),
+        (
+            {"reaction_time_s": -1.0},
+            r"^EncounterParams\.reaction_time_s: must be a finite number >= 0, got -1\.0$",
+        ),
+        ({"confidence": 1.0}, r"^EncounterParams\.confidence: must be in \(0, 1\), got 1\.0$"),
     ],
 )
 def test_encounter_params_are_checked(kw, message):

@@ -57,7 +57,7 @@ def test_splitting_blob_stays_one_track():
 
 def test_empty_and_bad_params():
     assert len(false_tracks(dets([], []))) == 0
-    with pytest.raises(ValueError, match="max_gap_frames"):
+    with pytest.raises(ValueError, match=r"^TrackParams\.max_gap_frames: must be an integer >= 1"):
         TrackParams(max_gap_frames=0)
-    with pytest.raises(ValueError, match="link_margin_px"):
+    with pytest.raises(ValueError, match=r"^TrackParams\.link_margin_px: must be .* >= 0, got -1$"):
         TrackParams(link_margin_px=-1)

@@ -299,14 +299,22 @@ def test_match_params_describe_states_the_rule():
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("rule", "coco", "choose from"),
-        ("max_area_ratio", 0.0, "max_area_ratio"),
-        ("min_area_px", float("nan"), "min_area_px"),
-        ("min_size_px", -1.0, "min_size_px"),
-        ("min_visible", 1.5, "min_visible"),
-        ("iou_match", 0.0, "iou_match"),
-        ("iou_no_match", 0.5, "iou_no_match"),
-        ("min_target_px", -1.0, "min_target_px"),
+        ("rule", "coco", r"^MatchParams\.rule: must be one of 'paper', 'aot', got 'coco'$"),
+        (
+            "max_area_ratio",
+            0.0,
+            r"^MatchParams\.max_area_ratio: must be a finite number > 0, got 0",
+        ),
+        ("min_area_px", float("nan"), r"^MatchParams\.min_area_px: must be .*, got nan$"),
+        ("min_size_px", -1.0, r"^MatchParams\.min_size_px: must be a finite number >= 0, got -1"),
+        ("min_visible", 1.5, r"^MatchParams\.min_visible: must be in \[0, 1\], got 1\.5$"),
+        ("iou_match", 0.0, r"^MatchParams\.iou_match: must be in \(0, 1\], got 0\.0$"),
+        (
+            "iou_no_match",
+            0.5,
+            r"^MatchParams\.iou_no_match: must be <= iou_match \(0\.2\), got 0\.5$",
+        ),
+        ("min_target_px", -1.0, r"^MatchParams\.min_target_px: must be .* >= 0, got -1\.0$"),
     ],
 )
 def test_match_params_are_checked(field, value, message):
@@ -338,5 +346,8 @@ def test_min_target_px_is_the_papers_counting_convention():
 
 
 def test_min_target_px_belongs_to_the_paper_rule():
-    with pytest.raises(ValueError, match="option of the 'paper' rule"):
+    with pytest.raises(
+        ValueError,
+        match=r"^MatchParams\.min_target_px: must be 0 unless rule = 'paper' .*, got 8\.0$",
+    ):
         MatchParams(rule="aot", min_target_px=8.0)

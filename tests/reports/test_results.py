@@ -27,6 +27,8 @@ def test_the_paper_grid_needs_all_four_columns_and_is_not_the_daa_grid():
 
 
 def test_too_few_precision_recall_points_are_refused_with_the_value():
-    with pytest.raises(ValueError, match="pr_points must be >= 2, got 1"):
+    with pytest.raises(
+        ValueError, match=r"^MetricsOptions\.pr_points: must be an integer >= 2, got 1$"
+    ):
         MetricsOptions(pr_points=1)
     assert not MetricsOptions().aot.same_track  # most detectors report no track ids
