@@ -56,10 +56,12 @@ from __future__ import annotations
 
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from plumbing.params import ParamError, make_params, param, validate
 
 DEFAULT_DATASET = "sim"
 DEFAULT_NAME = "paper"
@@ -69,31 +71,22 @@ DEFAULT_NAME = "paper"
 #: the evidence is in the README, "What it finds"). A config file states its own.
 DEFAULT_METRICS: dict[str, Any] = {"match": {"min_target_px": 8.0}}
 
-#: Valid keys of each table; the values say what the key holds.
-SCHEMA: dict[str, dict[str, str]] = {
-    "experiment": {"name": "a string", "seed": "an integer"},
-    "dataset": {"name": "a string", "params": "a table"},
-    "detectors": {
-        "names": '"all" or a list of strings',
-        "params": "a table of tables",
-        "variants": "a table of tables",
-    },
-    "metrics": {},  # checked against the metrics options by name (see experiments.scoring)
-    "run": {"job_timeout_s": "a number"},
-    "splits": {"validation": "a table", "test": "a table"},
-    "tune": {
-        "trials": "an integer",
-        "objective": '"f_score" or "daa"',
-        "daa_metric": '"aot_edr" or "stable_early_rate"',
-        "batch": "an integer",
-        "seed": "an integer",
-        "space": "a table of tables",
-    },
-}
-
 #: What a name that becomes a file or directory name may hold: no separators, no
 #: ``..``, nothing a shell or another OS would treat specially.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
+#: `NAME_PATTERN` in words.
+PLAIN_NAME = (
+    "a plain file name: letters, digits, '.', '_' or '-', not starting with '.' or '-' "
+    "(it names a directory of results)"
+)
+
+
+def _plain(name: object) -> bool:
+    return isinstance(name, str) and NAME_PATTERN.fullmatch(name) is not None
+
+
+def _distinct(values: tuple[Any, ...]) -> bool:
+    return len(values) > 0 and len(set(values)) == len(values)
 
 
 def _copy(table: Mapping[str, Any]) -> dict[str, Any]:
@@ -117,8 +110,21 @@ class Split:
         Sequence ids to keep; None keeps every sequence of the dataset.
     """
 
-    seeds: tuple[int, ...]
+    seeds: tuple[int, ...] = param(integer=True, each=True)
     sequences: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        validate(
+            self,
+            [
+                ("seeds", lambda: _distinct(self.seeds), "a non-empty list of distinct integers"),
+                (
+                    "sequences",
+                    lambda: self.sequences is None or _distinct(self.sequences),
+                    "a non-empty list of distinct sequence ids (or absent: every sequence)",
+                ),
+            ],
+        )
 
     def describe(self) -> str:
         text = f"seed{'s' * (len(self.seeds) > 1)} {', '.join(map(str, self.seeds))}"
@@ -142,11 +148,25 @@ class Split:
 class Splits:
     """Validation (what `tune` sees) and test (scored once, after tuning) splits.
 
-    Defaults: simulator seeds 1-3 for validation and seed 0 for test (issue 15).
+    Defaults: simulator seeds 1-3 for validation and seed 0 for test (issue 15). A
+    ``[splits]`` table overrides them by key (``validation = { seeds = [4] }``).
     """
 
     validation: Split = Split((1, 2, 3))
     test: Split = Split((0,))
+
+    def __post_init__(self) -> None:
+        validate(self, self._checks())
+
+    def _checks(self) -> Iterator[tuple[str, bool, str]]:
+        # A generator: the words name what the two splits share.
+        shared = self.validation.overlap(self.test)
+        yield (
+            "validation",
+            not shared,
+            f"disjoint from [splits] test ({self.test.describe()}), but both hold "
+            f"{', '.join(shared)}: tuning must not see the test split",
+        )
 
 
 @dataclass(frozen=True)
@@ -175,12 +195,109 @@ class TuneOptions:
         (`plumbing.params.parse_space`).
     """
 
-    trials: int = 50
-    objective: str = "f_score"
-    daa_metric: str = "aot_edr"
-    batch: int = 2
-    seed: int = 0
+    trials: int = param(50, integer=True, ge=1)
+    objective: str = param("f_score", choices=("f_score", "daa"))
+    daa_metric: str = param("aot_edr", choices=("aot_edr", "stable_early_rate"))
+    batch: int = param(2, integer=True, ge=1)
+    seed: int = param(0, integer=True)
     space: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+# --- The tables of a config file ----------------------------------------------------
+#
+# Each table is a frozen dataclass whose fields are its keys, read with
+# `plumbing.params.make_params`: an unknown key, a value of the wrong type and a
+# value outside its declared range are refused with one message format, prefixed
+# with the file and the table (``exp.toml: [run]: RunTable.job_timeout_s: must be
+# > 0, got 0.0``). ``[splits]`` and ``[tune]`` are read into `Splits` and
+# `TuneOptions` directly; ``[metrics]`` into `reports.results.MetricsOptions` by
+# `experiments.scoring.metrics_options`.
+
+
+@dataclass(frozen=True)
+class ExperimentTable:
+    """The ``[experiment]`` table: the experiment's name (a directory name) and seed."""
+
+    name: str = DEFAULT_NAME
+    seed: int = param(0, integer=True)
+
+    def __post_init__(self) -> None:
+        validate(self, [("name", lambda: _plain(self.name), PLAIN_NAME)])
+
+
+@dataclass(frozen=True)
+class DatasetTable:
+    """The ``[dataset]`` table: a registered dataset's name and its Params overrides."""
+
+    name: str = DEFAULT_DATASET
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class VariantTable:
+    """One ``[detectors.variants.NAME]`` table: a registered detector, other Params.
+
+    ``base`` has no valid default (``""``: not given); `parse_config` requires it.
+    """
+
+    base: str = ""
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DetectorsTable:
+    """The ``[detectors]`` table.
+
+    Attributes
+    ----------
+    names : "all" or tuple of str
+        The detectors to run; ``"all"``: every registered one and every variant.
+    params : dict of str to dict
+        Per-detector Params overrides (``[detectors.params.NAME]``).
+    variants : dict of str to VariantTable
+        Extra detectors (``[detectors.variants.NAME]``).
+    """
+
+    names: str | tuple[str, ...] = "all"
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    variants: dict[str, VariantTable] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validate(
+            self,
+            [
+                (
+                    "names",
+                    lambda: self.names == "all" or (isinstance(self.names, tuple) and self.names),
+                    '"all" or a non-empty list of detector names',
+                )
+            ],
+        )
+
+
+@dataclass(frozen=True)
+class RunTable:
+    """The ``[run]`` table."""
+
+    job_timeout_s: float = param(3600.0, gt=0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+#: The tables of a config file, by name (``metrics``: a free table, see above).
+TABLES: dict[str, type | None] = {
+    "experiment": ExperimentTable,
+    "dataset": DatasetTable,
+    "detectors": DetectorsTable,
+    "metrics": None,
+    "run": RunTable,
+    "splits": Splits,
+    "tune": TuneOptions,
+}
 
 
 @dataclass(frozen=True)
@@ -219,17 +336,20 @@ class ExperimentConfig:
     """
 
     name: str = DEFAULT_NAME
-    seed: int = 0
+    seed: int = param(0, integer=True)
     dataset: str = DEFAULT_DATASET
     dataset_params: dict[str, Any] = field(default_factory=dict)
     detectors: tuple[str, ...] | None = None
     detector_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     variants: dict[str, tuple[str, dict[str, Any]]] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=lambda: _copy(DEFAULT_METRICS))
-    job_timeout_s: float = 3600.0
+    job_timeout_s: float = param(3600.0, gt=0)
     source: str = "defaults"
     splits: Splits = field(default_factory=Splits)
     tune: TuneOptions = field(default_factory=TuneOptions)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
     def with_options(
         self,
@@ -310,163 +430,53 @@ def load_config(path: str | Path) -> ExperimentConfig:
 
 
 def parse_config(data: Mapping[str, Any], source: str) -> ExperimentConfig:
-    """Check a config already parsed from TOML and turn it into `ExperimentConfig`."""
-    _check_keys(data, set(SCHEMA), source, "top level")
-    for table, keys in SCHEMA.items():
-        value = data.get(table, {})
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{source}: [{table}] must be a table, got {value!r}")
-        if keys:
-            _check_keys(value, set(keys), source, f"[{table}]")
-
-    experiment = data.get("experiment", {})
-    dataset = data.get("dataset", {})
-    detectors = data.get("detectors", {})
-    run = data.get("run", {})
-
-    name = _typed(experiment, "name", str, DEFAULT_NAME, source, "experiment")
-    check_name(name, f"{source}: [experiment] name")
-    seed = _typed(experiment, "seed", int, 0, source, "experiment")
-    dataset_name = _typed(dataset, "name", str, DEFAULT_DATASET, source, "dataset")
-    dataset_params = dict(_typed(dataset, "params", Mapping, {}, source, "dataset"))
-
-    names = detectors.get("names", "all")
-    if names == "all":
-        detector_names = None
-    elif isinstance(names, list) and names and all(isinstance(n, str) for n in names):
-        detector_names = tuple(names)
-    else:
-        raise ConfigError(
-            f'{source}: [detectors] names must be "all" or a non-empty list of detector '
-            f"names, got {names!r}"
-        )
-    detector_params = _typed(detectors, "params", Mapping, {}, source, "detectors")
-    for det, overrides in detector_params.items():
-        if not isinstance(overrides, Mapping):
-            raise ConfigError(
-                f"{source}: [detectors.params.{det}] must be a table of parameter overrides, "
-                f"got {overrides!r}"
-            )
-    variants = {}
-    for variant, table in _typed(detectors, "variants", Mapping, {}, source, "detectors").items():
-        where = f"[detectors.variants.{variant}]"
-        check_name(variant, f"{source}: {where}: variant name")
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"{source}: {where} must be a table with base and params")
-        _check_keys(table, {"base", "params"}, source, where)
-        base, overrides = table.get("base"), table.get("params", {})
-        if not isinstance(base, str):
-            raise ConfigError(f'{source}: {where} needs base = "<registered detector>"')
-        if not isinstance(overrides, Mapping):
-            raise ConfigError(f"{source}: {where} params must be a table, got {overrides!r}")
-        variants[variant] = (base, dict(overrides))
-    timeout = _typed(run, "job_timeout_s", (int, float), 3600.0, source, "run")
-    if not timeout > 0:
-        raise ConfigError(f"{source}: [run] job_timeout_s must be > 0, got {timeout!r}")
-    splits = parse_splits(data.get("splits", {}), source)
-    tune = parse_tune(data.get("tune", {}), source)
-    return ExperimentConfig(
-        splits=splits,
-        tune=tune,
-        name=name,
-        seed=seed,
-        dataset=dataset_name,
-        dataset_params=dataset_params,
-        detectors=detector_names,
-        detector_params={k: dict(v) for k, v in detector_params.items()},
-        variants=variants,
-        metrics=dict(data.get("metrics", {})),
-        job_timeout_s=float(timeout),
-        source=source,
-    )
-
-
-def parse_splits(table: Mapping[str, Any], source: str) -> Splits:
-    """`Splits` from a ``[splits]`` table; missing splits keep their defaults.
+    """Check a config already parsed from TOML and turn it into `ExperimentConfig`.
 
     Raises
     ------
     ConfigError
-        A split that is not ``{seeds = [...], sequences = [...]}``, or a validation
-        split that overlaps the test split (the message names both).
+        An unknown table or key, a value of the wrong type or outside its range;
+        the message names ``source``, the table and the key (and the valid names).
     """
-    default = Splits()
-    splits = {}
-    for name in ("validation", "test"):
-        where = f"{source}: [splits] {name}"
-        if name not in table:
-            splits[name] = getattr(default, name)
-            continue
-        entry = table[name]
-        if not isinstance(entry, Mapping):
-            raise ConfigError(f"{where} must be a table {{seeds = [...], sequences = [...]}}")
-        _check_keys(entry, {"seeds", "sequences"}, source, f"[splits] {name}")
-        seeds = entry.get("seeds", getattr(default, name).seeds)
-        if (
-            not isinstance(seeds, list | tuple)
-            or not seeds
-            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
-            or len(set(seeds)) != len(seeds)
-        ):
-            raise ConfigError(
-                f"{where}: seeds must be a non-empty list of distinct integers, got {seeds!r}"
-            )
-        sequences = entry.get("sequences")
-        if sequences is not None and (
-            not isinstance(sequences, list)
-            or not sequences
-            or not all(isinstance(s, str) for s in sequences)
-            or len(set(sequences)) != len(sequences)
-        ):
-            raise ConfigError(
-                f"{where}: sequences must be a non-empty list of distinct sequence ids, "
-                f"got {sequences!r}"
-            )
-        splits[name] = Split(tuple(seeds), None if sequences is None else tuple(sequences))
-    shared = splits["validation"].overlap(splits["test"])
-    if shared:
+    unknown = sorted(set(data) - set(TABLES))
+    if unknown:
         raise ConfigError(
-            f"{source}: [splits] validation ({splits['validation'].describe()}) overlaps "
-            f"[splits] test ({splits['test'].describe()}): both hold {', '.join(shared)}; "
-            "tuning must not see the test split"
+            f"{source}: unknown table [{unknown[0]}]; valid tables: {', '.join(sorted(TABLES))}"
         )
-    return Splits(**splits)
-
-
-def parse_tune(table: Mapping[str, Any], source: str) -> TuneOptions:
-    """`TuneOptions` from a ``[tune]`` table, checked by key, type and value."""
-    if not table:
-        return TuneOptions()
-    trials = _typed(table, "trials", int, 50, source, "tune")
-    batch = _typed(table, "batch", int, 2, source, "tune")
-    seed = _typed(table, "seed", int, 0, source, "tune")
-    objective = _typed(table, "objective", str, "f_score", source, "tune")
-    daa_metric = _typed(table, "daa_metric", str, "aot_edr", source, "tune")
-    space = _typed(table, "space", Mapping, {}, source, "tune")
-    for key, value, valid in (
-        ("objective", objective, ("f_score", "daa")),
-        ("daa_metric", daa_metric, ("aot_edr", "stable_early_rate")),
-    ):
-        if value not in valid:
-            raise ConfigError(
-                f"{source}: [tune] {key} {value!r} is not one of {', '.join(map(repr, valid))}"
-            )
-    for key, value in (("trials", trials), ("batch", batch)):
-        if value < 1:
-            raise ConfigError(f"{source}: [tune] {key} must be >= 1, got {value}")
-    for det, entries in space.items():
-        if not isinstance(entries, Mapping):
-            raise ConfigError(
-                f"{source}: [tune.space.{det}] must be a table of search ranges, got {entries!r}"
-            )
-    return TuneOptions(
-        trials=trials,
-        objective=objective,
-        daa_metric=daa_metric,
-        batch=batch,
-        seed=seed,
-        space={k: _copy(v) for k, v in space.items()},
+    for table in TABLES:
+        if not isinstance(data.get(table, {}), Mapping):
+            raise ConfigError(f"{source}: [{table}] must be a table, got {data[table]!r}")
+    experiment = _read(ExperimentTable, data, "experiment", source)
+    dataset = _read(DatasetTable, data, "dataset", source)
+    detectors = _read(DetectorsTable, data, "detectors", source)
+    run = _read(RunTable, data, "run", source)
+    for variant, table in detectors.variants.items():
+        where = f"{source}: [detectors.variants.{variant}]"
+        check_name(variant, f"{where}: variant name")
+        if not table.base:
+            raise ConfigError(f'{where}: VariantTable.base: must be given: base = "<detector>"')
+    return ExperimentConfig(
+        splits=_read(Splits, data, "splits", source),
+        tune=_read(TuneOptions, data, "tune", source),
+        name=experiment.name,
+        seed=experiment.seed,
+        dataset=dataset.name,
+        dataset_params=dict(dataset.params),
+        detectors=None if detectors.names == "all" else detectors.names,
+        detector_params={k: dict(v) for k, v in detectors.params.items()},
+        variants={k: (v.base, dict(v.params)) for k, v in detectors.variants.items()},
+        metrics=dict(data.get("metrics", {})),
+        job_timeout_s=run.job_timeout_s,
+        source=source,
     )
+
+
+def _read(cls: type, data: Mapping[str, Any], table: str, source: str) -> Any:
+    """The table ``table`` of ``data`` as ``cls`` (defaults for absent keys)."""
+    try:
+        return make_params(cls, data.get(table, {}), where=f"{source}: [{table}]")
+    except ParamError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def check_name(name: str, what: str) -> str:
@@ -480,32 +490,6 @@ def check_name(name: str, what: str) -> str:
     ConfigError
         Naming ``what`` and the allowed characters.
     """
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise ConfigError(
-            f"{what} {name!r} must be a plain file name: letters, digits, '.', '_' or '-', "
-            "not starting with '.' or '-' (it names a directory of results)"
-        )
+    if not _plain(name):
+        raise ConfigError(f"{what} {name!r} must be {PLAIN_NAME}")
     return name
-
-
-def _check_keys(table: Mapping[str, Any], valid: set[str], source: str, where: str) -> None:
-    unknown = sorted(set(table) - valid)
-    if unknown:
-        valid_keys = ", ".join(sorted(valid))
-        raise ConfigError(
-            f"{source}: unknown key {unknown[0]!r} in {where}; valid keys: {valid_keys}"
-        )
-
-
-def _typed(
-    table: Mapping[str, Any], key: str, kind: Any, default: Any, source: str, where: str
-) -> Any:
-    if key not in table:
-        return default
-    value = table[key]
-    if (isinstance(value, bool) and kind is not bool) or not isinstance(value, kind):
-        expected = SCHEMA[where][key]
-        raise ConfigError(
-            f"{source}: [{where}] {key} must be {expected}, got {type(value).__name__} {value!r}"
-        )
-    return value

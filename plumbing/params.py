@@ -109,8 +109,8 @@ def coerce(value: Any, annotation: Any, path: str) -> Any:
     """Convert ``value`` to the type ``annotation`` or raise `ParamError`.
 
     Supports ``bool``, ``int``, ``float``, ``str``, ``Literal[...]``,
-    ``tuple[T, ...]``, ``tuple[T1, T2]``, ``X | None`` and dataclasses (from a
-    mapping).
+    ``tuple[T, ...]``, ``tuple[T1, T2]``, ``dict[str, T]`` (a table), ``X | None``
+    and dataclasses (from a mapping).
     """
     origin = get_origin(annotation)
     args = get_args(annotation)
@@ -125,13 +125,22 @@ def coerce(value: Any, annotation: Any, path: str) -> Any:
                 return coerce(value, option, path)
             except ParamError as exc:
                 errors.append(str(exc))
+        options = " | ".join(_type_name(a) for a in args)
         raise ParamError(
-            errors[0] if len(errors) == 1 else f"{path}: {value!r} fits none of {args}"
+            errors[0] if len(errors) == 1 else f"{path}: {value!r} fits none of {options}"
         )
     if origin is Literal:
         if value not in args:
             raise ParamError(f"{path}: {value!r} is not one of {', '.join(map(repr, args))}")
         return value
+    if origin in (dict, Mapping):
+        if not isinstance(value, Mapping):
+            raise ParamError(f"{path}: expected a table, got {type(value).__name__} {value!r}")
+        key_type, value_type = args or (Any, Any)
+        return {
+            coerce(k, key_type, f"{path} key {k!r}"): coerce(v, value_type, f"{path}[{k!r}]")
+            for k, v in value.items()
+        }
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ParamError(f"{path}: expected a list, got {type(value).__name__} {value!r}")

@@ -59,15 +59,39 @@ def test_defaults_are_the_paper_experiment():
 @pytest.mark.parametrize(
     ("text", "fragment"),
     [
-        ("[experimnt]\nname='x'", "unknown key 'experimnt' in top level; valid keys: dataset"),
-        ("[dataset]\nnmae='sim'", "unknown key 'nmae' in [dataset]; valid keys: name, params"),
-        ("[experiment]\nseed='one'", "[experiment] seed must be an integer, got str 'one'"),
-        ("[experiment]\nseed=true", "[experiment] seed must be an integer, got bool"),
-        ("[experiment]\nname='../up'", "must be a plain file name"),
-        ("[detectors]\nnames='some'", 'names must be "all" or a non-empty list'),
-        ("[detectors]\nnames=[]", 'names must be "all" or a non-empty list'),
-        ("[detectors.params]\nframe-diff=3", "[detectors.params.frame-diff] must be a table"),
-        ("[run]\njob_timeout_s=0", "job_timeout_s must be > 0"),
+        ("[experimnt]\nname='x'", "unknown table [experimnt]; valid tables: dataset, detectors"),
+        ("[dataset]\nnmae='sim'", "[dataset]: unknown parameter 'nmae'; valid names: name, params"),
+        (
+            "[experiment]\nseed='one'",
+            "[experiment]: parameter 'seed': expected an integer, got str",
+        ),
+        (
+            "[experiment]\nseed=true",
+            "[experiment]: parameter 'seed': expected an integer, got bool",
+        ),
+        (
+            "[experiment]\nname='../up'",
+            "[experiment]: ExperimentTable.name: must be a plain file name: letters, digits",
+        ),
+        (
+            "[detectors]\nnames='some'",
+            '[detectors]: DetectorsTable.names: must be "all" or a non-empty list of detector '
+            "names, got 'some'",
+        ),
+        ("[detectors]\nnames=[]", 'DetectorsTable.names: must be "all" or a non-empty list'),
+        (
+            "[detectors.params]\nframe-diff=3",
+            "[detectors]: parameter 'params'['frame-diff']: expected a table, got int 3",
+        ),
+        (
+            "[detectors.variants.v]\nparams={}",
+            '[detectors.variants.v]: VariantTable.base: must be given: base = "<detector>"',
+        ),
+        (
+            "[detectors.variants.v]\nbase='frame-diff'\nparam={}",
+            "[detectors]: parameter 'variants'['v']: unknown parameter 'param'; valid names: base",
+        ),
+        ("[run]\njob_timeout_s=0", "[run]: RunTable.job_timeout_s: must be > 0, got 0.0"),
         ("dataset = 3", "[dataset] must be a table"),
         ("[dataset\nname='x'", "is not valid TOML"),
     ],
@@ -116,8 +140,9 @@ def test_overlapping_seed_splits_name_both():
     with pytest.raises(ConfigError) as info:
         parse_config({"splits": {"validation": {"seeds": [0, 1]}}}, "x.toml")
     message = str(info.value)
-    assert "[splits] validation (seeds 0, 1) overlaps [splits] test (seed 0)" in message
-    assert "seed 0" in message
+    assert "[splits]: Splits.validation: must be disjoint from [splits] test (seed 0)" in message
+    assert "both hold seed 0: tuning must not see the test split" in message
+    assert message.endswith("got Split(seeds=(0, 1), sequences=None)")
 
 
 def test_overlapping_sequence_splits_name_the_shared_sequence():
@@ -132,18 +157,33 @@ def test_overlapping_sequence_splits_name_the_shared_sequence():
             "x.toml",
         )
     # a test split of every sequence overlaps any validation list on its seed
-    with pytest.raises(ConfigError, match="overlaps"):
+    with pytest.raises(ConfigError, match=r"Splits\.validation: must be disjoint"):
         parse_config({"splits": {"validation": {"seeds": [0], "sequences": ["a"]}}}, "x.toml")
 
 
 @pytest.mark.parametrize(
     "splits, message",
     [
-        ({"validation": {"seeds": []}}, "seeds must be a non-empty list"),
-        ({"validation": {"seeds": [1, 1]}}, "distinct integers"),
-        ({"validation": {"seed": [1]}}, "unknown key 'seed' in \\[splits\\] validation"),
-        ({"test": {"sequences": "a"}}, "sequences must be a non-empty list"),
-        ({"train": {"seeds": [4]}}, "unknown key 'train' in \\[splits\\]"),
+        (
+            {"validation": {"seeds": []}},
+            r"\[splits\]\.validation: Split\.seeds: must be a non-empty list of distinct "
+            r"integers, got \(\)",
+        ),
+        (
+            {"validation": {"seeds": [1, 1]}},
+            r"Split\.seeds: must be a non-empty list of distinct integers, got \(1, 1\)",
+        ),
+        ({"validation": {"seeds": [1.5]}}, r"parameter 'seeds'\[0\]: expected an integer"),
+        (
+            {"validation": {"seed": [1]}},
+            r"\[splits\]\.validation: unknown parameter 'seed'; valid names: seeds, sequences",
+        ),
+        ({"test": {"sequences": "a"}}, r"\[splits\]\.test: parameter 'sequences': expected a list"),
+        (
+            {"test": {"sequences": []}},
+            r"Split\.sequences: must be a non-empty list of distinct sequence ids",
+        ),
+        ({"train": {"seeds": [4]}}, r"\[splits\]: unknown parameter 'train'; valid names: test"),
     ],
 )
 def test_bad_splits(splits, message):
@@ -154,9 +194,13 @@ def test_bad_splits(splits, message):
 def test_tune_table_is_checked():
     config = parse_config({"tune": {"trials": 7, "objective": "daa", "batch": 3}}, "x.toml")
     assert (config.tune.trials, config.tune.objective, config.tune.batch) == (7, "daa", 3)
-    with pytest.raises(ConfigError, match="objective 'fscore' is not one of 'f_score', 'daa'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^x\.toml: \[tune\]: TuneOptions\.objective: must be one of 'f_score', 'daa', "
+        r"got 'fscore'$",
+    ):
         parse_config({"tune": {"objective": "fscore"}}, "x.toml")
-    with pytest.raises(ConfigError, match="trials must be >= 1"):
+    with pytest.raises(ConfigError, match=r"TuneOptions\.trials: must be an integer >= 1, got 0$"):
         parse_config({"tune": {"trials": 0}}, "x.toml")
-    with pytest.raises(ConfigError, match="unknown key 'trails' in \\[tune\\]"):
+    with pytest.raises(ConfigError, match=r"\[tune\]: unknown parameter 'trails'; valid names"):
         parse_config({"tune": {"trails": 3}}, "x.toml")
