@@ -20,6 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from plumbing.params import param, validate
+
 #: Modules that register benchmarks (imported when the command runs).
 BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.detectors",
@@ -52,7 +54,10 @@ class BenchOptions:
     """
 
     quick: bool = False
-    repeat: int = 3
+    repeat: int = param(3, integer=True, ge=1)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)

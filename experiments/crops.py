@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from metrics.matching import MatchParams, candidate_pairs
+from plumbing.params import param, validate
 from plumbing.schema import CROP_COLUMNS
 
 __all__ = ["CROP_COLUMNS", "FalseAlarmCrops", "crops_frame", "target_crops"]
@@ -52,8 +53,11 @@ class CropParams:
         Side of the grid cells (px) of which each keeps its best false alarm only.
     """
 
-    per_sequence: int = 6
-    cell_px: int = 32
+    per_sequence: int = param(6, integer=True, ge=0)
+    cell_px: int = param(32, integer=True, ge=1)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def window(box: np.ndarray, width: int, height: int) -> tuple[int, int, int]:

@@ -22,20 +22,21 @@ tables and ``jitter-report.pdf`` to ``results/<name>[-quick]/``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
 import tomllib
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 from experiments.config import ConfigError, ExperimentConfig, parse_config
 from experiments.errors import CommandFailed, UsageError
+from plumbing.params import ParamError, make_params, param, validate
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "jitter.toml"
-JITTER_KEYS = ("levels_px", "vibration_share", "vibration_hz", "airframe_corner_hz")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -52,17 +53,41 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=jitter_command)
 
 
-def _number(table: dict, key: str, default: float, lo: float, hi: float, source: str) -> float:
-    value = table.get(key, default)
-    if not (isinstance(value, int | float) and not isinstance(value, bool) and lo <= value <= hi):
-        raise ConfigError(
-            f"{source}: [jitter] {key} must be a number in [{lo:g}, {hi:g}], got {value!r}"
-        )
-    return float(value)
+@dataclass(frozen=True)
+class JitterStudy:
+    """The ``[jitter]`` table of a jitter study.
+
+    Attributes
+    ----------
+    levels_px : tuple of float
+        Jitter levels, pixels RMS per axis at the camera's focal length (required:
+        a non-empty list of distinct numbers >= 0).
+    vibration_share : float
+        Share of each level's power in the engine vibration (the rest is airframe
+        motion), default 0.5.
+    vibration_hz, airframe_corner_hz : float
+        `datasets.sim.jitter.JitterParams` of every level, defaults 5 and 0.5 Hz.
+    """
+
+    levels_px: tuple[float, ...] = param((), ge=0, finite=True, each=True)
+    vibration_share: float = param(0.5, ge=0.0, le=1.0)
+    vibration_hz: float = param(5.0, ge=0.1, le=1000.0)
+    airframe_corner_hz: float = param(0.5, ge=0.01, le=100.0)
+
+    def __post_init__(self) -> None:
+        distinct = len(set(self.levels_px)) == len(self.levels_px)
+        # The empty default is the table's "not given"; `parse_jitter` requires levels.
+        validate(self, [("levels_px", distinct, "a list of distinct levels (pixels RMS)")])
 
 
 def parse_jitter(data: dict[str, Any], source: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """Split a study config into the experiment part and the checked ``[jitter]`` table.
+
+    Returns
+    -------
+    (dict, dict)
+        The config without ``[jitter]``, and the `JitterStudy` as a dict (levels
+        sorted).
 
     Raises
     ------
@@ -73,30 +98,16 @@ def parse_jitter(data: dict[str, Any], source: str) -> tuple[dict[str, Any], dic
     table = data.pop("jitter", None)
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: a jitter study needs a [jitter] table with levels_px")
-    unknown = sorted(set(table) - set(JITTER_KEYS))
-    if unknown:
+    try:
+        study = make_params(JitterStudy, table, where=f"{source}: [jitter]")
+    except ParamError as exc:
+        raise ConfigError(str(exc)) from None
+    if not study.levels_px:
         raise ConfigError(
-            f"{source}: unknown key {unknown[0]!r} in [jitter]; valid keys: "
-            f"{', '.join(JITTER_KEYS)}"
+            f"{source}: [jitter]: JitterStudy.levels_px: must be a non-empty list of distinct "
+            f"numbers >= 0 (pixels RMS), got {table.get('levels_px')!r}"
         )
-    levels = table.get("levels_px")
-    if (
-        not isinstance(levels, list)
-        or not levels
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in levels)
-        or any(not math.isfinite(v) or v < 0 for v in levels)
-        or len(set(levels)) != len(levels)
-    ):
-        raise ConfigError(
-            f"{source}: [jitter] levels_px must be a non-empty list of distinct numbers >= 0 "
-            f"(pixels RMS), got {levels!r}"
-        )
-    spec = {
-        "levels_px": sorted(float(v) for v in levels),
-        "vibration_share": _number(table, "vibration_share", 0.5, 0.0, 1.0, source),
-        "vibration_hz": _number(table, "vibration_hz", 5.0, 0.1, 1000.0, source),
-        "airframe_corner_hz": _number(table, "airframe_corner_hz", 0.5, 0.01, 100.0, source),
-    }
+    spec = {**dataclasses.asdict(study), "levels_px": sorted(study.levels_px)}
     return data, spec
 
 

@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from sklearn.cluster import DBSCAN
 
+from plumbing.params import param, validate
 from reports.figures import PAGE
 
 
@@ -41,8 +42,11 @@ class ClusterParams:
         span. Default 10 (two thirds of a second at 15 fps).
     """
 
-    radius_px: float = 6.0
-    min_frames: int = 10
+    radius_px: float = param(6.0, gt=0, finite=True)
+    min_frames: int = param(10, integer=True, ge=1)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def false_alarm_clusters(

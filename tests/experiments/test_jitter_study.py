@@ -62,10 +62,25 @@ def test_a_level_is_its_rms_in_pixels_of_the_focal_length():
     ("table", "message"),
     [
         ({}, "needs a \\[jitter\\] table"),
-        ({"jitter": {"levels_px": [0.0, -1.0]}}, "levels_px must be a non-empty list"),
-        ({"jitter": {"levels_px": []}}, "levels_px must be a non-empty list"),
-        ({"jitter": {"levels_px": [1.0], "vibration_share": 2}}, "vibration_share must be a"),
-        ({"jitter": {"levels_px": [1.0], "colour": 1}}, "unknown key 'colour' in \\[jitter\\]"),
+        (
+            {"jitter": {"levels_px": [0.0, -1.0]}},
+            r"\[jitter\]: JitterStudy\.levels_px: must be a tuple whose elements are each a "
+            r"finite number >= 0, got \(0\.0, -1\.0\)",
+        ),
+        (
+            {"jitter": {"levels_px": [1.0, 1.0]}},
+            r"JitterStudy\.levels_px: must be a list of distinct",
+        ),
+        ({"jitter": {"levels_px": []}}, r"JitterStudy\.levels_px: must be a non-empty list"),
+        ({"jitter": {}}, r"JitterStudy\.levels_px: must be a non-empty list"),
+        (
+            {"jitter": {"levels_px": [1.0], "vibration_share": 2}},
+            r"JitterStudy\.vibration_share: must be in \[0, 1\], got 2\.0",
+        ),
+        (
+            {"jitter": {"levels_px": [1.0], "colour": 1}},
+            r"\[jitter\]: unknown parameter 'colour'; valid names: airframe_corner_hz, levels_px",
+        ),
     ],
 )
 def test_bad_jitter_tables_name_the_key_and_range(table, message):
