@@ -11,6 +11,7 @@ from datasets.memory import InMemorySequence
 from datasets.model import Camera
 from detectors.registry import registry
 from detectors.testing import check_detector, run_detector
+from plumbing.params import ParamError, search_space
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "airprox-spot"
@@ -63,3 +64,36 @@ def test_plugin_example_installs_lists_conforms_and_runs(plugin_dist):
     namespace: dict = {}
     exec((EXAMPLE / "test_spot.py").read_text(), namespace)  # the example's own test
     namespace["test_spot_detector_conforms"]()
+    # Its declared constraints refuse bad values in the one format, its search
+    # space is the declared one.
+    with pytest.raises(ParamError, match=r"SpotParams\.kernel_px: must be an integer >= 1, got 0$"):
+        registry.create("spot", kernel_px=0)
+    with pytest.raises(ParamError, match=r"SpotParams\.kernel_px: must be odd, got 8$"):
+        registry.create("spot", kernel_px=8)
+    with pytest.raises(ParamError, match=r"SpotParams\.min_contrast: must be in \[0, 255\]"):
+        registry.create("spot", min_contrast=300.0)
+    assert search_space(cls.Params)["kernel_px"].ends() == (3, 21)
+
+
+def test_a_plain_frozen_dataclass_still_works_as_params(plugin_dist):
+    """The README: a plugin's Params need not use `param`; overrides are still
+    type-checked, and the conformance suite passes."""
+    source = (EXAMPLE / "airprox_spot.py").read_text()
+    start, end = source.index("@dataclass(frozen=True)"), source.index("class SpotDetector")
+    plain = (
+        "@dataclass(frozen=True)\n"
+        "class SpotParams:\n"
+        "    kernel_px: int = 9\n"
+        "    min_contrast: float = 40.0\n\n\n"
+    )
+    plugin_dist(
+        "airprox-plain-spot",
+        {"airprox_plain_spot": source[:start] + plain + source[end:]},
+        {"airprox.detectors": {"plain-spot": "airprox_plain_spot:SpotDetector"}},
+    )
+    cls = registry.get("plain-spot")
+    assert not hasattr(cls.Params, "__post_init__")
+    check_detector(cls)
+    assert registry.create("plain-spot", kernel_px=5).params.kernel_px == 5
+    with pytest.raises(ParamError, match="parameter 'kernel_px': expected an integer"):
+        registry.create("plain-spot", kernel_px="five")

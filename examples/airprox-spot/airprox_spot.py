@@ -5,12 +5,20 @@ from dataclasses import dataclass
 import cv2
 
 from detectors import Detection
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
 class SpotParams:
-    kernel_px: int = 9  # CMO keeps features up to this size (px)
-    min_contrast: float = 40.0  # weakest CMO response reported (gray levels)
+    # CMO keeps features up to this size (px); tuned over 3-21 px.
+    kernel_px: int = param(9, integer=True, ge=1, search=search(3, 21))
+    # Weakest CMO response reported (gray levels).
+    min_contrast: float = param(40.0, ge=0, le=255)
+
+    def __post_init__(self):
+        # Every declared constraint, then the rules across fields (a lambda runs
+        # only once the constraints hold).
+        validate(self, [("kernel_px", lambda: self.kernel_px % 2 == 1, "odd")])
 
 
 class SpotDetector:
