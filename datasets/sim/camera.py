@@ -48,7 +48,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from plumbing.params import param, validate
+from plumbing.params import ParamError, param, validate
 
 
 @dataclass(frozen=True)
@@ -139,12 +139,12 @@ def camera_profile(name: str) -> CameraProfile:
 
     Raises
     ------
-    ValueError
+    ParamError
         For an unknown name, listing the valid ones.
     """
     if name not in PROFILES:
-        raise ValueError(
-            f"SimParams: field 'camera_profile' has the unknown value {name!r}; valid values: "
-            f"'' (no profile: the SensorParams rendering), {', '.join(PROFILES)}"
+        raise ParamError(
+            f"SimParams.camera_profile: must be one of {', '.join(map(repr, PROFILES))} "
+            f"('': no profile, the SensorParams rendering), got {name!r}"
         )
     return PROFILES[name]

@@ -182,7 +182,9 @@ def test_unknown_profile_names_the_field_and_the_choices():
         r".*got 'fisheye'",
     ):
         make_params(SimParams, {"camera_profile": "fisheye"}, "dataset 'sim'")
-    with pytest.raises(ValueError, match="valid values"):
+    with pytest.raises(
+        ParamError, match=r"^SimParams\.camera_profile: must be one of 'ideal', .*, got ''$"
+    ):
         camera_profile("")
 
 
