@@ -331,7 +331,7 @@ def test_a_plugin_that_fails_to_load_is_recorded_and_the_others_run(tmp_path, pl
         ("[detectors.params.frame-diff]\nthreshold = 'high'\n", "expected a number"),
         ("[metrics.match]\nrule = 'iou'\n", "'iou' is not one of 'paper', 'aot'"),
         ("[metrics]\nwhatever = 1\n", "unknown parameter 'whatever'"),
-        ("[run]\nretries = 2\n", "unknown key 'retries' in [run]"),
+        ("[run]\nretries = 2\n", "[run]: unknown parameter 'retries'; valid names: job_timeout_s"),
     ],
 )
 def test_bad_config_fails_before_any_work(tmp_path, capsys, extra, fragment):
@@ -430,7 +430,10 @@ def test_config_variants_run_as_detectors_of_their_own(tmp_path, capsys):
     [
         ('[detectors.variants.frame-diff]\nbase = "frame-diff"\n', "has the name of a registered"),
         ('[detectors.variants.x]\nbase = "nope"\n', "unknown base detector 'nope'"),
-        ("[detectors.variants.x]\nparams = {}\n", 'needs base = "<registered detector>"'),
+        (
+            "[detectors.variants.x]\nparams = {}\n",
+            '[detectors.variants.x]: VariantTable.base: must be given: base = "<detector>"',
+        ),
         (
             '[detectors.variants.x]\nbase = "frame-diff"\nparams = { tresh = 1 }\n',
             "detector 'x': unknown parameter 'tresh'",
