@@ -375,9 +375,10 @@ class AotDataset:
     Params = AotParams
     group_columns = ("part", "flight")
 
-    def __init__(self, params: AotParams | None = None, *, seed: int = 0) -> None:
+    # No ``seed``: recorded footage is the same whatever the seed, and saying so
+    # lets `tune` refuse validation and test splits that would share clips.
+    def __init__(self, params: AotParams | None = None) -> None:
         self.params = params if params is not None else AotParams()
-        self.seed = seed
 
     def sequences(self) -> list[Sequence]:
         """One sequence per flight with images, in flight-id order.

@@ -180,9 +180,10 @@ class HalmstadDataset:
     Params = HalmstadParams
     group_columns = ("label", "clip")
 
-    def __init__(self, params: HalmstadParams | None = None, *, seed: int = 0) -> None:
+    # No ``seed``: recorded footage is the same whatever the seed, and saying so
+    # lets `tune` refuse validation and test splits that would share clips.
+    def __init__(self, params: HalmstadParams | None = None) -> None:
         self.params = params if params is not None else HalmstadParams()
-        self.seed = seed
 
     def selected_clips(self) -> tuple[str, ...]:
         """The clip names ``split`` and ``clips`` select; empty for every clip of ``root``."""

@@ -308,9 +308,10 @@ class VideoDataset:
     Params = VideoParams
     group_columns = ("clip",)
 
-    def __init__(self, params: VideoParams | None = None, *, seed: int = 0) -> None:
+    # No ``seed``: recorded footage is the same whatever the seed, and saying so
+    # lets `tune` refuse validation and test splits that would share clips.
+    def __init__(self, params: VideoParams | None = None) -> None:
         self.params = params if params is not None else VideoParams()
-        self.seed = seed
         if not self.params.path:
             raise ValueError(
                 "dataset 'video': parameter 'path' is required (a video file or a folder of "

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from datasets.model import DataWarning, Sequence, validate_sequence_id
-from datasets.plugins import IN_TREE, PluginError, UnknownPluginError
+from datasets.plugins import IN_TREE, PluginError, UnknownPluginError, construct
 from experiments.code_keys import class_code_hash
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
@@ -117,7 +117,7 @@ def resolve(config: ExperimentConfig, out: Path | None = None) -> Experiment:
         dataset_params = make_params(
             dataset_cls.Params, config.dataset_params, where=f"{where}: dataset {config.dataset!r}"
         )
-        dataset = dataset_cls(dataset_params, seed=config.seed)
+        dataset = construct(dataset_cls, dataset_params, config.seed)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DataWarning)
             sequences = list(dataset.sequences())

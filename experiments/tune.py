@@ -39,8 +39,10 @@ with the best parameters, beside validation and the gap (``summary.md``,
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
@@ -58,6 +60,7 @@ from optuna.distributions import (
 )
 from optuna.trial import TrialState
 
+from datasets.plugins import takes_seed
 from experiments.config import ConfigError, ExperimentConfig, Split
 from experiments.jobs import OK, DetectorJob, Job, JobResult, derived_seed
 from plumbing.params import (
@@ -119,6 +122,8 @@ class SplitData:
     split: Split
     sequences: dict[int, list[Any]]
     metrics_options: Any
+    #: Whether the dataset depends on the seed (False: recorded footage).
+    seeded: bool = True
 
 
 @dataclass
@@ -233,6 +238,10 @@ def resolve_tune(detector: str, config: ExperimentConfig, out: Path) -> TuneSpec
     if config.tune.objective == "daa":
         metrics = _merge(dict(config.metrics), {"daa": {"enabled": True}})
         config = replace(config, metrics=metrics)
+    validation = resolve_split(config, config.splits.validation, "validation", out)
+    test = resolve_split(config, config.splits.test, "test", out)
+    if not validation.seeded:
+        check_footage_splits(config, validation, test)
     return TuneSpec(
         detector=detector,
         config=config,
@@ -240,18 +249,25 @@ def resolve_tune(detector: str, config: ExperimentConfig, out: Path) -> TuneSpec
         base_overrides=base,
         space=space,
         out=out,
-        validation=resolve_split(config, config.splits.validation, "validation", out),
-        test=resolve_split(config, config.splits.test, "test", out),
+        validation=validation,
+        test=test,
     )
 
 
 def resolve_split(config: ExperimentConfig, split: Split, name: str, out: Path) -> SplitData:
-    """The sequences of ``split``: the dataset made with each of its seeds."""
+    """The sequences of ``split``: the dataset made with each of its seeds.
+
+    A dataset that takes no seed (recorded footage: `takes_seed`)
+    is the same whatever the seed, so it is made once, with the split's first seed:
+    three seeds would score the same clips three times.
+    """
+    from datasets.registry import registry as datasets
     from experiments import runner
 
+    seeded = takes_seed(datasets.get(config.dataset))
     sequences: dict[int, list[Any]] = {}
     options = None
-    for seed in split.seeds:
+    for seed in split.seeds if seeded else split.seeds[:1]:
         experiment = runner.resolve(replace(config, seed=seed), out=out)
         options = experiment.metrics_options
         seqs = experiment.sequences
@@ -266,7 +282,33 @@ def resolve_split(config: ExperimentConfig, split: Split, name: str, out: Path) 
             keep = set(split.sequences)
             seqs = [s for s in seqs if s.id in keep]
         sequences[seed] = seqs
-    return SplitData(split, sequences, options)
+    return SplitData(split, sequences, options, seeded)
+
+
+def check_footage_splits(config: ExperimentConfig, validation: SplitData, test: SplitData) -> None:
+    """Refuse validation and test splits of recorded footage that share a clip.
+
+    On the simulator another seed is another world; recorded clips ignore the seed,
+    so only the ``sequences`` lists can keep the test clips out of the tuning.
+
+    Raises
+    ------
+    ConfigError
+        Naming the dataset, the shared sequences and the fix.
+    """
+    ids = {
+        name: {s.id for seqs in data.sequences.values() for s in seqs}
+        for name, data in (("validation", validation), ("test", test))
+    }
+    shared = sorted(ids["validation"] & ids["test"])
+    if shared:
+        raise ConfigError(
+            f"{config.source}: dataset {config.dataset!r} is recorded footage (its sequences "
+            "do not change with the seed), so [splits] validation and test must list "
+            f"different sequences; both hold {', '.join(shared)}. Give "
+            "[splits] validation = { sequences = [...] } and test = { sequences = [...] }, "
+            "e.g. experiments/configs/tune-halmstad.toml"
+        )
 
 
 # --- Running and scoring one batch of parameter sets ----------------------------
@@ -363,14 +405,22 @@ def score(
 ) -> dict[str, Any]:
     """The objective and the pooled paper-protocol scores of one parameter set."""
     from metrics import daa
+    from metrics.classes import class_counts
     from metrics.counting import count_matches
     from metrics.matching import match
     from metrics.protocol import scores
 
     det = spec.detector
     options = data.metrics_options
-    result = match(truth, detections, frames, options.match, detectors=[det])
-    pooled = scores(count_matches(result))
+    classes = label_classes(meta)
+    if classes is None:
+        counts = count_matches(match(truth, detections, frames, options.match, detectors=[det]))
+    else:
+        # Real footage is scored as the report scores it (`metrics.classes`): a
+        # detection on a bird is neither hit nor false alarm, so a tune cannot gain
+        # by learning to fire on birds, nor lose by ignoring them.
+        counts, _ = class_counts(truth, detections, frames, classes, options.match, detectors=[det])
+    pooled = scores(counts)
     out: dict[str, Any] = {
         k: pooled[k] for k in ("precision", "recall", "f_score", "tp", "fp", "fn")
     }
@@ -390,7 +440,61 @@ def score(
     return {k: (float(v) if isinstance(v, float) else int(v)) for k, v in out.items()}
 
 
+def label_classes(meta: pd.DataFrame) -> dict[str, str] | None:
+    """Sequence name to its label class (``meta["label"]`` of labelled footage such as
+    the Halmstad clips), or None when the sequences carry no label class."""
+    if "label" not in meta.columns:
+        return None
+    labels = meta.set_index("sequence")["label"].astype(str)
+    return None if (labels == "").all() else labels.to_dict()
+
+
 # --- The study --------------------------------------------------------------------
+
+
+class StudyLock:
+    """An exclusive lock on a study folder, held while one tune works in it.
+
+    Two tunes in one folder would each ask the sampler for the same batch and
+    write ``best.toml`` over each other. The lock is an advisory ``flock`` on
+    ``study.lock``: the kernel drops it when its process dies (even by kill -9),
+    so a killed tune never leaves the folder locked.
+
+    Raises
+    ------
+    TuneError
+        Another process holds the lock (the message names the folder and its pid).
+    """
+
+    def __init__(self, out: Path) -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / "study.lock"
+        self._file = path.open("a+")
+        try:
+            fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._file.seek(0)
+            holder = self._file.read().strip() or "unknown"
+            self._file.close()
+            raise TuneError(
+                f"{out} is in use by another tune (pid {holder}); wait for it to finish or "
+                "give another --out"
+            ) from None
+        self._file.seek(0)
+        self._file.truncate()
+        self._file.write(f"{os.getpid()}\n")
+        self._file.flush()
+
+    def release(self) -> None:
+        if not self._file.closed:
+            fcntl.flock(self._file, fcntl.LOCK_UN)
+            self._file.close()
+
+    def __enter__(self) -> StudyLock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
 
 
 def open_study(spec: TuneSpec) -> optuna.Study:

@@ -12,9 +12,13 @@ import time
 from contextlib import nullcontext
 from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, load_config
+
+if TYPE_CHECKING:
+    from experiments.tune import TuneSpec
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -79,8 +83,20 @@ def tune_command(args: argparse.Namespace) -> int:
         config = config.with_options(quick=args.quick)
         out = args.out or Path("results") / "tune" / f"{config.name}-{args.detector}"
         spec = tune.resolve_tune(args.detector, config, out)
-        study = tune.open_study(spec)
+        lock = tune.StudyLock(out)
     except (ConfigError, tune.TuneError) as exc:
+        raise UsageError(str(exc)) from exc
+    with lock:
+        return _tune(args, config, spec, out)
+
+
+def _tune(args: argparse.Namespace, config: ExperimentConfig, spec: TuneSpec, out: Path) -> int:
+    """The tune itself, with the study folder locked."""
+    from experiments import tune
+
+    try:
+        study = tune.open_study(spec)
+    except tune.TuneError as exc:
         raise UsageError(str(exc)) from exc
     n_trials = args.trials or config.tune.trials
     pool, where = executor_for(args.jobs, args.scheduler)
