@@ -266,6 +266,19 @@ def _sampled_approach(ownship: Track, intruder: Track, t_max: float) -> tuple[fl
     return float(t[i]), float(d[i])
 
 
+def _turned_track(intruder: Track, v_own: float, angle_deg: float) -> Track:
+    """``intruder`` (on a track parallel to the ownship's, which starts at the
+    origin flying ``+x`` at ``v_own``) turned by ``angle_deg`` about the point where
+    the two meet: the same meeting time and place, another heading."""
+    x0, y0, z0 = intruder.start
+    vx = intruder.velocity[0]
+    t_meet = x0 / (v_own - vx)  # the along-track gap closes at v_own - vx
+    meet = np.array([v_own * t_meet, y0, z0])
+    a = math.radians(angle_deg)
+    velocity = np.array([vx * math.cos(a), vx * math.sin(a), 0.0])
+    return Track(tuple(map(float, meet - velocity * t_meet)), tuple(map(float, velocity)))
+
+
 def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter:
     """Build the encounter of ``scenario`` at ``altitude`` (see `EncounterParams`).
 
@@ -312,6 +325,8 @@ def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter
             f"scenario {scenario!r} is not one of head-on, crossing, close-in, "
             f"{OVERTAKING_SCENARIO}, {NONE_SCENARIO}"
         )
+    if scenario in ("head-on", "close-in") and enc.track_angle_deg != 0.0:
+        intruder = _turned_track(intruder, v_own, enc.track_angle_deg)
     rel0 = np.subtract(intruder.start, ownship.start)
     w = np.subtract(intruder.velocity, ownship.velocity)
     t_cpa, cpa = closest_approach(rel0, w)

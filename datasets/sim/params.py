@@ -341,6 +341,15 @@ class EncounterParams:
         An encounter is a collision when the closest approach of the two
         aircraft's reference points is below this, default 11 m (two half
         wingspans of 5.5 m: the aircraft touch).
+    track_angle_deg : float
+        ``head-on`` and ``close-in``: the intruder's track turned by this angle
+        (degrees, positive to the left, in the horizontal plane) from the
+        ownship's (reciprocal or same) track, about the point where the two
+        meet; default 0, parallel tracks as in the paper's description. The
+        intruder still meets the ownship at the same time and place, so the
+        encounter stays a collision course at constant bearing, but that bearing
+        is no longer the ownship's direction of flight: the intruder sits off the
+        focus of expansion (a test of the parallel-track recall ceiling).
     """
 
     head_on_range_m: float = 3000.0
@@ -351,8 +360,10 @@ class EncounterParams:
     overtaking_lateral_m: float = 15.0
     none_duration_s: float = 13.4
     collision_distance_m: float = 11.0
+    track_angle_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        _in_range("EncounterParams", "track_angle_deg", self.track_angle_deg, -60.0, 60.0)
         _in_range("EncounterParams", "head_on_range_m", self.head_on_range_m, 50.0, 50000.0)
         _in_range("EncounterParams", "crossing_ahead_m", self.crossing_ahead_m, -5000.0, 5000.0)
         _in_range("EncounterParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)

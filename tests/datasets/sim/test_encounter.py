@@ -133,3 +133,43 @@ def test_overtaking_reading_is_a_named_grid_scenario_outside_the_default_grid():
     ids = [s.id for s in SimDataset(grid).sequences()]
     assert "ocean-clear-close-in-overtaking-same" in ids and len(ids) == 24
     assert "close-in-overtaking" not in SimParams().scenarios
+
+
+@pytest.mark.parametrize(("scenario", "angle"), [("head-on", 10.0), ("close-in", -20.0)])
+def test_turned_track_keeps_the_meeting_and_moves_the_bearing_off_the_flight_direction(
+    scenario, angle
+):
+    """A turned intruder track meets the ownship at the same time and place as the
+    parallel one, at a constant bearing ``atan2(-v sin a, v_own - v cos a)`` (the
+    intruder velocity ``v`` along x, turned by ``a``): off the focus of expansion."""
+    p = SimParams()
+    turned = make_params(SimParams, {"encounter": {"track_angle_deg": angle}}, "test")
+    parallel = make_encounter(scenario, "same", p)
+    enc = make_encounter(scenario, "same", turned)
+    assert enc.collision and enc.t_cpa == pytest.approx(parallel.t_cpa)
+    assert np.linalg.norm(enc.relative(enc.t_cpa)) == pytest.approx(0.0, abs=1e-6)
+    v_own = p.ownship.speed_kt * KT
+    vx = parallel.intruder.velocity[0]
+    a = math.radians(angle)
+    expected = math.atan2(-vx * math.sin(a), v_own - vx * math.cos(a))
+    az, el = enc.bearing(np.linspace(0.0, enc.t_cpa * 0.99, 40))
+    np.testing.assert_allclose(az, expected, atol=1e-9)
+    assert abs(expected) > math.radians(3.0)
+    # The truth box (camera along the flight direction) sits fx tan(az) left of
+    # the image centre when az > 0.
+    small = make_params(
+        SimParams,
+        {"encounter": {"track_angle_deg": angle}, "camera": {"width": 320, "height": 240}},
+        "test",
+    )
+    seq = SimSequence(small, "ocean", "no", scenario, "same")
+    truth = seq.truth()
+    cx = ((truth.x0 + truth.x1) / 2).to_numpy()
+    fx = seq.camera.K[0, 0]
+    centre = seq.camera.K[0, 2]
+    np.testing.assert_allclose(np.median(cx), centre - fx * math.tan(expected), atol=2.0)
+
+
+def test_track_angle_is_bounded():
+    with pytest.raises(ValueError, match="track_angle_deg"):
+        make_params(SimParams, {"encounter": {"track_angle_deg": 75.0}}, "test")
