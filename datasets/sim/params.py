@@ -298,6 +298,15 @@ class EncounterParams:
         An encounter is a collision when the closest approach of the two
         aircraft's reference points is below this, default 11 m (two half
         wingspans of 5.5 m: the aircraft touch).
+    track_angle_deg : float
+        ``head-on`` and ``close-in``: the intruder's track turned by this angle
+        (degrees, positive to the left, in the horizontal plane) from the
+        ownship's (reciprocal or same) track, about the point where the two
+        meet; default 0, parallel tracks as in the paper's description. The
+        intruder still meets the ownship at the same time and place, so the
+        encounter stays a collision course at constant bearing, but that bearing
+        is no longer the ownship's direction of flight: the intruder sits off the
+        focus of expansion (a test of the parallel-track recall ceiling).
     """
 
     head_on_range_m: float = param(3000.0, ge=50.0, le=50000.0)
@@ -308,6 +317,7 @@ class EncounterParams:
     overtaking_lateral_m: float = param(15.0, ge=-5000.0, le=5000.0)
     none_duration_s: float = param(13.4, ge=0.1, le=600.0)
     collision_distance_m: float = param(11.0, ge=0.0, le=1000.0)
+    track_angle_deg: float = param(0.0, ge=-60.0, le=60.0)
 
     def __post_init__(self) -> None:
         validate(self)
