@@ -14,15 +14,15 @@ stands for its grid cell, so a cluster's box is the union of its cells.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 import sklearn
 from sklearn.cluster import DBSCAN
 
 from detectors.base import Detection
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 ScoreRule = Literal["count", "mean_deviation", "mean_residual"]
 
@@ -65,30 +65,16 @@ class ClusterParams:
         by 7-13 points at the same recall).
     """
 
-    eps_px: float = field(default=12.0, metadata=search(4.0, 24.0))
-    min_samples: int = field(default=3, metadata=search(2, 8))
-    flow_weight: float = 0.0
-    min_width_px: float = field(default=32.0, metadata=search(8.0, 48.0))
-    min_height_px: float = 0.0
-    score: ScoreRule = "count"
-    max_detections: int = 1
+    eps_px: float = param(12.0, gt=0, search=search(4.0, 24.0))
+    min_samples: int = param(3, integer=True, ge=1, search=search(2, 8))
+    flow_weight: float = param(0.0, ge=0)
+    min_width_px: float = param(32.0, ge=0, search=search(8.0, 48.0))
+    min_height_px: float = param(0.0, ge=0)
+    score: ScoreRule = param("count", choices=get_args(ScoreRule))
+    max_detections: int = param(1, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if not self.eps_px > 0:
-            raise ValueError(f"cluster.eps_px must be > 0, got {self.eps_px}")
-        if not isinstance(self.min_samples, int) or self.min_samples < 1:
-            raise ValueError(f"cluster.min_samples must be an integer >= 1, got {self.min_samples}")
-        if self.flow_weight < 0 or self.min_width_px < 0 or self.min_height_px < 0:
-            raise ValueError(
-                "cluster.flow_weight, cluster.min_width_px and cluster.min_height_px must be >= 0"
-            )
-        if self.score not in ("count", "mean_deviation", "mean_residual"):
-            raise ValueError(
-                f"cluster.score {self.score!r} is not one of 'count', 'mean_deviation', "
-                "'mean_residual'"
-            )
-        if self.max_detections < 1:
-            raise ValueError(f"cluster.max_detections must be >= 1, got {self.max_detections}")
+        validate(self)
 
 
 def cluster_labels(vectors: np.ndarray, params: ClusterParams) -> np.ndarray:

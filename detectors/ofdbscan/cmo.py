@@ -9,14 +9,14 @@ input scene" (section 3.1). The morphology itself is `detectors.morphology`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
+from typing import Literal, get_args
 
 import cv2
 import numpy as np
 
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 CMOShape = Literal["rect", "ellipse", "cross", "lines"]
 
@@ -46,16 +46,11 @@ class CMOParams:
         11 px differ little.
     """
 
-    shape: CMOShape = "rect"
-    size: int = field(default=11, metadata=search(5, 21))
+    shape: CMOShape = param("rect", choices=get_args(CMOShape))
+    size: int = param(11, integer=True, ge=2, search=search(5, 21))
 
     def __post_init__(self) -> None:
-        if self.shape not in ("rect", "ellipse", "cross", "lines"):
-            raise ValueError(
-                f"cmo.shape {self.shape!r} is not one of 'rect', 'ellipse', 'cross', 'lines'"
-            )
-        if not isinstance(self.size, int) or self.size < 2:
-            raise ValueError(f"cmo.size must be an integer >= 2 px, got {self.size!r}")
+        validate(self)
 
 
 def cmo_kernel(params: CMOParams) -> np.ndarray | None:

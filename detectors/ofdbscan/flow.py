@@ -13,10 +13,15 @@ and ``flow[..., 1] = v`` (along y).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import cv2
 import numpy as np
+
+from plumbing.params import param, validate
+
+#: The dense flow methods of `FlowParams.method`.
+FlowMethod = Literal["farneback", "dis"]
 
 
 @dataclass(frozen=True)
@@ -51,26 +56,17 @@ class FarnebackParams:
         paper compares each frame with its predecessor only.
     """
 
-    pyr_scale: float = 0.5
-    levels: int = 3
-    winsize: int = 15
-    iterations: int = 3
-    poly_n: int = 5
-    poly_sigma: float = 1.2
+    pyr_scale: float = param(0.5, gt=0, lt=1)
+    levels: int = param(3, integer=True, ge=1)
+    winsize: int = param(15, integer=True, ge=1)
+    iterations: int = param(3, integer=True, ge=1)
+    poly_n: int = param(5, choices=(5, 7))
+    poly_sigma: float = param(1.2, gt=0)
     gaussian_window: bool = False
     use_initial_flow: bool = False
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.pyr_scale < 1.0:
-            raise ValueError(f"flow.farneback.pyr_scale must be in (0, 1), got {self.pyr_scale}")
-        for name in ("levels", "winsize", "iterations"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"flow.farneback.{name} must be an integer >= 1, got {value!r}")
-        if self.poly_n not in (5, 7):
-            raise ValueError(f"flow.farneback.poly_n must be 5 or 7, got {self.poly_n!r}")
-        if not self.poly_sigma > 0:
-            raise ValueError(f"flow.farneback.poly_sigma must be > 0, got {self.poly_sigma}")
+        validate(self)
 
     @property
     def flags(self) -> int:
@@ -127,38 +123,24 @@ class DISParams:
         Propagate good patch matches to their neighbours.
     """
 
-    finest_scale: int = 2
-    coarsest_scale: int = -1
-    patch_size: int = 8
-    patch_stride: int = 4
-    gradient_descent_iterations: int = 16
-    variational_refinement_iterations: int = 5
-    variational_refinement_alpha: float = 20.0
-    variational_refinement_delta: float = 5.0
-    variational_refinement_gamma: float = 10.0
-    variational_refinement_epsilon: float = 0.01
+    finest_scale: int = param(2, integer=True, ge=0)
+    coarsest_scale: int = param(-1, integer=True, ge=-1)
+    patch_size: int = param(8, integer=True, ge=2)
+    patch_stride: int = param(4, integer=True, ge=1)
+    gradient_descent_iterations: int = param(16, integer=True, ge=1)
+    variational_refinement_iterations: int = param(5, integer=True, ge=0)
+    variational_refinement_alpha: float = param(20.0, ge=0)
+    variational_refinement_delta: float = param(5.0, ge=0)
+    variational_refinement_gamma: float = param(10.0, ge=0)
+    variational_refinement_epsilon: float = param(0.01, ge=0)
     use_mean_normalization: bool = True
     use_spatial_propagation: bool = True
 
     def __post_init__(self) -> None:
-        if self.finest_scale < 0 or self.coarsest_scale < -1:
-            raise ValueError(
-                f"flow.dis.finest_scale must be >= 0 and coarsest_scale >= -1, got "
-                f"{self.finest_scale} and {self.coarsest_scale}"
-            )
-        if self.patch_size < 2 or not 1 <= self.patch_stride <= self.patch_size:
-            raise ValueError(
-                f"flow.dis.patch_size must be >= 2 and 1 <= patch_stride <= patch_size, got "
-                f"{self.patch_size} and {self.patch_stride}"
-            )
-        if self.gradient_descent_iterations < 1 or self.variational_refinement_iterations < 0:
-            raise ValueError(
-                "flow.dis.gradient_descent_iterations must be >= 1 and "
-                "variational_refinement_iterations >= 0"
-            )
-        for name in ("alpha", "delta", "gamma", "epsilon"):
-            if getattr(self, f"variational_refinement_{name}") < 0:
-                raise ValueError(f"flow.dis.variational_refinement_{name} must be >= 0")
+        validate(
+            self,
+            [("patch_stride", lambda: self.patch_stride <= self.patch_size, "<= patch_size")],
+        )
 
 
 @dataclass(frozen=True)
@@ -179,16 +161,13 @@ class FlowParams:
         Used when ``method == "dis"``.
     """
 
-    method: Literal["farneback", "dis"] = "farneback"
-    scale: float = 1.0
+    method: FlowMethod = param("farneback", choices=get_args(FlowMethod))
+    scale: float = param(1.0, ge=0.05, le=1)
     farneback: FarnebackParams = field(default_factory=FarnebackParams)
     dis: DISParams = field(default_factory=DISParams)
 
     def __post_init__(self) -> None:
-        if self.method not in ("farneback", "dis"):
-            raise ValueError(f"flow.method {self.method!r} is not one of 'farneback', 'dis'")
-        if not 0.05 <= self.scale <= 1.0:
-            raise ValueError(f"flow.scale must be in [0.05, 1], got {self.scale}")
+        validate(self)
 
 
 class DenseFlow:

@@ -49,11 +49,12 @@ trust as a candidate.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
+
+from plumbing.params import param, validate
 
 FOEMethod = Literal["quadrants", "lstsq", "ransac"]
 
@@ -121,52 +122,30 @@ class FOEParams:
         fraction.
     """
 
-    method: FOEMethod = "quadrants"
-    smoothing_s: float = 0.0
-    max_vectors: int = 2000
-    pairs_per_quadrant_pair: int = 400
-    lmeds_candidates: int = 32
-    outlier_factor: float = 3.0
-    min_vectors: int = 16
-    min_moving_fraction: float = 0.05
-    ransac_iterations: int = 200
-    ransac_threshold_deg: float = 5.0
-    ransac_max_vectors: int = 1000
-    min_inlier_fraction: float = 0.3
+    method: FOEMethod = param("quadrants", choices=get_args(FOEMethod))
+    smoothing_s: float = param(0.0, ge=0, finite=True)
+    max_vectors: int = param(2000, integer=True, ge=1)
+    pairs_per_quadrant_pair: int = param(400, integer=True, ge=1)
+    lmeds_candidates: int = param(32, integer=True, ge=1)
+    outlier_factor: float = param(3.0, gt=0)
+    min_vectors: int = param(16, integer=True, ge=2)
+    min_moving_fraction: float = param(0.05, ge=0, le=1)
+    ransac_iterations: int = param(200, integer=True, ge=1)
+    ransac_threshold_deg: float = param(5.0, gt=0, lt=90)
+    ransac_max_vectors: int = param(1000, integer=True, ge=1)
+    min_inlier_fraction: float = param(0.3, ge=0, le=1)
 
     def __post_init__(self) -> None:
-        if self.method not in ("quadrants", "lstsq", "ransac"):
-            raise ValueError(
-                f"foe.method {self.method!r} is not one of 'quadrants', 'lstsq', 'ransac'"
-            )
-        if self.max_vectors < self.min_vectors:
-            raise ValueError(
-                f"foe.max_vectors ({self.max_vectors}) must be >= foe.min_vectors "
-                f"({self.min_vectors})"
-            )
-        for name in (
-            "pairs_per_quadrant_pair",
-            "lmeds_candidates",
-            "ransac_iterations",
-            "ransac_max_vectors",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"foe.{name} must be >= 1, got {getattr(self, name)}")
-        if not 0.0 <= self.smoothing_s < math.inf:
-            raise ValueError(
-                f"foe.smoothing_s must be finite and >= 0 seconds, got {self.smoothing_s}"
-            )
-        if self.min_vectors < 2:
-            raise ValueError(f"foe.min_vectors must be >= 2, got {self.min_vectors}")
-        if not self.outlier_factor > 0:
-            raise ValueError(f"foe.outlier_factor must be > 0, got {self.outlier_factor}")
-        if not 0.0 < self.ransac_threshold_deg < 90.0:
-            raise ValueError(
-                f"foe.ransac_threshold_deg must be in (0, 90), got {self.ransac_threshold_deg}"
-            )
-        for name in ("min_moving_fraction", "min_inlier_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"foe.{name} must be in [0, 1], got {getattr(self, name)}")
+        validate(
+            self,
+            [
+                (
+                    "max_vectors",
+                    lambda: self.max_vectors >= self.min_vectors,
+                    f">= min_vectors = {self.min_vectors}",
+                )
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -15,12 +15,12 @@ it points away from the FOE, along the ray from the FOE through its position.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -61,30 +61,23 @@ class VectorParams:
         the view moves several pixels per frame).
     """
 
-    grid_step: int = 8
-    min_magnitude: float = 0.1
-    min_texture: float = 0.0
-    max_deviation_deg: float = field(default=20.0, metadata=search(5.0, 45.0))
-    min_candidate_magnitude: float = field(default=1.5, metadata=search(0.5, 4.0))
+    grid_step: int = param(8, integer=True, ge=1)
+    min_magnitude: float = param(0.1, ge=0)
+    min_texture: float = param(0.0, ge=0)
+    max_deviation_deg: float = param(20.0, gt=0, lt=180, search=search(5.0, 45.0))
+    min_candidate_magnitude: float = param(1.5, ge=0, search=search(0.5, 4.0))
 
     def __post_init__(self) -> None:
-        if not isinstance(self.grid_step, int) or self.grid_step < 1:
-            raise ValueError(f"vectors.grid_step must be an integer >= 1 px, got {self.grid_step}")
-        if self.min_magnitude < 0 or self.min_texture < 0:
-            raise ValueError(
-                f"vectors.min_magnitude and vectors.min_texture must be >= 0, got "
-                f"{self.min_magnitude} and {self.min_texture}"
-            )
-        if self.min_candidate_magnitude < self.min_magnitude:
-            raise ValueError(
-                f"vectors.min_candidate_magnitude ({self.min_candidate_magnitude}) must be >= "
-                f"vectors.min_magnitude ({self.min_magnitude})"
-            )
-        if not 0.0 < self.max_deviation_deg < 180.0:
-            raise ValueError(
-                f"vectors.max_deviation_deg must be in (0, 180) degrees, got "
-                f"{self.max_deviation_deg}"
-            )
+        validate(
+            self,
+            [
+                (
+                    "min_candidate_magnitude",
+                    lambda: self.min_candidate_magnitude >= self.min_magnitude,
+                    f">= min_magnitude = {self.min_magnitude}",
+                )
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ known, the image's otherwise) are dropped before clustering: ground clutter.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import get_args
 
 import cv2
 import numpy as np
@@ -64,6 +65,7 @@ from detectors.ofownship.egomotion import (
     warp_previous,
 )
 from detectors.registry import register
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -88,21 +90,14 @@ class HorizonMaskParams:
     """
 
     suppress_below: bool = False
-    margin_px: float = 48.0
-    source: HorizonSource = "attitude-first"
+    margin_px: float = param(48.0, ge=0, lt=1e4)
+    # "none" is not a mask source: suppress_below=False is the way to have no mask.
+    source: HorizonSource = param(
+        "attitude-first", choices=tuple(s for s in get_args(HorizonSource) if s != "none")
+    )
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.margin_px, int | float) and 0 <= self.margin_px < 1e4):
-            raise ValueError(
-                f"HorizonMaskParams: field 'margin_px' must be in [0, 10000) px, "
-                f"got {self.margin_px!r}"
-            )
-        if self.source == "none":
-            raise ValueError(
-                "HorizonMaskParams: field 'source' must be one of attitude-first, auto, image, "
-                "attitude (use suppress_below=False for no mask), got 'none'"
-            )
-        HorizonParams(source=self.source)  # names the valid choices on a bad value
+        validate(self)
 
 
 @dataclass(frozen=True)

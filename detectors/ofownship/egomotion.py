@@ -37,6 +37,7 @@ from scipy.spatial.transform import Rotation
 from datasets.model import Camera, Ownship
 from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, camera_rotation, to_opencv
 from detectors.ofdbscan.foe import FocusOfExpansion
+from plumbing.params import param, validate
 
 Derotation = Literal["warp", "flow"]
 
@@ -84,36 +85,15 @@ class OwnshipParams:
 
     predict_foe: bool = True
     derotate: bool = True
-    derotation: Derotation = "warp"
-    warp_min_px: float = 0.5
-    mount_roll_deg: float = 0.0
-    mount_pitch_deg: float = 0.0
-    mount_yaw_deg: float = 0.0
-    min_speed_mps: float = 1.0
+    derotation: Derotation = param("warp", choices=get_args(Derotation))
+    warp_min_px: float = param(0.5, ge=0, lt=1e4)
+    mount_roll_deg: float = param(0.0, ge=-180, le=180)
+    mount_pitch_deg: float = param(0.0, ge=-180, le=180)
+    mount_yaw_deg: float = param(0.0, ge=-180, le=180)
+    min_speed_mps: float = param(1.0, ge=0, lt=1e3)
 
     def __post_init__(self) -> None:
-        for name in ("mount_roll_deg", "mount_pitch_deg", "mount_yaw_deg"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and -180.0 <= value <= 180.0):
-                raise ValueError(
-                    f"OwnshipParams: field '{name}' must be a number in [-180, 180] degrees, "
-                    f"got {value!r}"
-                )
-        if self.derotation not in get_args(Derotation):
-            raise ValueError(
-                f"OwnshipParams: field 'derotation' must be one of warp, flow, "
-                f"got {self.derotation!r}"
-            )
-        if not (isinstance(self.warp_min_px, int | float) and 0 <= self.warp_min_px < 1e4):
-            raise ValueError(
-                f"OwnshipParams: field 'warp_min_px' must be in [0, 10000) px, "
-                f"got {self.warp_min_px!r}"
-            )
-        if not (isinstance(self.min_speed_mps, int | float) and 0 <= self.min_speed_mps < 1e3):
-            raise ValueError(
-                f"OwnshipParams: field 'min_speed_mps' must be in [0, 1000) m/s, "
-                f"got {self.min_speed_mps!r}"
-            )
+        validate(self)
 
     @property
     def mount(self) -> np.ndarray:

@@ -16,14 +16,13 @@ the top-left corner of the top-left pixel, so pixel ``(i, j)`` covers
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from detectors.registration import warp_previous
-from plumbing.checks import check_fields
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -83,33 +82,29 @@ class CandidateParams:
         whose misregistration otherwise shows up in the difference.
     """
 
-    blur_sigma: float = 1.0
-    threshold_sigma: float = field(default=4.0, metadata=search(2.0, 8.0))
-    min_threshold: float = field(default=12.0, metadata=search(4.0, 30.0))
-    merge_px: int = 4
-    min_pixels: int = 3
-    max_area_fraction: float = 0.05
-    max_aspect: float = 8.0
-    max_changed_fraction: float = 0.1
-    border_px: int = 3
-    max_candidates: int = 20
-    cmo_length: int = 0
+    blur_sigma: float = param(1.0, ge=0)
+    threshold_sigma: float = param(4.0, gt=0, search=search(2.0, 8.0))
+    min_threshold: float = param(12.0, ge=0, lt=255, search=search(4.0, 30.0))
+    merge_px: int = param(4, integer=True, ge=0)
+    min_pixels: int = param(3, integer=True, ge=1)
+    max_area_fraction: float = param(0.05, gt=0, le=1)
+    max_aspect: float = param(8.0, ge=1)
+    max_changed_fraction: float = param(0.1, gt=0, le=1)
+    border_px: int = param(3, integer=True, ge=0)
+    max_candidates: int = param(20, integer=True, ge=1)
+    cmo_length: int = param(0, integer=True, ge=0)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("blur_sigma", self.blur_sigma >= 0, ">= 0"),
-            ("threshold_sigma", self.threshold_sigma > 0, "> 0"),
-            ("min_threshold", 0 <= self.min_threshold < 255, "in [0, 255)"),
-            ("merge_px", self.merge_px >= 0, ">= 0"),
-            ("min_pixels", self.min_pixels >= 1, ">= 1"),
-            ("max_area_fraction", 0 < self.max_area_fraction <= 1, "in (0, 1]"),
-            ("max_aspect", self.max_aspect >= 1, ">= 1"),
-            ("max_changed_fraction", 0 < self.max_changed_fraction <= 1, "in (0, 1]"),
-            ("border_px", self.border_px >= 0, ">= 0"),
-            ("max_candidates", self.max_candidates >= 1, ">= 1"),
-            ("cmo_length", self.cmo_length == 0 or self.cmo_length >= 3, "0 (off) or >= 3"),
-        ]
-        check_fields(self, checks)
+        validate(
+            self,
+            [
+                (
+                    "cmo_length",
+                    lambda: self.cmo_length == 0 or self.cmo_length >= 3,
+                    "0 (off) or >= 3",
+                )
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from detectors.pfsaa.candidates import Candidates
-from plumbing.checks import check_fields
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -86,29 +86,18 @@ class ExtentParams:
     """
 
     grow_extent: bool = True
-    window_px: int = 8
-    window_scale: float = 1.0
-    max_doublings: int = 3
-    side_px: int = 3
-    max_spread: float = 8.0
-    extent_sigma: float = 4.0
-    min_contrast: float = 12.0
-    hysteresis: float = 0.5
-    max_extent_fraction: float = 0.05
+    window_px: int = param(8, integer=True, ge=2)
+    window_scale: float = param(1.0, ge=0)
+    max_doublings: int = param(3, integer=True, ge=0)
+    side_px: int = param(3, integer=True, ge=1)
+    max_spread: float = param(8.0, gt=0)
+    extent_sigma: float = param(4.0, gt=0)
+    min_contrast: float = param(12.0, ge=0, lt=255)
+    hysteresis: float = param(0.5, gt=0, le=1)
+    max_extent_fraction: float = param(0.05, gt=0, le=1)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("window_px", self.window_px >= 2, ">= 2"),
-            ("window_scale", self.window_scale >= 0, ">= 0"),
-            ("max_doublings", self.max_doublings >= 0, ">= 0"),
-            ("side_px", self.side_px >= 1, ">= 1"),
-            ("max_spread", self.max_spread > 0, "> 0"),
-            ("extent_sigma", self.extent_sigma > 0, "> 0"),
-            ("min_contrast", 0 <= self.min_contrast < 255, "in [0, 255)"),
-            ("hysteresis", 0 < self.hysteresis <= 1, "in (0, 1]"),
-            ("max_extent_fraction", 0 < self.max_extent_fraction <= 1, "in (0, 1]"),
-        ]
-        check_fields(self, checks)
+        validate(self)
 
 
 def silhouette_box(

@@ -29,14 +29,13 @@ it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from detectors.pfsaa.candidates import Candidates
-from plumbing.checks import check_fields
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -93,27 +92,20 @@ class ParallaxParams:
     """
 
     parallax_test: bool = True
-    ring_px: int = 12
-    gap_px: int = 3
-    min_texture: float = 0.5
-    min_shift_px: float = 0.5
-    max_shift_px: float = 4.0
-    explained_fraction: float = field(default=0.3, metadata=search(0.1, 0.6))
-    iterations: int = 4
-    max_tested: int = 40
+    ring_px: int = param(12, integer=True, ge=2)
+    gap_px: int = param(3, integer=True, ge=0)
+    min_texture: float = param(0.5, gt=0)
+    min_shift_px: float = param(0.5, ge=0)
+    max_shift_px: float = param(4.0, ge=0)
+    explained_fraction: float = param(0.3, ge=0, lt=1, search=search(0.1, 0.6))
+    iterations: int = param(4, integer=True, ge=1)
+    max_tested: int = param(40, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("ring_px", self.ring_px >= 2, ">= 2"),
-            ("gap_px", self.gap_px >= 0, ">= 0"),
-            ("min_texture", self.min_texture > 0, "> 0"),
-            ("min_shift_px", self.min_shift_px >= 0, ">= 0"),
-            ("max_shift_px", self.max_shift_px > self.min_shift_px, "> min_shift_px"),
-            ("explained_fraction", 0 <= self.explained_fraction < 1, "in [0, 1)"),
-            ("iterations", self.iterations >= 1, ">= 1"),
-            ("max_tested", self.max_tested >= 1, ">= 1"),
-        ]
-        check_fields(self, checks)
+        validate(
+            self,
+            [("max_shift_px", lambda: self.max_shift_px > self.min_shift_px, "> min_shift_px")],
+        )
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,11 @@ Everything is vectorised over particles; randomness comes only from the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from plumbing.checks import check_fields
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -99,39 +98,23 @@ class FilterParams:
         a thousandth of an object is no longer worth particles.
     """
 
-    n_particles: int = 2000
-    birth_particles: int = 100
-    birth_mass: float = 0.1
-    birth_position_sigma: float = 2.0
-    birth_velocity_sigma: float = 4.0
-    acceleration_sigma: float = 0.5
-    position_sigma: float = 1.0
-    survival_probability: float = 0.98
-    detection_probability: float = field(default=0.8, metadata=search(0.5, 0.99))
-    clutter_rate: float = field(default=5.0, metadata=search(0.5, 50.0, log=True))
-    likelihood_sigma: float = 4.0
-    ess_fraction: float = 0.5
-    extraction_threshold: float = field(default=0.5, metadata=search(0.2, 0.9))
-    prune_mass: float = 1e-3
+    n_particles: int = param(2000, integer=True, ge=1)
+    birth_particles: int = param(100, integer=True, ge=1)
+    birth_mass: float = param(0.1, gt=0, le=1)
+    birth_position_sigma: float = param(2.0, ge=0)
+    birth_velocity_sigma: float = param(4.0, ge=0)
+    acceleration_sigma: float = param(0.5, ge=0)
+    position_sigma: float = param(1.0, ge=0)
+    survival_probability: float = param(0.98, gt=0, le=1)
+    detection_probability: float = param(0.8, gt=0, lt=1, search=search(0.5, 0.99))
+    clutter_rate: float = param(5.0, gt=0, search=search(0.5, 50.0, log=True))
+    likelihood_sigma: float = param(4.0, gt=0)
+    ess_fraction: float = param(0.5, ge=0, le=1)
+    extraction_threshold: float = param(0.5, gt=0, lt=1, search=search(0.2, 0.9))
+    prune_mass: float = param(1e-3, ge=0)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("n_particles", self.n_particles >= 1, ">= 1"),
-            ("birth_particles", self.birth_particles >= 1, ">= 1"),
-            ("birth_mass", 0 < self.birth_mass <= 1, "in (0, 1]"),
-            ("birth_position_sigma", self.birth_position_sigma >= 0, ">= 0"),
-            ("birth_velocity_sigma", self.birth_velocity_sigma >= 0, ">= 0"),
-            ("acceleration_sigma", self.acceleration_sigma >= 0, ">= 0"),
-            ("position_sigma", self.position_sigma >= 0, ">= 0"),
-            ("survival_probability", 0 < self.survival_probability <= 1, "in (0, 1]"),
-            ("detection_probability", 0 < self.detection_probability < 1, "in (0, 1)"),
-            ("clutter_rate", self.clutter_rate > 0, "> 0"),
-            ("likelihood_sigma", self.likelihood_sigma > 0, "> 0"),
-            ("ess_fraction", 0 <= self.ess_fraction <= 1, "in [0, 1]"),
-            ("extraction_threshold", 0 < self.extraction_threshold < 1, "in (0, 1)"),
-            ("prune_mass", self.prune_mass >= 0, ">= 0"),
-        ]
-        check_fields(self, checks)
+        validate(self)
 
 
 @dataclass(frozen=True)

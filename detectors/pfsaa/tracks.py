@@ -25,14 +25,14 @@ most ``max_coast_frames``), and then keeps one track id for as long as it lives:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from detectors.base import Detection
 from detectors.pfsaa.candidates import Candidates
 from detectors.pfsaa.particles import ParticleSet, label_summary
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -66,30 +66,23 @@ class TrackParams:
         side by side overlap far less.
     """
 
-    confirm_frames: int = field(default=3, metadata=search(1, 6))
-    max_coast_frames: int = 5
-    report_coast_frames: int = 2
+    confirm_frames: int = param(3, integer=True, ge=1, search=search(1, 6))
+    max_coast_frames: int = param(5, integer=True, ge=0)
+    report_coast_frames: int = param(2, integer=True, ge=0)
     trim_motion: bool = True
-    max_overlap: float = 0.5
+    max_overlap: float = param(0.5, gt=0, le=1)
 
     def __post_init__(self) -> None:
-        if self.confirm_frames < 1:
-            raise ValueError(
-                f"TrackParams: field 'confirm_frames' must be >= 1, got {self.confirm_frames}"
-            )
-        if self.max_coast_frames < 0:
-            raise ValueError(
-                f"TrackParams: field 'max_coast_frames' must be >= 0, got {self.max_coast_frames}"
-            )
-        if not 0 < self.max_overlap <= 1:
-            raise ValueError(
-                f"TrackParams: field 'max_overlap' must be in (0, 1], got {self.max_overlap}"
-            )
-        if not 0 <= self.report_coast_frames <= self.max_coast_frames:
-            raise ValueError(
-                "TrackParams: field 'report_coast_frames' must be in [0, max_coast_frames "
-                f"= {self.max_coast_frames}], got {self.report_coast_frames}"
-            )
+        validate(
+            self,
+            [
+                (
+                    "report_coast_frames",
+                    lambda: self.report_coast_frames <= self.max_coast_frames,
+                    f"<= max_coast_frames = {self.max_coast_frames}",
+                )
+            ],
+        )
 
 
 def dominant_labels(

@@ -82,11 +82,11 @@ def test_flow_weight_separates_touching_clumps_that_move_differently():
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
-        ("eps_px", 0.0, "cluster.eps_px must be > 0"),
-        ("min_samples", 0, "cluster.min_samples must be an integer >= 1"),
-        ("min_width_px", -1.0, "must be >= 0"),
-        ("score", "area", "cluster.score 'area' is not one of"),
-        ("max_detections", 0, "cluster.max_detections must be >= 1"),
+        ("eps_px", 0.0, r"ClusterParams\.eps_px: must be > 0, got 0\.0$"),
+        ("min_samples", 0, r"ClusterParams\.min_samples: must be an integer >= 1, got 0$"),
+        ("min_width_px", -1.0, r"ClusterParams\.min_width_px: must be >= 0, got -1\.0$"),
+        ("score", "area", r"ClusterParams\.score: must be one of 'count', .*, got 'area'$"),
+        ("max_detections", 0, r"ClusterParams\.max_detections: must be an integer >= 1, got 0$"),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(field, value, match):

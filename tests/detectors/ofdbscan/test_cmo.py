@@ -33,9 +33,11 @@ def test_lines_is_the_qut_variant():
 
 
 def test_bad_input_is_refused():
-    with pytest.raises(ValueError, match=r"cmo\.shape 'disk' is not one of"):
+    with pytest.raises(
+        ValueError, match=r"CMOParams\.shape: must be one of 'rect', .*, got 'disk'$"
+    ):
         CMOParams(shape="disk")
-    with pytest.raises(ValueError, match=r"cmo\.size must be an integer >= 2"):
+    with pytest.raises(ValueError, match=r"CMOParams\.size: must be an integer >= 2, got 1$"):
         CMOParams(size=1)
     with pytest.raises(ValueError, match="uint8 array"):
         cmo_image(np.zeros((10, 10), np.float32), CMOParams())

@@ -62,7 +62,7 @@ def test_every_stage_is_overridable_by_name_and_checked():
     assert detector.params.flow.farneback.winsize == 21
     assert detector.params.foe.method == "ransac"
     assert detector.params.cluster.min_width_px == 40.0
-    with pytest.raises(ParamError, match=r"flow\.farneback\.poly_n must be 5 or 7"):
+    with pytest.raises(ParamError, match=r"FarnebackParams\.poly_n: must be one of 5, 7, got 9$"):
         registry.create("of-foe-dbscan", flow={"farneback": {"poly_n": 9}})
     with pytest.raises(ParamError, match="unknown parameter 'winsize'; valid names"):
         registry.create("of-foe-dbscan", flow={"winsize": 21})

@@ -66,15 +66,40 @@ def test_initial_flow_is_carried_from_frame_to_frame():
 @pytest.mark.parametrize(
     ("cls", "field", "value", "match"),
     [
-        (FarnebackParams, "pyr_scale", 1.0, r"flow.farneback.pyr_scale must be in \(0, 1\)"),
-        (FarnebackParams, "levels", 0, "flow.farneback.levels must be an integer >= 1"),
-        (FarnebackParams, "poly_n", 6, "flow.farneback.poly_n must be 5 or 7"),
-        (FarnebackParams, "poly_sigma", 0.0, "flow.farneback.poly_sigma must be > 0"),
-        (DISParams, "patch_stride", 9, "patch_stride <= patch_size"),
-        (DISParams, "finest_scale", -1, "flow.dis.finest_scale must be >= 0"),
-        (DISParams, "variational_refinement_alpha", -1.0, "variational_refinement_alpha"),
-        (FlowParams, "method", "lk", "flow.method 'lk' is not one of 'farneback', 'dis'"),
-        (FlowParams, "scale", 1.5, r"flow.scale must be in \[0.05, 1\]"),
+        (
+            FarnebackParams,
+            "pyr_scale",
+            1.0,
+            r"FarnebackParams\.pyr_scale: must be in \(0, 1\), got 1\.0$",
+        ),
+        (FarnebackParams, "levels", 0, r"FarnebackParams\.levels: must be an integer >= 1, got 0$"),
+        (FarnebackParams, "poly_n", 6, r"FarnebackParams\.poly_n: must be one of 5, 7, got 6$"),
+        (
+            FarnebackParams,
+            "poly_sigma",
+            0.0,
+            r"FarnebackParams\.poly_sigma: must be > 0, got 0\.0$",
+        ),
+        (DISParams, "patch_stride", 9, r"DISParams\.patch_stride: must be <= patch_size, got 9$"),
+        (
+            DISParams,
+            "finest_scale",
+            -1,
+            r"DISParams\.finest_scale: must be an integer >= 0, got -1$",
+        ),
+        (
+            DISParams,
+            "variational_refinement_alpha",
+            -1.0,
+            r"DISParams\.variational_refinement_alpha: must be >= 0, got -1\.0$",
+        ),
+        (
+            FlowParams,
+            "method",
+            "lk",
+            r"FlowParams\.method: must be one of 'farneback', 'dis', got 'lk'$",
+        ),
+        (FlowParams, "scale", 1.5, r"FlowParams\.scale: must be in \[0\.05, 1\], got 1\.5$"),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(cls, field, value, match):

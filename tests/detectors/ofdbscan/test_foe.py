@@ -140,15 +140,39 @@ def test_focus_of_expansion_accessors():
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
-        ("method", "hough", "foe.method 'hough' is not one of 'quadrants', 'lstsq', 'ransac'"),
-        ("pairs_per_quadrant_pair", 0, "foe.pairs_per_quadrant_pair must be >= 1"),
-        ("min_vectors", 1, "foe.min_vectors must be >= 2"),
-        ("outlier_factor", 0.0, "foe.outlier_factor must be > 0"),
-        ("ransac_threshold_deg", 90.0, "foe.ransac_threshold_deg must be in"),
-        ("min_moving_fraction", 1.5, "foe.min_moving_fraction must be in"),
-        ("smoothing_s", -1.0, "foe.smoothing_s must be finite and >= 0"),
-        ("smoothing_s", float("nan"), "foe.smoothing_s must be finite and >= 0"),
-        ("smoothing_s", float("inf"), "foe.smoothing_s must be finite and >= 0"),
+        (
+            "method",
+            "hough",
+            r"FOEParams\.method: must be one of 'quadrants', 'lstsq', 'ransac', got 'hough'$",
+        ),
+        (
+            "pairs_per_quadrant_pair",
+            0,
+            r"FOEParams\.pairs_per_quadrant_pair: must be an integer >= 1, got 0$",
+        ),
+        ("min_vectors", 1, r"FOEParams\.min_vectors: must be an integer >= 2, got 1$"),
+        ("outlier_factor", 0.0, r"FOEParams\.outlier_factor: must be > 0, got 0\.0$"),
+        (
+            "ransac_threshold_deg",
+            90.0,
+            r"FOEParams\.ransac_threshold_deg: must be in \(0, 90\), got 90\.0$",
+        ),
+        (
+            "min_moving_fraction",
+            1.5,
+            r"FOEParams\.min_moving_fraction: must be in \[0, 1\], got 1\.5$",
+        ),
+        ("smoothing_s", -1.0, r"FOEParams\.smoothing_s: must be a finite number >= 0, got -1\.0$"),
+        (
+            "smoothing_s",
+            float("nan"),
+            r"FOEParams\.smoothing_s: must be a finite number >= 0, got nan$",
+        ),
+        (
+            "smoothing_s",
+            float("inf"),
+            r"FOEParams\.smoothing_s: must be a finite number >= 0, got inf$",
+        ),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(field, value, match):
@@ -185,5 +209,7 @@ def test_large_vector_sets_are_subsampled_without_changing_an_exact_answer():
     foe, _ = estimate_foe(vectors, 1280, 720, FOEParams(), np.random.default_rng(0))
     np.testing.assert_allclose(foe.point, (701.0, 301.0), atol=1e-6)
     assert foe.n_vectors == 14400
-    with pytest.raises(ValueError, match=r"foe\.max_vectors \(10\) must be >= foe\.min_vectors"):
+    with pytest.raises(
+        ValueError, match=r"FOEParams\.max_vectors: must be >= min_vectors = 16, got 10$"
+    ):
         FOEParams(max_vectors=10)

@@ -94,9 +94,19 @@ def test_residual_flow_hand_worked():
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
-        ("grid_step", 0, "vectors.grid_step must be an integer >= 1"),
-        ("min_magnitude", -1.0, "vectors.min_magnitude and vectors.min_texture must be >= 0"),
-        ("max_deviation_deg", 180.0, "vectors.max_deviation_deg must be in"),
+        ("grid_step", 0, r"VectorParams\.grid_step: must be an integer >= 1, got 0$"),
+        ("min_magnitude", -1.0, r"VectorParams\.min_magnitude: must be >= 0, got -1\.0$"),
+        ("min_texture", -1.0, r"VectorParams\.min_texture: must be >= 0, got -1\.0$"),
+        (
+            "max_deviation_deg",
+            180.0,
+            r"VectorParams\.max_deviation_deg: must be in \(0, 180\), got 180\.0$",
+        ),
+        (
+            "min_candidate_magnitude",
+            0.05,
+            r"VectorParams\.min_candidate_magnitude: must be >= min_magnitude = 0\.1, got 0\.05$",
+        ),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(field, value, match):

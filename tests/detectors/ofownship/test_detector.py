@@ -104,11 +104,17 @@ def test_horizon_mask_drops_candidates_below_the_margin_only():
 
 
 def test_horizon_mask_needs_a_horizon_source():
-    with pytest.raises(ValueError, match="source"):
+    with pytest.raises(
+        ValueError,
+        match=r"HorizonMaskParams\.source: must be one of 'auto', 'image', 'attitude', "
+        r"'attitude-first', got 'none'$",
+    ):
         HorizonMaskParams(source="none")
-    with pytest.raises(ValueError, match="sky"):
+    with pytest.raises(ValueError, match=r"HorizonMaskParams\.source: .*, got 'sky'$"):
         HorizonMaskParams(source="sky")
-    with pytest.raises(ValueError, match="margin_px"):
+    with pytest.raises(
+        ValueError, match=r"HorizonMaskParams\.margin_px: must be in \[0, 10000\), got -1\.0$"
+    ):
         HorizonMaskParams(margin_px=-1.0)
 
 

@@ -1,6 +1,7 @@
 """Known answers for the predicted FOE and the gyro de-rotation (`ofownship.egomotion`)."""
 
 import math
+import re
 
 import cv2
 import numpy as np
@@ -197,7 +198,9 @@ def test_simulator_predicted_foe_and_rotation_match_its_exact_pose():
 
 @pytest.mark.parametrize(("field", "value"), [("mount_pitch_deg", 200.0), ("min_speed_mps", -1.0)])
 def test_params_name_the_bad_field(field, value):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(
+        ValueError, match=rf"OwnshipParams\.{field}: must be .*, got {re.escape(repr(value))}$"
+    ):
         OwnshipParams(**{field: value})
 
 

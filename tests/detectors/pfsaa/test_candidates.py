@@ -76,9 +76,11 @@ def test_a_frame_that_changed_wholesale_gives_nothing():
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match="uint8 difference image"):
         extract_candidates(np.zeros((8, 8), np.float32))
-    with pytest.raises(ValueError, match="'merge_px'"):
+    with pytest.raises(ValueError, match=r"CandidateParams\.merge_px: must be .*, got -1$"):
         CandidateParams(merge_px=-1)
-    with pytest.raises(ValueError, match="'cmo_length'"):
+    with pytest.raises(
+        ValueError, match=r"CandidateParams\.cmo_length: must be 0 \(off\) or >= 3, got 2$"
+    ):
         CandidateParams(cmo_length=2)
 
 

@@ -283,7 +283,7 @@ def test_registry_creates_it_with_nested_overrides():
     assert detector.params.tracks.confirm_frames == 2
     with pytest.raises(ParamError, match="valid names"):
         create("pf-saa", filter={"particles": 500})
-    with pytest.raises(ParamError, match="'detection_probability'"):
+    with pytest.raises(ParamError, match=r"FilterParams\.detection_probability: .*, got 1\.5$"):
         create("pf-saa", filter={"detection_probability": 1.5})
     with pytest.raises(ParamError, match="'sky' is not one of 'auto', 'image'"):
         create("pf-saa", horizon={"source": "sky"})

@@ -1,3 +1,5 @@
+import re
+
 import cv2
 import numpy as np
 import pytest
@@ -115,5 +117,7 @@ def test_growing_can_be_turned_off_and_empty_input_passes():
     ],
 )
 def test_params_are_checked(field, value):
-    with pytest.raises(ValueError, match=f"'{field}'"):
+    with pytest.raises(
+        ValueError, match=rf"ExtentParams\.{field}: must be .*, got {re.escape(repr(value))}$"
+    ):
         ExtentParams(**{field: value})

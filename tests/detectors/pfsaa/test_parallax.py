@@ -1,3 +1,5 @@
+import re
+
 import cv2
 import numpy as np
 import pytest
@@ -161,5 +163,7 @@ def test_no_candidates_and_bad_input():
     ],
 )
 def test_params_are_checked(field, value):
-    with pytest.raises(ValueError, match=f"'{field}'"):
+    with pytest.raises(
+        ValueError, match=rf"ParallaxParams\.{field}: must be .*, got {re.escape(repr(value))}$"
+    ):
         ParallaxParams(**{field: value})

@@ -307,8 +307,10 @@ def test_label_summary_and_prune():
 
 
 def test_filter_params_name_the_bad_field():
-    with pytest.raises(ValueError, match="'detection_probability'"):
+    with pytest.raises(
+        ValueError, match=r"FilterParams\.detection_probability: must be in \(0, 1\), got 1\.0$"
+    ):
         FilterParams(detection_probability=1.0)
-    with pytest.raises(ValueError, match="'n_particles'"):
+    with pytest.raises(ValueError, match=r"FilterParams\.n_particles: must be .*, got 0$"):
         FilterParams(n_particles=0)
     assert replace(FilterParams(), n_particles=5).n_particles == 5

@@ -156,11 +156,16 @@ def test_trimmed_box_uses_the_label_velocity():
 
 
 def test_track_params_name_the_bad_field():
-    with pytest.raises(ValueError, match="'report_coast_frames'"):
+    with pytest.raises(
+        ValueError,
+        match=r"TrackParams\.report_coast_frames: must be <= max_coast_frames = 2, got 3$",
+    ):
         TrackParams(max_coast_frames=2, report_coast_frames=3)
-    with pytest.raises(ValueError, match="'confirm_frames'"):
+    with pytest.raises(ValueError, match=r"TrackParams\.confirm_frames: must be .*, got 0$"):
         TrackParams(confirm_frames=0)
-    with pytest.raises(ValueError, match="'max_overlap'"):
+    with pytest.raises(
+        ValueError, match=r"TrackParams\.max_overlap: must be in \(0, 1\], got 0\.0$"
+    ):
         TrackParams(max_overlap=0.0)
 
 
