@@ -26,6 +26,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.footage",
     "experiments.benchmarks.fusion",
     "experiments.benchmarks.horizon",
+    "experiments.benchmarks.libraries",
     "experiments.benchmarks.metrics",
     "experiments.benchmarks.ownship",
     "experiments.benchmarks.realism",

@@ -3,9 +3,19 @@ import re
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy import ndimage
+from skimage.filters import apply_hysteresis_threshold
 
 from detectors.pfsaa.candidates import Candidates
-from detectors.pfsaa.extent import ExtentParams, grow_candidates, silhouette_box
+from detectors.pfsaa.extent import (
+    ExtentParams,
+    grow_candidates,
+    hysteresis_components,
+    silhouette_box,
+)
 
 
 def _sky(shape=(120, 160), horizon=None):
@@ -121,3 +131,60 @@ def test_params_are_checked(field, value):
         ValueError, match=rf"ExtentParams\.{field}: must be .*, got {re.escape(repr(value))}$"
     ):
         ExtentParams(**{field: value})
+
+
+def test_hysteresis_hand_worked():
+    """Weak pixels (> 1) join a strong one (> 2) through 8-connected weak paths."""
+    image = np.array(
+        [
+            [3, 2, 0, 0, 0, 0],
+            [0, 0, 2, 0, 0, 2],  # (1, 2) touches (0, 1) diagonally
+            [0, 0, 0, 0, 0, 2],  # a weak component without a strong pixel
+            [0, 0, 0, 0, 0, 0],
+            [2, 0, 0, 3, 0, 0],  # a lone strong pixel; a lone weak one
+            [1, 0, 0, 0, 0, 0],  # 1 is not above low (strict, like skimage's)
+        ],
+        np.float32,
+    )
+    labels, stats, strong = hysteresis_components(image, 1.0, 2.0)
+    expected = np.zeros(image.shape, bool)
+    expected[0, 0] = expected[0, 1] = expected[1, 2] = expected[4, 3] = True
+    np.testing.assert_array_equal(strong[labels], expected)
+    boxes = {tuple(stats[k, :4]) for k in np.flatnonzero(strong)}  # left, top, w, h
+    assert boxes == {(0, 0, 3, 2), (3, 4, 1, 1)}
+    # skimage's is 4-connected: the diagonal step is cut off there.
+    library = apply_hysteresis_threshold(image, 1.0, 2.0)
+    assert not library[1, 2] and library[0, 1]
+
+
+def _definition(image, low, high, structure):
+    """Hysteresis by its definition: components of ``image > low`` (connected by
+    ``structure``) that hold a pixel above ``high``."""
+    labels, _ = ndimage.label(image > low, structure=structure)
+    keep = np.unique(labels[(image > high) & (labels > 0)])
+    return np.isin(labels, keep) & (labels > 0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    image=arrays(
+        np.float32,
+        st.tuples(st.integers(1, 24), st.integers(1, 24)),
+        elements=st.sampled_from([0.0, 5.0, 12.5, 20.0, 30.0]),
+    ),
+    low=st.sampled_from([4.0, 12.5, 19.0]),
+    gap=st.sampled_from([0.0, 6.0, 15.0]),
+)
+def test_hysteresis_is_its_definition_and_skimage_at_4_connectivity(image, low, gap):
+    high = low + gap
+    labels, stats, strong = hysteresis_components(image, low, high)
+    mask = strong[labels]
+    np.testing.assert_array_equal(mask, _definition(image, low, high, np.ones((3, 3))))
+    # The same definition 4-connected is exactly skimage's.
+    np.testing.assert_array_equal(
+        _definition(image, low, high, None), apply_hysteresis_threshold(image, low, high)
+    )
+    # Every kept component's box is the box of its pixels.
+    for k in np.flatnonzero(strong):
+        ys, xs = np.nonzero(labels == k)
+        assert tuple(stats[k, :4]) == (xs.min(), ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1)

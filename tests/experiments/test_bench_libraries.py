@@ -1,0 +1,15 @@
+"""``bench pfsaa-hysteresis`` and ``bench foe-ransac`` are registered and run (quick)."""
+
+from experiments.bench import BenchOptions, benchmarks
+from experiments.benchmarks.libraries import bench_pfsaa_hysteresis
+
+
+def test_hysteresis_benchmark_runs_quickly():
+    assert "pfsaa-hysteresis" in benchmarks()
+    rows = bench_pfsaa_hysteresis(BenchOptions(quick=True))
+    assert [r["size"] for r in rows] == ["640x480", "40x40"]
+    for row in rows:
+        assert row["pfsaa_ms"] > 0 and row["skimage_ms"] > 0
+        # The definitions agree at 4-connectivity; the 8-connected rims differ.
+        assert row["differ_4conn_px"] == 0
+    assert rows[0]["differ_px"] > 0
