@@ -36,9 +36,10 @@ Implemented as ``method="quadrants"``:
 
 Alternatives for ablations: ``"lstsq"`` — the point closest to all lines in the
 least-squares sense (the smallest right singular vector of the stacked lines), no
-outlier handling; ``"ransac"`` — hypotheses from random pairs of lines, scored by
-the number of vectors pointing at them within ``ransac_threshold_deg``, the best
-one refitted by least squares on its inliers.
+outlier handling; ``"ransac"`` — ``skimage.measure.ransac`` with `FOELineModel`:
+hypotheses from random pairs of lines, scored by the number of vectors pointing at
+them within ``ransac_threshold_deg``, the best one refitted by least squares on
+its inliers.
 
 No FOE is estimated (``None``, with the reason) when there is no ego-motion to
 speak of: fewer than ``min_vectors`` moving vectors, or fewer than
@@ -49,6 +50,7 @@ trust as a candidate.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -406,29 +408,76 @@ def _inlier_fraction(
     return float(np.mean(_sin_residuals(lines, points, e) <= sin_threshold))
 
 
+class FOELineModel:
+    """The FOE as a `skimage.measure.ransac` model: the point all vector lines meet.
+
+    Data are ``(lines, points)``: (N, 3) homogeneous lines with unit normals
+    (`_lines`) and the (N, 2) points they were drawn through. ``from_estimate``
+    fits the homogeneous point closest to the lines (least squares: the exact
+    intersection for the two lines of a RANSAC sample, the refit for the inliers);
+    the residual of a vector is the sine of the angle between its line and the
+    direction from its point to the FOE (`_sin_residuals`).
+
+    Attributes
+    ----------
+    e : (3,) ndarray
+        The unit homogeneous point, normalised image coordinates.
+    """
+
+    def __init__(self, e: np.ndarray) -> None:
+        self.e = e
+
+    @classmethod
+    def from_estimate(cls, lines: np.ndarray, points: np.ndarray) -> FOELineModel | None:
+        """The model of ``lines``, or None (falsy: no estimate) when they coincide."""
+        if len(lines) == 2:
+            e = np.cross(lines[0], lines[1])
+            norm = float(np.linalg.norm(e))
+            return cls(e / norm) if norm > _DEGENERATE else None
+        return cls(_smallest_singular_vector(lines))
+
+    def residuals(self, lines: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) sines of the angles between the lines and the directions to the FOE."""
+        return _sin_residuals(lines, points, self.e)
+
+
 def _ransac(
     lines: np.ndarray, points: np.ndarray, params: FOEParams, rng: np.random.Generator
 ) -> tuple[np.ndarray | None, int, str]:
-    """RANSAC over pairs of lines, refitted on the inliers: point, inliers, reason."""
+    """`skimage.measure.ransac` over pairs of lines (`FOELineModel`), scored on at most
+    ``ransac_max_vectors`` lines, refitted on the inliers among all: point, inliers,
+    reason.
+
+    It replaced a hand-written vectorised RANSAC (issue 18 point 6) that was no
+    more accurate and slower: ``python -m experiments bench foe-ransac`` (640x480
+    radial fields, 2.5 degrees of direction noise, 40 fields each, one core of a
+    busy machine, 2026-12-17), median / p95 FOE error and ms per estimate, with
+    20 % outliers 0.58 / 1.24 px, 41.6 ms (hand-written) against 0.65 / 1.19 px,
+    20.3 ms (skimage); with 40 % 0.65 / 1.46 px, 42.7 ms against 0.65 / 1.29 px,
+    36.8 ms. Imported here: only this ablation needs scikit-image.
+    """
+    from skimage.measure import ransac
+
     n = len(lines)
-    i = rng.integers(0, n, params.ransac_iterations)
-    j = (i + rng.integers(1, n, params.ransac_iterations)) % n  # a different line
-    hyps = np.cross(lines[i], lines[j])
-    norms = np.linalg.norm(hyps, axis=1)
-    ok = norms > _DEGENERATE
-    if not ok.any():
-        return None, 0, "no two lines intersect"
-    hyps = (hyps[ok] / norms[ok, None]).T
     subset = (
         rng.choice(n, size=params.ransac_max_vectors, replace=False)
         if n > params.ransac_max_vectors
         else np.arange(n)
     )
-    sin_threshold = np.sin(np.radians(params.ransac_threshold_deg))
-    scores = (_sin_residuals(lines[subset], points[subset], hyps) <= sin_threshold).sum(axis=0)
-    best = hyps[:, int(np.argmax(scores))]
-    inliers = _sin_residuals(lines, points, best) <= sin_threshold
+    sin_threshold = float(np.sin(np.radians(params.ransac_threshold_deg)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "No inliers found": handled below
+        model, _ = ransac(
+            (lines[subset], points[subset]),
+            FOELineModel,
+            min_samples=2,
+            residual_threshold=sin_threshold,
+            max_trials=params.ransac_iterations,
+            rng=rng,
+        )
+    if model is None:
+        return None, 0, "no two lines intersect"
+    inliers = model.residuals(lines, points) <= sin_threshold
     if inliers.sum() < 2:
         return None, 0, "no RANSAC hypothesis has two inliers"
-    refit = _smallest_singular_vector(lines[inliers])
-    return refit, int(inliers.sum()), ""
+    return _smallest_singular_vector(lines[inliers]), int(inliers.sum()), ""

@@ -12,16 +12,18 @@ sizes; thresholds 12 and 24 (the extent stage's ``min_contrast`` and twice it).
 4-connected (0: the same definition).
 
 ``bench foe-ransac``: the FOE estimates of `detectors.ofdbscan.foe` — the paper's
-``quadrants``, the hand-written ``ransac`` ablation and ``skransac`` (the same
-problem through ``skimage.measure.ransac``) — on synthetic radial fields with a
-known FOE, 2-3 degrees of direction noise and 20 % or 40 % of outlier vectors:
-median and 95th-percentile FOE error (px) and ms per estimate.
+``quadrants``, ``lstsq`` and the ``ransac`` ablation (``skimage.measure.ransac``
+since issue 18; the hand-written RANSAC it replaced is measured in its docstring)
+— on 640x480 synthetic radial fields with a known FOE, 2.5 degrees of direction
+noise and 20 % or 40 % of outlier vectors: median, 95th-percentile and largest
+FOE error (px) and ms per estimate.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import get_args
 
 import cv2
 import numpy as np
@@ -98,4 +100,74 @@ def bench_pfsaa_hysteresis(options: BenchOptions) -> list[Row]:
                 "differ_4conn_px": int((four_connected(image) != skimage_mask).sum()),
             }
         )
+    return rows
+
+
+def radial_field(
+    foe: tuple[float, float],
+    width: int,
+    height: int,
+    rng: np.random.Generator,
+    angle_sigma_deg: float,
+    outliers: float,
+    step: int = 8,
+) -> np.ndarray:
+    """(N, 4) grid vectors ``0.01 (p - foe)`` of a pure expansion, each turned by
+    Gaussian angular noise, a fraction ``outliers`` replaced by random directions;
+    vectors shorter than 0.1 px/frame (the detector's ``min_magnitude``) left out."""
+    xs, ys = np.meshgrid(np.arange(step / 2, width, step), np.arange(step / 2, height, step))
+    points = np.column_stack([xs.ravel(), ys.ravel()])
+    flow = 0.01 * (points - np.asarray(foe))
+    angle = np.radians(rng.normal(0.0, angle_sigma_deg, len(flow)))
+    bad = rng.random(len(flow)) < outliers
+    angle[bad] = rng.uniform(0.0, 2 * np.pi, int(bad.sum()))
+    c, s = np.cos(angle), np.sin(angle)
+    flow = np.column_stack([c * flow[:, 0] - s * flow[:, 1], s * flow[:, 0] + c * flow[:, 1]])
+    vectors = np.column_stack([points, flow])
+    return vectors[np.hypot(flow[:, 0], flow[:, 1]) >= 0.1]
+
+
+@benchmark("foe-ransac", "FOE error and ms of the paper's estimate and the RANSAC ablations")
+def bench_foe_ransac(options: BenchOptions) -> list[Row]:
+    from detectors.ofdbscan.foe import FOEMethod, FOEParams, estimate_foe
+
+    width, height = 640, 480
+    n_fields = 4 if options.quick else 40
+    rows: list[Row] = []
+    for outliers in (0.2, 0.4):
+        fields = []
+        for k in range(n_fields):
+            rng = np.random.default_rng(k)
+            foe = (float(rng.uniform(100, 540)), float(rng.uniform(80, 400)))
+            fields.append((foe, radial_field(foe, width, height, rng, 2.5, outliers)))
+        for method in get_args(FOEMethod):
+            params = FOEParams(method=method)
+            errors, seconds = [], []
+            for k, (truth, vectors) in enumerate(fields):
+                best = float("inf")
+                for _ in range(1 if options.quick else options.repeat):
+                    start = time.perf_counter()
+                    found, _ = estimate_foe(
+                        vectors, width, height, params, np.random.default_rng(100 + k)
+                    )
+                    best = min(best, time.perf_counter() - start)
+                seconds.append(best)
+                point = None if found is None else found.point
+                errors.append(
+                    float("inf")
+                    if point is None
+                    else float(np.hypot(point[0] - truth[0], point[1] - truth[1]))
+                )
+            errors_a = np.array(errors)
+            rows.append(
+                {
+                    "outliers": outliers,
+                    "method": method,
+                    "fields": n_fields,
+                    "median_error_px": float(np.median(errors_a)),
+                    "p95_error_px": float(np.percentile(errors_a, 95)),
+                    "max_error_px": float(errors_a.max()),
+                    "ms": 1e3 * float(np.median(seconds)),
+                }
+            )
     return rows

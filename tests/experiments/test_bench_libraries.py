@@ -13,3 +13,15 @@ def test_hysteresis_benchmark_runs_quickly():
         # The definitions agree at 4-connectivity; the 8-connected rims differ.
         assert row["differ_4conn_px"] == 0
     assert rows[0]["differ_px"] > 0
+
+
+def test_foe_benchmark_runs_quickly():
+    from experiments.benchmarks.libraries import bench_foe_ransac
+
+    assert "foe-ransac" in benchmarks()
+    rows = bench_foe_ransac(BenchOptions(quick=True))
+    assert {(r["outliers"], r["method"]) for r in rows} == {
+        (o, m) for o in (0.2, 0.4) for m in ("quadrants", "lstsq", "ransac")
+    }
+    ransac = [r for r in rows if r["method"] == "ransac"]
+    assert all(r["max_error_px"] < 3.0 and r["ms"] > 0 for r in ransac)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.ofdbscan import OFDBSCANDetector
-from detectors.ofdbscan.foe import FocusOfExpansion, FOEParams, estimate_foe
+from detectors.ofdbscan.foe import FocusOfExpansion, FOELineModel, FOEParams, estimate_foe
 from detectors.ofdbscan.vectors import deviation_angles
 from tests.detectors.ofdbscan.fields import expansion_vectors, grid_points, perturb
 
@@ -50,6 +50,36 @@ def test_noisy_expansion_with_outliers_within_two_pixels(method):
     vectors = perturb(expansion_vectors(truth, W, H), rng, angle_sigma_deg=3.0, outliers=0.2)
     foe, _ = _estimate(vectors, method)
     assert np.hypot(*(np.subtract(foe.point, truth))) < 2.0
+
+
+def test_ransac_finds_the_foe_where_the_papers_average_breaks_down():
+    """40 % random vectors: the quadrant average is pulled off, skimage's RANSAC
+    (`FOELineModel`) is not."""
+    rng = np.random.default_rng(7)
+    truth = (250.0, 300.0)
+    vectors = perturb(expansion_vectors(truth, W, H), rng, angle_sigma_deg=2.5, outliers=0.4)
+    ransac, reason = _estimate(vectors, "ransac")
+    quadrants, _ = _estimate(vectors, "quadrants")
+    assert reason == ""
+    assert np.hypot(*np.subtract(ransac.point, truth)) < 2.0
+    assert np.hypot(*np.subtract(quadrants.point, truth)) > 5.0
+    assert 0.5 < ransac.inlier_fraction < 0.7  # the 60 % radial vectors, within 5 degrees
+
+
+def test_line_model_hand_worked():
+    # Lines through (1, 0) along (1, 0) and through (0, 2) along (0, 1) meet at the origin.
+    points = np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 3.0], [1.0, 1.0]])
+    directions = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.0, 1.0]])
+    normals = np.column_stack([-directions[:, 1], directions[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    lines = np.column_stack([normals, -(normals * points).sum(axis=1)])
+    model = FOELineModel.from_estimate(lines[:2], points[:2])
+    np.testing.assert_allclose(model.e / model.e[2], (0.0, 0.0, 1.0), atol=1e-12)
+    # Radial (3, 3) along (1, 1): 0; (1, 1) along (0, 1): 45 degrees off the radial.
+    np.testing.assert_allclose(
+        model.residuals(lines, points), [0.0, 0.0, 0.0, np.sqrt(0.5)], atol=1e-12
+    )
+    assert FOELineModel.from_estimate(lines[[0, 0]], points[[0, 0]]) is None  # one line
 
 
 def test_robust_average_beats_plain_least_squares_under_outliers():
