@@ -21,7 +21,7 @@ import numpy as np
 from plumbing.params import param, validate
 
 #: The dense flow methods of `FlowParams.method`.
-FlowMethod = Literal["farneback", "dis"]
+FlowMethod = Literal["farneback", "dis", "sparse_to_dense"]
 
 
 @dataclass(frozen=True)
@@ -144,12 +144,47 @@ class DISParams:
 
 
 @dataclass(frozen=True)
+class SparseToDenseParams:
+    """Parameters of ``cv2.optflow.calcOpticalFlowSparseToDense`` (opencv-contrib).
+
+    Pyramidal Lucas-Kanade on a regular grid of points, interpolated to a dense
+    field by edge-aware interpolation (EPIC, Revaud et al. 2015), optionally
+    smoothed by the fast global smoother. Defaults are OpenCV's, except
+    ``grid_step`` (16 instead of 8: a quarter of the sparse points, see the
+    README's contrib measurements) and ``k`` (64 instead of 128).
+
+    Attributes
+    ----------
+    grid_step : int
+        Spacing of the sparse Lucas-Kanade points, pixels of the flow's image.
+    k : int
+        Sparse matches each dense pixel's interpolation uses.
+    sigma : float
+        Weighting of the matches by their distance (EPIC's sigma).
+    use_post_proc : bool
+        Smooth the interpolated field with the fast global smoother.
+    fgs_lambda, fgs_sigma : float
+        The smoother's regularisation and colour sigma.
+    """
+
+    grid_step: int = param(16, integer=True, ge=1)
+    k: int = param(64, integer=True, ge=1)
+    sigma: float = param(0.05, gt=0)
+    use_post_proc: bool = True
+    fgs_lambda: float = param(500.0, gt=0)
+    fgs_sigma: float = param(1.5, gt=0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
 class FlowParams:
     """Which dense flow, at which resolution.
 
     Attributes
     ----------
-    method : {"farneback", "dis"}
+    method : {"farneback", "dis", "sparse_to_dense"}
         ``"farneback"`` (the paper's) or OpenCV's DIS (cheaper; unreliable on
         low-texture regions, see the README).
     scale : float
@@ -159,12 +194,16 @@ class FlowParams:
         Used when ``method == "farneback"``.
     dis : DISParams
         Used when ``method == "dis"``.
+    sparse_to_dense : SparseToDenseParams
+        Used when ``method == "sparse_to_dense"`` (opencv-contrib's
+        ``cv2.optflow``; an option, not a default: see the README).
     """
 
     method: FlowMethod = param("farneback", choices=get_args(FlowMethod))
     scale: float = param(1.0, ge=0.05, le=1)
     farneback: FarnebackParams = field(default_factory=FarnebackParams)
     dis: DISParams = field(default_factory=DISParams)
+    sparse_to_dense: SparseToDenseParams = field(default_factory=SparseToDenseParams)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -203,6 +242,19 @@ class DenseFlow:
         """
         if self._dis is not None:
             return self._dis.calc(previous, current, None)
+        if self.params.method == "sparse_to_dense":
+            s = self.params.sparse_to_dense
+            return cv2.optflow.calcOpticalFlowSparseToDense(
+                previous,
+                current,
+                None,
+                grid_step=s.grid_step,
+                k=s.k,
+                sigma=s.sigma,
+                use_post_proc=s.use_post_proc,
+                fgs_lambda=s.fgs_lambda,
+                fgs_sigma=s.fgs_sigma,
+            )
         fb = self.params.farneback
         initial = self._previous
         if fb.use_initial_flow and initial is not None and initial.shape[:2] == previous.shape:

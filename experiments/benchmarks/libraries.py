@@ -17,10 +17,22 @@ since issue 18; the hand-written RANSAC it replaced is measured in its docstring
 — on 640x480 synthetic radial fields with a known FOE, 2.5 degrees of direction
 noise and 20 % or 40 % of outlier vectors: median, 95th-percentile and largest
 FOE error (px) and ms per estimate.
+
+``bench fast-flow``: opencv-contrib's dense flows (``cv2.optflow``) as the flow of
+``of-foe-dbscan-fast``, at 640x480 on `bench detectors`' windows (the crossing
+encounter, four environments): ms per frame of the whole detector for the flows
+`FlowParams` offers (the faithful detector, the fast variant's half-size
+Farnebäck, ``sparse_to_dense`` with its defaults and a cheaper setting) with the
+F-score on those frames, and of the bare call for the contrib flows too slow to
+offer (PCAFlow, dense RLOF, DeepFlow, on the half-size CMO pair). ``ratio_to_flow``
+is the time over one full-resolution Farnebäck call (the faithful detector's
+parameters) in the same run, ``speedup_vs_faithful`` the faithful detector's time
+over it.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from typing import get_args
@@ -170,4 +182,79 @@ def bench_foe_ransac(options: BenchOptions) -> list[Row]:
                     "ms": 1e3 * float(np.median(seconds)),
                 }
             )
+    return rows
+
+
+@benchmark("fast-flow", "of-foe-dbscan-fast with opencv-contrib flows: ms, ratio to Farneback, F")
+def bench_fast_flow(options: BenchOptions) -> list[Row]:
+    from detectors.ofdbscan.cmo import CMOParams, cmo_image
+    from detectors.registry import create
+    from experiments.benchmarks.detectors import (
+        ENVIRONMENTS,
+        benchmark_windows,
+        f_score,
+        time_detector,
+        time_flow,
+    )
+
+    n_frames = 3 if options.quick else 12
+    environments = ENVIRONMENTS[:1] if options.quick else ENVIRONMENTS
+    repeat = 1 if options.quick else options.repeat
+    windows = benchmark_windows(640, 480, n_frames, environments)
+    s2d_cheap = {"k": 32, "use_post_proc": False}
+    variants = {
+        "of-foe-dbscan (faithful)": ("of-foe-dbscan", {}),
+        "fast: farneback (default)": ("of-foe-dbscan-fast", {}),
+        "fast: sparse_to_dense": ("of-foe-dbscan-fast", {"flow": {"method": "sparse_to_dense"}}),
+        "fast: sparse_to_dense k32 raw": (
+            "of-foe-dbscan-fast",
+            {"flow": {"method": "sparse_to_dense", "sparse_to_dense": s2d_cheap}},
+        ),
+    }
+    half = [
+        [
+            cv2.resize(cmo_image(f.image, CMOParams()), (320, 240), interpolation=cv2.INTER_AREA)
+            for f in w.frames
+        ]
+        for w in windows
+    ]
+    pca, deep = cv2.optflow.createOptFlow_PCAFlow(), cv2.optflow.createOptFlow_DeepFlow()
+    bare = {
+        "bare: PCAFlow (half size)": lambda a, b: pca.calc(a, b, None),
+        "bare: dense RLOF (half size)": lambda a, b: cv2.optflow.calcOpticalFlowDenseRLOF(
+            cv2.cvtColor(a, cv2.COLOR_GRAY2BGR), cv2.cvtColor(b, cv2.COLOR_GRAY2BGR), None
+        ),
+        "bare: DeepFlow (half size)": lambda a, b: deep.calc(a, b, None),
+    }
+    # Two frame pairs per window: these calls take up to a second each.
+    pairs = [(a, b) for grays in half for a, b in itertools.pairwise(grays[:3])]
+    best: dict[str, float] = {}
+    found: dict[str, list] = {}
+    for _ in range(repeat):
+        # The reference next to the candidates, round after round (a shared machine).
+        flow_s = float(np.mean([time_flow(w.frames) for w in windows]))
+        best["reference"] = min(best.get("reference", np.inf), flow_s)
+        for label, (name, overrides) in variants.items():
+            timed = [time_detector(create(name, **overrides), w.camera, w.frames) for w in windows]
+            best[label] = min(best.get(label, np.inf), float(np.mean([s for s, _ in timed])))
+            found.setdefault(label, [d for _, d in timed])
+        for label, call in bare.items():
+            start = time.perf_counter()
+            for a, b in pairs:
+                call(a, b)
+            best[label] = min(best.get(label, np.inf), (time.perf_counter() - start) / len(pairs))
+    reference, faithful = best["reference"], best["of-foe-dbscan (faithful)"]
+    rows: list[Row] = [
+        {"flow": "farneback full size (reference)", "ms": 1e3 * reference, "ratio_to_flow": 1.0}
+    ]
+    for label in [*variants, *bare]:
+        row: Row = {
+            "flow": label,
+            "ms": 1e3 * best[label],
+            "ratio_to_flow": best[label] / reference,
+            "speedup_vs_faithful": faithful / best[label],
+        }
+        if label in found:
+            row["f_score"] = f_score(variants[label][0], windows, found[label])
+        rows.append(row)
     return rows

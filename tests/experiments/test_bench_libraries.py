@@ -25,3 +25,15 @@ def test_foe_benchmark_runs_quickly():
     }
     ransac = [r for r in rows if r["method"] == "ransac"]
     assert all(r["max_error_px"] < 3.0 and r["ms"] > 0 for r in ransac)
+
+
+def test_fast_flow_benchmark_runs_quickly():
+    from experiments.benchmarks.libraries import bench_fast_flow
+
+    assert "fast-flow" in benchmarks()
+    rows = bench_fast_flow(BenchOptions(quick=True))
+    assert rows[0]["ratio_to_flow"] == 1.0
+    flows = [r["flow"] for r in rows]
+    assert "fast: sparse_to_dense" in flows and "bare: DeepFlow (half size)" in flows
+    assert all(r["ms"] > 0 for r in rows)
+    assert all(0.0 <= r["f_score"] <= 1.0 for r in rows if "f_score" in r)

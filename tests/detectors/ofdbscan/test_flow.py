@@ -6,7 +6,13 @@ import cv2
 import numpy as np
 import pytest
 
-from detectors.ofdbscan.flow import DenseFlow, DISParams, FarnebackParams, FlowParams
+from detectors.ofdbscan.flow import (
+    DenseFlow,
+    DISParams,
+    FarnebackParams,
+    FlowParams,
+    SparseToDenseParams,
+)
 from detectors.ofdbscan.vectors import VectorParams, make_grid, sample_vectors
 from tests.detectors.ofdbscan.fields import texture
 
@@ -32,8 +38,13 @@ def test_farneback_args_are_the_opencv_call_in_order():
         FlowParams(farneback=FarnebackParams(gaussian_window=True, winsize=21, poly_n=7)),
         FlowParams(method="dis"),
         FlowParams(method="dis", dis=DISParams(finest_scale=0)),
+        FlowParams(method="sparse_to_dense"),
+        FlowParams(
+            method="sparse_to_dense",
+            sparse_to_dense=SparseToDenseParams(grid_step=8, use_post_proc=False),
+        ),
     ],
-    ids=["farneback", "farneback-gaussian", "dis", "dis-finest"],
+    ids=["farneback", "farneback-gaussian", "dis", "dis-finest", "s2d", "s2d-grid8-raw"],
 )
 def test_a_translation_is_recovered_to_a_tenth_of_a_pixel(params):
     previous, current = _pair(size=(320, 240))
@@ -97,9 +108,15 @@ def test_initial_flow_is_carried_from_frame_to_frame():
             FlowParams,
             "method",
             "lk",
-            r"FlowParams\.method: must be one of 'farneback', 'dis', got 'lk'$",
+            r"FlowParams\.method: must be one of 'farneback', 'dis', 'sparse_to_dense', got 'lk'$",
         ),
         (FlowParams, "scale", 1.5, r"FlowParams\.scale: must be in \[0\.05, 1\], got 1\.5$"),
+        (
+            SparseToDenseParams,
+            "grid_step",
+            0,
+            r"SparseToDenseParams\.grid_step: must be an integer >= 1, got 0$",
+        ),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(cls, field, value, match):
