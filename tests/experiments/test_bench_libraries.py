@@ -1,7 +1,11 @@
 """``bench pfsaa-hysteresis`` and ``bench foe-ransac`` are registered and run (quick)."""
 
+import pytest
+
 from experiments.bench import BenchOptions, benchmarks
 from experiments.benchmarks.libraries import bench_pfsaa_hysteresis
+
+pytestmark = pytest.mark.slow
 
 
 def test_hysteresis_benchmark_runs_quickly():
