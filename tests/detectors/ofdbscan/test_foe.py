@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.ofdbscan import OFDBSCANDetector
-from detectors.ofdbscan.foe import FocusOfExpansion, FOEParams, estimate_foe
+from detectors.ofdbscan.foe import FocusOfExpansion, FOELineModel, FOEParams, estimate_foe
 from detectors.ofdbscan.vectors import deviation_angles
 from tests.detectors.ofdbscan.fields import expansion_vectors, grid_points, perturb
 
@@ -50,6 +50,36 @@ def test_noisy_expansion_with_outliers_within_two_pixels(method):
     vectors = perturb(expansion_vectors(truth, W, H), rng, angle_sigma_deg=3.0, outliers=0.2)
     foe, _ = _estimate(vectors, method)
     assert np.hypot(*(np.subtract(foe.point, truth))) < 2.0
+
+
+def test_ransac_finds_the_foe_where_the_papers_average_breaks_down():
+    """40 % random vectors: the quadrant average is pulled off, skimage's RANSAC
+    (`FOELineModel`) is not."""
+    rng = np.random.default_rng(7)
+    truth = (250.0, 300.0)
+    vectors = perturb(expansion_vectors(truth, W, H), rng, angle_sigma_deg=2.5, outliers=0.4)
+    ransac, reason = _estimate(vectors, "ransac")
+    quadrants, _ = _estimate(vectors, "quadrants")
+    assert reason == ""
+    assert np.hypot(*np.subtract(ransac.point, truth)) < 2.0
+    assert np.hypot(*np.subtract(quadrants.point, truth)) > 5.0
+    assert 0.5 < ransac.inlier_fraction < 0.7  # the 60 % radial vectors, within 5 degrees
+
+
+def test_line_model_hand_worked():
+    # Lines through (1, 0) along (1, 0) and through (0, 2) along (0, 1) meet at the origin.
+    points = np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 3.0], [1.0, 1.0]])
+    directions = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.0, 1.0]])
+    normals = np.column_stack([-directions[:, 1], directions[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    lines = np.column_stack([normals, -(normals * points).sum(axis=1)])
+    model = FOELineModel.from_estimate(lines[:2], points[:2])
+    np.testing.assert_allclose(model.e / model.e[2], (0.0, 0.0, 1.0), atol=1e-12)
+    # Radial (3, 3) along (1, 1): 0; (1, 1) along (0, 1): 45 degrees off the radial.
+    np.testing.assert_allclose(
+        model.residuals(lines, points), [0.0, 0.0, 0.0, np.sqrt(0.5)], atol=1e-12
+    )
+    assert FOELineModel.from_estimate(lines[[0, 0]], points[[0, 0]]) is None  # one line
 
 
 def test_robust_average_beats_plain_least_squares_under_outliers():
@@ -140,15 +170,39 @@ def test_focus_of_expansion_accessors():
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
-        ("method", "hough", "foe.method 'hough' is not one of 'quadrants', 'lstsq', 'ransac'"),
-        ("pairs_per_quadrant_pair", 0, "foe.pairs_per_quadrant_pair must be >= 1"),
-        ("min_vectors", 1, "foe.min_vectors must be >= 2"),
-        ("outlier_factor", 0.0, "foe.outlier_factor must be > 0"),
-        ("ransac_threshold_deg", 90.0, "foe.ransac_threshold_deg must be in"),
-        ("min_moving_fraction", 1.5, "foe.min_moving_fraction must be in"),
-        ("smoothing_s", -1.0, "foe.smoothing_s must be finite and >= 0"),
-        ("smoothing_s", float("nan"), "foe.smoothing_s must be finite and >= 0"),
-        ("smoothing_s", float("inf"), "foe.smoothing_s must be finite and >= 0"),
+        (
+            "method",
+            "hough",
+            r"FOEParams\.method: must be one of 'quadrants', 'lstsq', 'ransac', got 'hough'$",
+        ),
+        (
+            "pairs_per_quadrant_pair",
+            0,
+            r"FOEParams\.pairs_per_quadrant_pair: must be an integer >= 1, got 0$",
+        ),
+        ("min_vectors", 1, r"FOEParams\.min_vectors: must be an integer >= 2, got 1$"),
+        ("outlier_factor", 0.0, r"FOEParams\.outlier_factor: must be > 0, got 0\.0$"),
+        (
+            "ransac_threshold_deg",
+            90.0,
+            r"FOEParams\.ransac_threshold_deg: must be in \(0, 90\), got 90\.0$",
+        ),
+        (
+            "min_moving_fraction",
+            1.5,
+            r"FOEParams\.min_moving_fraction: must be in \[0, 1\], got 1\.5$",
+        ),
+        ("smoothing_s", -1.0, r"FOEParams\.smoothing_s: must be a finite number >= 0, got -1\.0$"),
+        (
+            "smoothing_s",
+            float("nan"),
+            r"FOEParams\.smoothing_s: must be a finite number >= 0, got nan$",
+        ),
+        (
+            "smoothing_s",
+            float("inf"),
+            r"FOEParams\.smoothing_s: must be a finite number >= 0, got inf$",
+        ),
     ],
 )
 def test_bad_params_are_refused_naming_the_field(field, value, match):
@@ -185,5 +239,7 @@ def test_large_vector_sets_are_subsampled_without_changing_an_exact_answer():
     foe, _ = estimate_foe(vectors, 1280, 720, FOEParams(), np.random.default_rng(0))
     np.testing.assert_allclose(foe.point, (701.0, 301.0), atol=1e-6)
     assert foe.n_vectors == 14400
-    with pytest.raises(ValueError, match=r"foe\.max_vectors \(10\) must be >= foe\.min_vectors"):
+    with pytest.raises(
+        ValueError, match=r"FOEParams\.max_vectors: must be >= min_vectors = 16, got 10$"
+    ):
         FOEParams(max_vectors=10)
