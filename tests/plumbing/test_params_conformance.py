@@ -40,20 +40,6 @@ NOT_YET_CONVERTED: set[str] = {
     "detectors.fusion.kalman.KalmanParams",
     "detectors.fusion.tracks.TrackParams",
     "detectors.horizon.line.HorizonParams",
-    "detectors.ofdbscan.clustering.ClusterParams",
-    "detectors.ofdbscan.cmo.CMOParams",
-    "detectors.ofdbscan.flow.DISParams",
-    "detectors.ofdbscan.flow.FarnebackParams",
-    "detectors.ofdbscan.flow.FlowParams",
-    "detectors.ofdbscan.foe.FOEParams",
-    "detectors.ofdbscan.vectors.VectorParams",
-    "detectors.ofownship.detector.HorizonMaskParams",
-    "detectors.ofownship.egomotion.OwnshipParams",
-    "detectors.pfsaa.candidates.CandidateParams",
-    "detectors.pfsaa.extent.ExtentParams",
-    "detectors.pfsaa.parallax.ParallaxParams",
-    "detectors.pfsaa.particles.FilterParams",
-    "detectors.pfsaa.tracks.TrackParams",
     "detectors.registration.RegistrationParams",
     "detectors.stationary.StationaryParams",
     "detectors.tbd.detectors.CmoHmmParams",
@@ -218,7 +204,6 @@ BOUND_CASES = _bound_cases()
 def test_the_enumeration_finds_the_registries_and_the_other_packages():
     names = {_name(cls) for cls in ALL_CLASSES}
     assert {"datasets.sim.params.SimParams", "datasets.sim.params.CloudParams"} <= names
-    assert {"detectors.ofdbscan.detector.OFDBSCANParams", "metrics.matching.MatchParams"} <= names
     assert {"experiments.config.Split", "metrics.false_tracks.TrackParams"} <= names
     assert len(BOUND_CASES) > 200
 
