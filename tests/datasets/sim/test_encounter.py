@@ -154,6 +154,7 @@ def test_turned_track_keeps_the_meeting_and_moves_the_bearing_off_the_flight_dir
     expected = math.atan2(-vx * math.sin(a), v_own - vx * math.cos(a))
     az, el = enc.bearing(np.linspace(0.0, enc.t_cpa * 0.99, 40))
     np.testing.assert_allclose(az, expected, atol=1e-9)
+    np.testing.assert_allclose(el, 0.0, atol=1e-9)  # same altitude: level sight line
     assert abs(expected) > math.radians(3.0)
     # The truth box (camera along the flight direction) sits fx tan(az) left of
     # the image centre when az > 0.
