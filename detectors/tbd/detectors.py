@@ -34,7 +34,7 @@ from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhou
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
 from detectors.tbd.transitions import filter_bank_patches, velocity_filters
 from detectors.tbd.viterbi import Method
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -188,123 +188,59 @@ class TbdParams:
         Parameters of the stationary-feature test.
     """
 
-    cmo: Literal["lines", "square"] = "lines"
-    cmo_length: int = field(default=5, metadata=search(3, 9))
-    measurement: Literal["gaussian", "ratio"] = "gaussian"
-    epsilon: float = 1.0 / 255.0
-    snr: float = field(default=2.0, metadata=search(1.0, 4.0))
-    z_max: float = 20.0
-    z_norm: float = 6.0
-    n_filters: int = 4
-    patch_radius: int = 2
-    patch_floor: float = 0.05
-    patch_spread: float = 1.2
-    fast_filters: int = 8
-    fast_speed: float = 6.0
-    fast_radius: int = 3
-    jump: float = field(default=1e-3, metadata=search(1e-5, 1e-1, log=True))
-    forgetting: float = field(default=0.9, metadata=search(0.5, 0.99))
-    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
-    warmup: int = 15
-    max_detections: int = 1
-    min_separation: float = 10.0
-    min_relative: float = 1e-3
-    box: Literal["silhouette", "cmo"] = "silhouette"
-    min_box: float = 8.0
-    blob_fraction: float = 0.5
-    blob_radius: int = 7
-    silhouette_fraction: float = 0.3
-    silhouette_gap: int = 2
-    silhouette_radius: int = 24
-    silhouette_sigmas: float = 3.0
-    track_gate: float = 10.0
-    track_memory: int = 5
+    cmo: Literal["lines", "square"] = param("lines", choices=("lines", "square"))
+    cmo_length: int = param(5, integer=True, ge=2, search=search(3, 9))
+    measurement: Literal["gaussian", "ratio"] = param("gaussian", choices=("gaussian", "ratio"))
+    epsilon: float = param(1.0 / 255.0, gt=0, finite=True)
+    snr: float = param(2.0, gt=0, finite=True, search=search(1.0, 4.0))
+    z_max: float = param(20.0, gt=0, finite=True)
+    z_norm: float = param(6.0, gt=0, finite=True)
+    n_filters: int = param(4, integer=True, ge=1, le=16)
+    patch_radius: int = param(2, integer=True, ge=1, le=5)
+    patch_floor: float = param(0.05, ge=0, le=1)
+    patch_spread: float = param(1.2, ge=0, finite=True)
+    fast_filters: int = param(8, integer=True, ge=0, le=16)
+    fast_speed: float = param(6.0, gt=0, le=50)
+    fast_radius: int = param(3, integer=True, ge=0, le=10)
+    jump: float = param(1e-3, gt=0, lt=1, search=search(1e-5, 1e-1, log=True))
+    forgetting: float = param(0.9, ge=0, lt=1, search=search(0.5, 0.99))
+    threshold: float = param(18.0, finite=True, search=search(10.0, 40.0))
+    warmup: int = param(15, integer=True, ge=0)
+    max_detections: int = param(1, integer=True, ge=1)
+    min_separation: float = param(10.0, ge=1, finite=True)
+    min_relative: float = param(1e-3, gt=0, le=1)
+    box: Literal["silhouette", "cmo"] = param("silhouette", choices=("silhouette", "cmo"))
+    min_box: float = param(8.0, ge=1, finite=True)
+    blob_fraction: float = param(0.5, gt=0, le=1)
+    blob_radius: int = param(7, integer=True, ge=1)
+    silhouette_fraction: float = param(0.3, gt=0, le=1)
+    silhouette_gap: int = param(2, integer=True, ge=0, le=10)
+    silhouette_radius: int = param(24, integer=True, ge=1)
+    silhouette_sigmas: float = param(3.0, ge=0, finite=True)
+    track_gate: float = param(10.0, ge=0, finite=True)
+    track_memory: int = param(5, integer=True, ge=0)
     register: bool = False
     registration: RegistrationParams = field(default_factory=RegistrationParams)
     stationary: bool = False
-    stationary_candidates: int = 8
+    stationary_candidates: int = param(8, integer=True, ge=1, le=64)
     stationary_params: StationaryParams = field(default_factory=StationaryParams)
 
     def __post_init__(self) -> None:
-        name = type(self).__name__
-        if self.cmo not in ("lines", "square"):
-            raise ValueError(f"{name}: field 'cmo' must be 'lines' or 'square', got {self.cmo!r}")
-        if self.measurement not in ("gaussian", "ratio"):
-            raise ValueError(
-                f"{name}: field 'measurement' must be 'gaussian' or 'ratio', "
-                f"got {self.measurement!r}"
-            )
-        if self.box not in ("silhouette", "cmo"):
-            raise ValueError(f"{name}: field 'box' must be 'silhouette' or 'cmo', got {self.box!r}")
-        _check(name, "cmo_length", self.cmo_length, 2, None, integer=True)
-        _check(name, "epsilon", self.epsilon, 0, None, open_low=True)
-        _check(name, "snr", self.snr, 0, None, open_low=True)
-        _check(name, "z_max", self.z_max, 0, None, open_low=True)
-        _check(name, "z_norm", self.z_norm, 0, None, open_low=True)
-        if self.snr * (self.z_max - self.z_norm) > 60:
-            # b reaches exp(snr (z_max - z_norm)) times the normaliser's scale: keep
-            # it, and its products with the state probabilities, finite in float32.
-            raise ValueError(
-                f"{name}: fields 'snr', 'z_max' and 'z_norm' must give snr * (z_max - "
-                f"z_norm) <= 60, got {self.snr * (self.z_max - self.z_norm):g}"
-            )
-        _check(name, "n_filters", self.n_filters, 1, 16, integer=True)
-        _check(name, "patch_radius", self.patch_radius, 1, 5, integer=True)
-        _check(name, "patch_floor", self.patch_floor, 0, 1)
-        _check(name, "patch_spread", self.patch_spread, 0, None)
-        _check(name, "fast_filters", self.fast_filters, 0, 16, integer=True)
-        _check(name, "fast_speed", self.fast_speed, 0, 50, open_low=True)
-        _check(name, "fast_radius", self.fast_radius, 0, 10, integer=True)
-        _check(name, "jump", self.jump, 0, 1, open_low=True, open_high=True)
-        _check(name, "forgetting", self.forgetting, 0, 1, open_high=True)
-        _check(name, "threshold", self.threshold, None, None)
-        _check(name, "warmup", self.warmup, 0, None, integer=True)
-        _check(name, "max_detections", self.max_detections, 1, None, integer=True)
-        _check(name, "min_separation", self.min_separation, 1, None)
-        _check(name, "min_relative", self.min_relative, 0, 1, open_low=True)
-        _check(name, "min_box", self.min_box, 1, None)
-        _check(name, "blob_fraction", self.blob_fraction, 0, 1, open_low=True)
-        _check(name, "blob_radius", self.blob_radius, 1, None, integer=True)
-        _check(name, "silhouette_fraction", self.silhouette_fraction, 0, 1, open_low=True)
-        _check(name, "silhouette_gap", self.silhouette_gap, 0, 10, integer=True)
-        _check(name, "silhouette_radius", self.silhouette_radius, 1, None, integer=True)
-        _check(name, "silhouette_sigmas", self.silhouette_sigmas, 0, None)
-        _check(name, "track_gate", self.track_gate, 0, None)
-        _check(name, "track_memory", self.track_memory, 0, None, integer=True)
-        if not isinstance(self.register, bool):
-            raise ValueError(f"{name}: field 'register' must be true or false")
-        if not isinstance(self.registration, RegistrationParams):
-            raise ValueError(f"{name}: field 'registration' must be a RegistrationParams")
-        if not isinstance(self.stationary, bool):
-            raise ValueError(f"{name}: field 'stationary' must be true or false")
-        _check(name, "stationary_candidates", self.stationary_candidates, 1, 64, integer=True)
-        if not isinstance(self.stationary_params, StationaryParams):
-            raise ValueError(f"{name}: field 'stationary_params' must be a StationaryParams")
-
-
-def _check(
-    where: str,
-    field: str,
-    value: object,
-    low: float | None,
-    high: float | None,
-    *,
-    integer: bool = False,
-    open_low: bool = False,
-    open_high: bool = False,
-) -> None:
-    kind = "an integer" if integer else "a number"
-    ok = isinstance(value, int) if integer else isinstance(value, int | float)
-    ok = ok and not isinstance(value, bool) and math.isfinite(value)
-    if ok and low is not None:
-        ok = value > low if open_low else value >= low
-    if ok and high is not None:
-        ok = value < high if open_high else value <= high
-    if not ok:
-        left = "(" if open_low else "["
-        right = ")" if open_high else "]"
-        span = f"{left}{'-inf' if low is None else low}, {'inf' if high is None else high}{right}"
-        raise ValueError(f"{where}: field '{field}' must be {kind} in {span}, got {value!r}")
+        validate(
+            self,
+            [
+                # b reaches exp(snr (z_max - z_norm)) times the normaliser's scale: keep
+                # it, and its products with the state probabilities, finite in float32.
+                ("z_max", lambda: self.snr * (self.z_max - self.z_norm) <= 60,
+                 "such that snr * (z_max - z_norm) <= 60"),
+                ("register", isinstance(self.register, bool), "true or false"),
+                ("registration", isinstance(self.registration, RegistrationParams),
+                 "a RegistrationParams"),
+                ("stationary", isinstance(self.stationary, bool), "true or false"),
+                ("stationary_params", isinstance(self.stationary_params, StationaryParams),
+                 "a StationaryParams"),
+            ],
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -322,7 +258,7 @@ class CmoHmmParams(TbdParams):
     at a lower recall. See ``README.md``.
     """
 
-    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
+    threshold: float = param(18.0, finite=True, search=search(10.0, 40.0))
 
 
 @dataclass(frozen=True)
@@ -340,16 +276,10 @@ class CmoViterbiParams(TbdParams):
     plateau; the same 23 % of seed 1's intruder-free frames exceed it.
     """
 
-    threshold: float = field(default=18.0, metadata=search(10.0, 40.0))
-    method: Literal["grouped", "shifts", "scipy"] = "grouped"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.method not in ("grouped", "shifts", "scipy"):
-            raise ValueError(
-                f"CmoViterbiParams: field 'method' must be one of grouped, shifts, scipy, "
-                f"got {self.method!r}"
-            )
+    threshold: float = param(18.0, finite=True, search=search(10.0, 40.0))
+    method: Literal["grouped", "shifts", "scipy"] = param(
+        "grouped", choices=("grouped", "shifts", "scipy")
+    )
 
 
 class _TbdDetector:

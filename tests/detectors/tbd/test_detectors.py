@@ -237,25 +237,43 @@ def test_frames_must_match_the_camera_and_reset_comes_first():
     ("overrides", "fragment"),
     [
         ({"cmo": "disc"}, "'disc' is not one of 'lines', 'square'"),
-        ({"forgetting": 1.0}, "field 'forgetting' must be a number in \\[0, 1\\)"),
-        ({"jump": 0.0}, "field 'jump' must be a number in \\(0, 1\\)"),
-        ({"n_filters": 0}, "field 'n_filters' must be an integer in \\[1, 16\\]"),
+        ({"forgetting": 1.0}, "CmoHmmParams.forgetting: must be in \\[0, 1\\), got 1.0"),
+        ({"jump": 0.0}, "CmoHmmParams.jump: must be in \\(0, 1\\), got 0.0"),
+        ({"n_filters": 0}, "CmoHmmParams.n_filters: must be an integer in \\[1, 16\\], got 0"),
         ({"patch_radius": 2.5}, "expected an integer"),
         ({"treshold": 1.0}, "unknown parameter 'treshold'; valid names: .*threshold"),
         ({"registration": {"min_inliers": "many"}}, "min_inliers.*expected an integer"),
-        ({"z_norm": 0.0}, "field 'z_norm' must be a number in \\(0, inf\\]"),
-        ({"z_max": 40.0}, "fields 'snr', 'z_max' and 'z_norm' must give snr \\* \\(z_max"),
-        ({"fast_filters": 17}, "field 'fast_filters' must be an integer in \\[0, 16\\]"),
-        ({"fast_speed": 0.0}, "field 'fast_speed' must be a number in \\(0, 50\\]"),
-        ({"fast_radius": 11}, "field 'fast_radius' must be an integer in \\[0, 10\\]"),
+        ({"z_norm": 0.0}, "CmoHmmParams.z_norm: must be a finite number > 0, got 0.0"),
+        (
+            {"z_max": 40.0},
+            "CmoHmmParams.z_max: must be such that snr \\* \\(z_max - z_norm\\) <= 60, got 40.0",
+        ),
+        (
+            {"fast_filters": 17},
+            "CmoHmmParams.fast_filters: must be an integer in \\[0, 16\\], got 17",
+        ),
+        ({"fast_speed": 0.0}, "CmoHmmParams.fast_speed: must be in \\(0, 50\\], got 0.0"),
+        (
+            {"fast_radius": 11},
+            "CmoHmmParams.fast_radius: must be an integer in \\[0, 10\\], got 11",
+        ),
         ({"box": "circle"}, "'circle' is not one of 'silhouette', 'cmo'"),
         (
             {"silhouette_fraction": 0.0},
-            "field 'silhouette_fraction' must be a number in \\(0, 1\\]",
+            "CmoHmmParams.silhouette_fraction: must be in \\(0, 1\\], got 0.0",
         ),
-        ({"silhouette_gap": -1}, "field 'silhouette_gap' must be an integer in \\[0, 10\\]"),
-        ({"silhouette_radius": 0}, "field 'silhouette_radius' must be an integer in \\[1, inf\\]"),
-        ({"silhouette_sigmas": -1.0}, "field 'silhouette_sigmas' must be a number in \\[0, inf\\]"),
+        (
+            {"silhouette_gap": -1},
+            "CmoHmmParams.silhouette_gap: must be an integer in \\[0, 10\\], got -1",
+        ),
+        (
+            {"silhouette_radius": 0},
+            "CmoHmmParams.silhouette_radius: must be an integer >= 1, got 0",
+        ),
+        (
+            {"silhouette_sigmas": -1.0},
+            "CmoHmmParams.silhouette_sigmas: must be a finite number >= 0, got -1.0",
+        ),
     ],
 )
 def test_bad_parameters_are_refused_with_the_field_named(overrides, fragment):
@@ -264,11 +282,18 @@ def test_bad_parameters_are_refused_with_the_field_named(overrides, fragment):
 
 
 def test_params_range_errors_without_the_registry():
-    with pytest.raises(ValueError, match="CmoViterbiParams: field 'method' must be one of"):
+    with pytest.raises(
+        ValueError,
+        match=r"CmoViterbiParams\.method: must be one of 'grouped', 'shifts', 'scipy', got 'fft'",
+    ):
         CmoViterbiParams(method="fft")
-    with pytest.raises(ValueError, match="CmoHmmParams: field 'min_relative'"):
+    with pytest.raises(
+        ValueError, match=r"CmoHmmParams.min_relative: must be in \(0, 1\], got 0.0"
+    ):
         CmoHmmParams(min_relative=0.0)
-    with pytest.raises(ValueError, match="CmoHmmParams: field 'box' must be 'silhouette' or 'cmo'"):
+    with pytest.raises(
+        ValueError, match=r"CmoHmmParams\.box: must be one of 'silhouette', 'cmo', got 'circle'"
+    ):
         CmoHmmParams(box="circle")
 
 

@@ -54,7 +54,12 @@ def test_with_the_stage_the_filter_follows_the_moving_target():
 
 
 def test_stationary_parameters_are_checked():
-    with pytest.raises(ValueError, match=r"field 'stationary' must be true or false"):
+    with pytest.raises(
+        ValueError, match=r"CmoViterbiParams.stationary: must be true or false, got 1"
+    ):
         CmoViterbiParams(stationary=1)
-    with pytest.raises(ValueError, match=r"stationary_candidates"):
+    with pytest.raises(
+        ValueError,
+        match=r"CmoHmmParams.stationary_candidates: must be an integer in \[1, 64\], got 0",
+    ):
         CmoHmmParams(stationary_candidates=0)
