@@ -86,6 +86,10 @@ def _override(base: Any, overrides: Mapping[str, Any], where: str) -> Any:
     cls = type(base)
     hints = get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
+    for name, value in overrides.items():
+        nested = name in names and dataclasses.is_dataclass(getattr(base, name))
+        if name not in names or (nested and not isinstance(value, Mapping)):
+            _refuse_renamed(cls, name, where)
     unknown = sorted(set(overrides) - names)
     if unknown:
         raise ParamError(
@@ -103,6 +107,21 @@ def _override(base: Any, overrides: Mapping[str, Any], where: str) -> Any:
         return dataclasses.replace(base, **changes)
     except (ValueError, TypeError) as exc:  # the dataclass's own range checks
         raise ParamError(f"{where}: {exc}") from exc
+
+
+def _refuse_renamed(cls: type, name: str, where: str) -> None:
+    """Raise `ParamError` naming the new (dotted) name if ``name`` is a former field
+    name of ``cls``: a Params class may declare ``renamed_fields``, a class attribute
+    mapping old names to dotted new ones (parameters regrouped into nested stages)."""
+    new = getattr(cls, "renamed_fields", {}).get(name)
+    if new is None:
+        return
+    head, _, rest = new.partition(".")
+    toml = f"{head} = {{ {rest} = ... }}" if rest else f"{head} = ..."
+    raise ParamError(
+        f"{where}: parameter {name!r} is now {new!r} ({cls.__name__} nests its "
+        f"parameters by stage: write {toml})"
+    )
 
 
 def coerce(value: Any, annotation: Any, path: str) -> Any:
@@ -582,6 +601,13 @@ def field_type(params_cls: type, dotted: str) -> Any:
     for i, part in enumerate(parts):
         hints = get_type_hints(cls) if dataclasses.is_dataclass(cls) else {}
         if part not in hints:
+            new = getattr(cls, "renamed_fields", {}).get(part)
+            if new is not None:
+                prefix = ".".join([*parts[:i], new])
+                raise ParamError(
+                    f"{params_cls.__name__}: search space names {dotted!r}, now "
+                    f"{prefix + dotted[len('.'.join(parts[: i + 1])) :]!r}"
+                )
             where = ".".join(parts[:i]) or params_cls.__name__
             valid = ", ".join(sorted(hints)) or "(none: not a Params dataclass)"
             raise ParamError(

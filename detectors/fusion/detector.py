@@ -199,7 +199,7 @@ class FusionDetector:
         """One measurement per object from the TBD ``reports`` and difference
         ``blobs`` of the gray frame ``gray`` (steps 3 and 4 of the module docstring)."""
         p = self.params
-        threshold = p.tbd.threshold
+        threshold = p.tbd.decision.threshold
         scale = max(abs(threshold), 1.0)
         taken: set[int] = set()
         out: list[tuple[Box, Measurement]] = []
@@ -208,7 +208,7 @@ class FusionDetector:
             cx, cy = det.center
             box: Box = (det.x0, det.y0, det.x1, det.y1)
             sources = TBD
-            radius = p.tbd.silhouette_radius
+            radius = p.tbd.box.silhouette_radius
             match = self._blob_at(cx, cy, blobs, taken)
             if match is not None:
                 taken.add(match)
@@ -222,7 +222,7 @@ class FusionDetector:
             if i in taken:
                 continue
             cx, cy = blob.center
-            radius = max(p.tbd.silhouette_radius, _half_extent(blob))
+            radius = max(p.tbd.box.silhouette_radius, _half_extent(blob))
             box = (blob.x0, blob.y0, blob.x1, blob.y1)
             out.append(self._measure(gray, cx, cy, radius, box, DIFF, blob.evidence))
         return _merge_overlapping(out)
@@ -244,7 +244,7 @@ class FusionDetector:
         sources: int,
         evidence: float,
     ) -> tuple[Box, Measurement]:
-        q = self.params.tbd
+        q = self.params.tbd.box
         height, width = self.shape
         row = min(max(int(cy), 0), height - 1)
         col = min(max(int(cx), 0), width - 1)
@@ -259,7 +259,7 @@ class FusionDetector:
             sigmas=q.silhouette_sigmas,
         )
         size = math.sqrt((x1 - x0) * (y1 - y0))
-        shown = _grow_box(box, q.min_box, width, height)
+        shown = _grow_box(box, q.min_size, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
         return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence)
 

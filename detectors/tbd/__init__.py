@@ -11,20 +11,16 @@ each:
 - `viterbi`: the Viterbi filter (max-product, log domain) on the pixel grid;
 - `bank`: filter banks, the test statistic with forgetting factor, registration;
 - `extraction`: peaks, boxes from the CMO blob, track ids;
-- `detectors`: the parameter classes and the two registered detectors;
+- `params`: the parameter classes, one per pipeline stage;
+- `detectors`: the two registered detectors;
 - `calibration`: thresholds for a stated false alarm rate on pure noise.
 
 ``README.md`` beside this file lists the equations, their sources and what was
 inferred.
 """
 
-from detectors.tbd.detectors import (
-    CmoHmmDetector,
-    CmoHmmParams,
-    CmoViterbiDetector,
-    CmoViterbiParams,
-    TbdParams,
-)
+from detectors.tbd.detectors import CmoHmmDetector, CmoViterbiDetector
+from detectors.tbd.params import CmoHmmParams, CmoViterbiParams, TbdParams
 
 __all__ = [
     "CmoHmmDetector",

@@ -42,6 +42,7 @@ from detectors.tbd.calibration import (
 from detectors.tbd.detectors import CmoHmmDetector, CmoViterbiDetector
 from detectors.tbd.hmm import hmm_step, prediction_kernel
 from detectors.tbd.measurement import cmo_response, likelihood
+from detectors.tbd.params import DecisionParams
 from detectors.tbd.transitions import filter_bank_patches
 from detectors.tbd.viterbi import METHODS, grouped_masks, log_patch, max_product_predict
 from experiments.bench import BenchOptions, Row, benchmark
@@ -81,10 +82,13 @@ def bench_tbd(options: BenchOptions) -> list[Row]:
     rng = np.random.default_rng(0)
     defaults = CmoHmmDetector.Params()
     patch = filter_bank_patches(
-        defaults.n_filters, defaults.patch_radius, defaults.patch_floor, defaults.patch_spread
+        defaults.bank.n_filters,
+        defaults.bank.patch_radius,
+        defaults.bank.patch_floor,
+        defaults.bank.patch_spread,
     )[0]
     kernel = prediction_kernel(patch)
-    log_t = log_patch(patch, defaults.jump)
+    log_t = log_patch(patch, defaults.bank.jump)
     masks = grouped_masks(log_t)
     rows: list[Row] = []
     for width, height in SIZES:
@@ -97,7 +101,7 @@ def bench_tbd(options: BenchOptions) -> list[Row]:
         stages: dict[str, Callable[[], object]] = {
             "cmo (1-D lines)": lambda g=gray: cmo_response(g),
             "likelihood (gaussian)": lambda r=response: likelihood(r),
-            "hmm step, one filter": lambda p=prob, b=b: hmm_step(p, b, kernel, defaults.jump),
+            "hmm step, one filter": lambda p=prob, b=b: hmm_step(p, b, kernel, defaults.bank.jump),
         }
         for method in METHODS:
             label = f"grouped, {len(masks)} dilations" if method == "grouped" else method
@@ -117,10 +121,12 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
     for cls, name in ((CmoHmmDetector, "cmo-hmm"), (CmoViterbiDetector, "cmo-viterbi")):
         defaults = cls.Params()
         sky = NOISE_THRESHOLDS[name]
-        burn_in = defaults.warmup
+        burn_in = defaults.decision.warmup
         if options.quick:  # two short sequences per noise level: checks that it runs
             n_sequences, n_frames = 2, burn_in + 10
-        params = cls.Params(threshold=1e9)  # never declare: only the statistic is wanted
+        params = cls.Params(
+            decision=DecisionParams(threshold=1e9)
+        )  # never declare: only the statistic is wanted
         traces = []
         for width, height in sizes:
             camera = Camera.from_fov(width, height, 50.0, 15.0)
@@ -159,8 +165,8 @@ def bench_tbd_calibration(options: BenchOptions) -> list[Row]:
                 "max": float(max(t[burn_in:].max() for t in traces)),
                 "sky_threshold": sky,
                 "fa_rate_sky": false_alarm_rate(traces, sky, burn_in),
-                "default_threshold": defaults.threshold,
-                "fa_rate_default": false_alarm_rate(traces, defaults.threshold, burn_in),
+                "default_threshold": defaults.decision.threshold,
+                "fa_rate_default": false_alarm_rate(traces, defaults.decision.threshold, burn_in),
             }
         )
     return rows
@@ -184,7 +190,7 @@ def bench_tbd_calibration_sim(options: BenchOptions) -> list[Row]:
     classes = (CmoHmmDetector, CmoViterbiDetector)
     traces: dict[type, dict[str, list[np.ndarray]]] = {cls: {} for cls in classes}
     for sequence in sequences:  # render each sequence once, for both detectors
-        detectors = [cls(cls.Params(threshold=1e9)) for cls in classes]
+        detectors = [cls(cls.Params(decision=DecisionParams(threshold=1e9))) for cls in classes]
         for detector in detectors:
             detector.reset(sequence.camera)
         values: list[list[float]] = [[] for _ in classes]
@@ -198,7 +204,7 @@ def bench_tbd_calibration_sim(options: BenchOptions) -> list[Row]:
     rows: list[Row] = []
     for cls in classes:
         defaults = cls.Params()
-        burn_in = defaults.warmup
+        burn_in = defaults.decision.warmup
         pooled: list[np.ndarray] = []
         for place, group in traces[cls].items():
             pooled += group
@@ -211,7 +217,9 @@ def bench_tbd_calibration_sim(options: BenchOptions) -> list[Row]:
                     "mean": float(tail.mean()),
                     "q0.99": float(np.quantile(tail, 0.99)),
                     "max": float(tail.max()),
-                    "fa_rate_default": false_alarm_rate(group, defaults.threshold, burn_in),
+                    "fa_rate_default": false_alarm_rate(
+                        group, defaults.decision.threshold, burn_in
+                    ),
                 }
             )
         n = sum(t[burn_in:].size for t in pooled)
@@ -220,7 +228,7 @@ def bench_tbd_calibration_sim(options: BenchOptions) -> list[Row]:
             usable = max(rate, 1.0 / n)
             row[f"threshold@{rate:g}"] = false_alarm_threshold(pooled, usable, burn_in)
         row["max"] = float(max(t[burn_in:].max() for t in pooled))
-        row["default_threshold"] = defaults.threshold
-        row["fa_rate_default"] = false_alarm_rate(pooled, defaults.threshold, burn_in)
+        row["default_threshold"] = defaults.decision.threshold
+        row["fa_rate_default"] = false_alarm_rate(pooled, defaults.decision.threshold, burn_in)
         rows.append(row)
     return rows

@@ -175,21 +175,21 @@ def test_refused_parameter_combinations_fail_and_the_study_goes_on(tmp_path):
     # breaks it, though each range end alone is valid for the default z_max
     data = {
         **TINY,
-        "detectors": {"params": {"cmo-hmm": {"z_max": 35.0}}},
+        "detectors": {"params": {"cmo-hmm": {"measurement": {"z_max": 35.0}}}},
         "tune": {
             "trials": 3,
             "batch": 1,
             "seed": 0,
-            "space": {"cmo-hmm": {"snr": {"low": 1.0, "high": 4.0}}},
+            "space": {"cmo-hmm": {"measurement.snr": {"low": 1.0, "high": 4.0}}},
         },
     }
     spec = resolve_tune("cmo-hmm", parse_config(data, "t.toml"), tmp_path / "s")
     study = run_study(spec, 3, Serial())
     refused = [t for t in study.trials if t.state.name == "FAIL"]
     assert refused and len(completed(study)) == 3
-    assert all(t.params["snr"] > 60 / 29 for t in refused)
+    assert all(t.params["measurement.snr"] > 60 / 29 for t in refused)
     assert all("snr * (z_max - z_norm) <= 60" in t.user_attrs["error"] for t in refused)
-    assert all(t.params["snr"] <= 60 / 29 for t in completed(study))
+    assert all(t.params["measurement.snr"] <= 60 / 29 for t in completed(study))
 
 
 def test_cli_tune_then_run_best_toml(tmp_path, capsys):

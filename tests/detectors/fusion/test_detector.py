@@ -45,7 +45,8 @@ def test_a_faint_moving_dot_is_confirmed_by_the_tbd_source():
     # the difference's 12-level threshold on every frame, found by the filter
     # bank (at the featureless-sky threshold: this sky has no clutter).
     sequence, centres = dim_target(n_frames=45, sigma=4.0, contrast=10.0, size=2.0, seed=1)
-    params = FusionParams(tbd=CmoHmmParams(threshold=NOISE_THRESHOLDS["cmo-hmm"], box="cmo"))
+    tbd = {"decision": {"threshold": NOISE_THRESHOLDS["cmo-hmm"]}, "box": {"kind": "cmo"}}
+    params = FusionParams(tbd=make_params(CmoHmmParams, tbd, "test"))
     out = _run(FusionDetector(params), sequence)
     found = [bool(_hits(dets, *centres[k])) for k, (dets, _) in enumerate(out)]
     assert sum(found[20:]) >= 0.8 * len(found[20:])
@@ -113,8 +114,10 @@ def test_one_source_only_and_bad_params():
         FusionParams(max_detections=0)
     with pytest.raises(ParamError, match="lag"):
         make_params(FusionParams, {"difference": {"lag": 0}}, "detector 'fusion'")
-    params = make_params(FusionParams, {"tbd": {"threshold": 25.0}}, "detector 'fusion'")
-    assert params.tbd.threshold == 25.0
+    params = make_params(
+        FusionParams, {"tbd": {"decision": {"threshold": 25.0}}}, "detector 'fusion'"
+    )
+    assert params.tbd.decision.threshold == 25.0
 
 
 def test_frame_of_another_size_is_refused():

@@ -7,6 +7,7 @@ import numpy as np
 
 from datasets.memory import InMemorySequence
 from datasets.model import Camera
+from plumbing.params import make_params, nest
 
 
 def coverage(lo: float, size: float, n: int) -> np.ndarray:
@@ -61,3 +62,10 @@ def dim_target(
         centres.append((x + size / 2, y + size / 2))
     camera = Camera.from_fov(width, height, 50.0, 15.0)
     return InMemorySequence("dim-target", camera, images), np.array(centres)
+
+
+def tbd_params(cls: type, dotted: dict | None = None, **more: object) -> object:
+    """The Params of ``cls`` (a tbd detector or Params class) with overrides by
+    dotted name (``{"decision.threshold": 0.5}``), type-checked as a config's are."""
+    params_cls = getattr(cls, "Params", cls)
+    return make_params(params_cls, nest({**(dotted or {}), **more}), where=f"test {cls.__name__}")

@@ -1,5 +1,8 @@
 """Known-answer tests of `cmo-hmm` and `cmo-viterbi` on synthetic frames."""
 
+import re
+from types import SimpleNamespace
+
 import cv2
 import numpy as np
 import pytest
@@ -7,7 +10,8 @@ import pytest
 from datasets.memory import InMemorySequence
 from datasets.model import Camera, Frame
 from detectors.registry import create, registry
-from detectors.tbd import CmoHmmDetector, CmoHmmParams, CmoViterbiDetector, CmoViterbiParams
+from detectors.stationary import StationaryParams
+from detectors.tbd import CmoHmmDetector, CmoViterbiDetector
 from detectors.tbd.calibration import (
     NOISE_THRESHOLDS,
     false_alarm_rate,
@@ -16,19 +20,43 @@ from detectors.tbd.calibration import (
     statistic_trace,
 )
 from detectors.tbd.measurement import cmo_response
+from detectors.tbd.params import (
+    RENAMED,
+    BankParams,
+    BoxParams,
+    CmoHmmParams,
+    CmoViterbiParams,
+    PeakParams,
+    ViterbiBankParams,
+)
 from detectors.testing import check_detector, run_detector
-from plumbing.params import ParamError
-from tests.detectors.tbd.scenes import dim_target
+from plumbing.params import ParamError, field_type
+from tests.detectors.tbd.scenes import dim_target, tbd_params
 
 DETECTORS = (CmoHmmDetector, CmoViterbiDetector)
+
+#: The defaults of the former flat parameter class, by its field names (written out
+#: here, not derived: the nesting must not have changed one of them).
+PREVIOUS_DEFAULTS = SimpleNamespace(
+    cmo="lines", cmo_length=5, measurement="gaussian", epsilon=1.0 / 255.0, snr=2.0,
+    z_max=20.0, z_norm=6.0, n_filters=4, patch_radius=2, patch_floor=0.05,
+    patch_spread=1.2, fast_filters=8, fast_speed=6.0, fast_radius=3, jump=1e-3,
+    forgetting=0.9, threshold=18.0, warmup=15, max_detections=1, min_separation=10.0,
+    min_relative=1e-3, box="silhouette", min_box=8.0, blob_fraction=0.5, blob_radius=7,
+    silhouette_fraction=0.3, silhouette_gap=2, silhouette_radius=24,
+    silhouette_sigmas=3.0, track_gate=10.0, track_memory=5, register=False,
+    stationary=False, stationary_candidates=8, stationary_params=StationaryParams(),
+)  # fmt: skip
 NAMES = {CmoHmmDetector: "cmo-hmm", CmoViterbiDetector: "cmo-viterbi"}
 
 
 def _sky(cls, **overrides):
     """``cls`` with the threshold of featureless noisy sky (`NOISE_THRESHOLDS`):
     the default is calibrated on cluttered simulator footage, far above the
-    statistic of the dim targets these scenes hold."""
-    return cls(cls.Params(threshold=NOISE_THRESHOLDS[NAMES[cls]], **overrides))
+    statistic of the dim targets these scenes hold. ``overrides`` by dotted name,
+    ``.`` written ``__`` (``box__kind="cmo"``)."""
+    dotted = {k.replace("__", "."): v for k, v in overrides.items()}
+    return cls(tbd_params(cls, {"decision.threshold": NOISE_THRESHOLDS[NAMES[cls]], **dotted}))
 
 
 def _on_target(detections, centres, radius=4.0):
@@ -82,7 +110,7 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
         # The CMO box: its centre is the filter's estimate. The default silhouette
         # box of a 2.5 sigma target takes in noise pixels next to it on some frames
         # (4 to 5 of these 60), which moves its centre off by more than 4 px.
-        detections = run_detector(_sky(cls, box="cmo"), sequence)
+        detections = run_detector(_sky(cls, box__kind="cmo"), sequence)
         hits = _on_target(detections, centres)
         first.append(int(np.argmax(hits)) if hits.any() else None)
         on_target += list(hits[20:])
@@ -100,8 +128,8 @@ def test_pure_noise_stays_below_the_threshold_at_the_stated_false_alarm_rate(cls
     calibration, on other seeds and larger frames, is in README.md), and the
     default threshold, calibrated on cluttered footage, is far above it."""
     camera = Camera.from_fov(160, 120, 50.0, 15.0)
-    params = cls.Params(threshold=NOISE_THRESHOLDS[NAMES[cls]])
-    assert cls.Params().threshold > 10 * params.threshold
+    params = tbd_params(cls, {"decision.threshold": NOISE_THRESHOLDS[NAMES[cls]]}).decision
+    assert cls.Params().decision.threshold > 10 * params.threshold
     traces = [
         statistic_trace(cls(), camera, noise_frames(160, 120, 115, sigma, seed=500 + i))
         for i, sigma in enumerate([2.0, 4.0, 8.0] * 3 + [4.0])
@@ -119,7 +147,7 @@ def test_a_long_horizontal_line_is_suppressed_by_the_1d_cmo_but_not_by_the_squar
     background = np.full((120, 160), 128.0)
     background[30, :] += 20.0  # a 1 px bright line across the image: a horizon, a contrail
     sequence, _ = dim_target(background=background, contrast=0.0)
-    square = run_detector(_sky(cls, cmo="square"), sequence)
+    square = run_detector(_sky(cls, cmo__element="square"), sequence)
     rows = [d.center[1] for dets in square for d in dets]
     assert len(rows) >= 25 and all(abs(r - 30.5) <= 3 for r in rows)
     assert run_detector(_sky(cls), sequence) == [[]] * sequence.n_frames
@@ -142,7 +170,7 @@ def test_registration_follows_a_target_moved_by_a_panning_camera(cls):
     )
     plain = _sky(cls)
     assert not _on_target(run_detector(plain, sequence), centres)[15:].any()
-    registered = _sky(cls, register=True)
+    registered = _sky(cls, registration__enabled=True)
     on_target = _on_target(run_detector(registered, sequence), centres)
     assert registered.n_registered == sequence.n_frames - 1
     assert on_target[15:].mean() >= 0.8
@@ -156,7 +184,7 @@ def test_box_score_and_track_of_a_detection(cls, box):
     departing from the sky by 3 sigma, joined across the 4 px gap): up to 20 px,
     far from the 49 px window."""
     sequence, centres = dim_target(size=2, contrast=12.0, seed=3)
-    detector = _sky(cls, box=box)
+    detector = _sky(cls, box__kind=box)
     detector.reset(sequence.camera)
     tracks = set()
     for frame, centre in zip(sequence.frames(), centres):
@@ -164,7 +192,7 @@ def test_box_score_and_track_of_a_detection(cls, box):
         if frame.index < 20:
             continue
         (det,) = detections
-        assert det.score == detector.statistic > detector.params.threshold
+        assert det.score == detector.statistic > detector.params.decision.threshold
         top = 10.0 if box == "cmo" else 20.0
         assert 8.0 <= det.width <= top and 8.0 <= det.height <= top
         assert det.x0 <= centre[0] <= det.x1 and det.y0 <= centre[1] <= det.y1
@@ -185,11 +213,14 @@ def test_two_equal_targets_are_both_reported_as_further_maxima(cls):
         cv2.add(a.image, cv2.subtract(b.image, f.image))
         for a, b, f in zip(one.frames(), other.frames(), flat.frames())
     ]
-    params = cls.Params(
-        max_detections=3,
-        min_relative=1e-12,
-        threshold=NOISE_THRESHOLDS[NAMES[cls]],
-        box="cmo",  # centred on the estimates (the silhouette may take in noise)
+    params = tbd_params(
+        cls,
+        {
+            "peaks.max_detections": 3,
+            "peaks.min_relative": 1e-12,
+            "decision.threshold": NOISE_THRESHOLDS[NAMES[cls]],
+            "box.kind": "cmo",  # centred on the estimates (the silhouette may take in noise)
+        },
     )
     out = run_detector(cls(params), InMemorySequence("two", one.camera, images))
     both = []
@@ -215,7 +246,7 @@ def test_two_equal_targets_are_both_reported_as_further_maxima(cls):
 def test_viterbi_methods_give_identical_detections():
     sequence, _ = dim_target(contrast=12.0, n_frames=25)
     outs = [
-        run_detector(_sky(CmoViterbiDetector, method=m), sequence)
+        run_detector(_sky(CmoViterbiDetector, bank__method=m), sequence)
         for m in ("grouped", "shifts", "scipy")
     ]
     assert outs[0] == outs[1] == outs[2] and any(outs[0])
@@ -236,44 +267,61 @@ def test_frames_must_match_the_camera_and_reset_comes_first():
 @pytest.mark.parametrize(
     ("overrides", "fragment"),
     [
-        ({"cmo": "disc"}, "'disc' is not one of 'lines', 'square'"),
-        ({"forgetting": 1.0}, "CmoHmmParams.forgetting: must be in \\[0, 1\\), got 1.0"),
-        ({"jump": 0.0}, "CmoHmmParams.jump: must be in \\(0, 1\\), got 0.0"),
-        ({"n_filters": 0}, "CmoHmmParams.n_filters: must be an integer in \\[1, 16\\], got 0"),
-        ({"patch_radius": 2.5}, "expected an integer"),
-        ({"treshold": 1.0}, "unknown parameter 'treshold'; valid names: .*threshold"),
-        ({"registration": {"min_inliers": "many"}}, "min_inliers.*expected an integer"),
-        ({"z_norm": 0.0}, "CmoHmmParams.z_norm: must be a finite number > 0, got 0.0"),
+        ({"cmo": {"element": "disc"}}, "'disc' is not one of 'lines', 'square'"),
         (
-            {"z_max": 40.0},
-            "CmoHmmParams.z_max: must be such that snr \\* \\(z_max - z_norm\\) <= 60, got 40.0",
+            {"decision": {"forgetting": 1.0}},
+            r"'cmo-hmm'\.decision: DecisionParams\.forgetting: must be in \[0, 1\), got 1\.0",
+        ),
+        ({"bank": {"jump": 0.0}}, r"BankParams\.jump: must be in \(0, 1\), got 0\.0"),
+        (
+            {"bank": {"n_filters": 0}},
+            r"BankParams\.n_filters: must be an integer in \[1, 16\], got 0",
+        ),
+        ({"bank": {"patch_radius": 2.5}}, "expected an integer"),
+        (
+            {"decision": {"treshold": 1.0}},
+            "unknown parameter 'treshold'; valid names: forgetting, threshold, warmup",
         ),
         (
-            {"fast_filters": 17},
-            "CmoHmmParams.fast_filters: must be an integer in \\[0, 16\\], got 17",
-        ),
-        ({"fast_speed": 0.0}, "CmoHmmParams.fast_speed: must be in \\(0, 50\\], got 0.0"),
-        (
-            {"fast_radius": 11},
-            "CmoHmmParams.fast_radius: must be an integer in \\[0, 10\\], got 11",
-        ),
-        ({"box": "circle"}, "'circle' is not one of 'silhouette', 'cmo'"),
-        (
-            {"silhouette_fraction": 0.0},
-            "CmoHmmParams.silhouette_fraction: must be in \\(0, 1\\], got 0.0",
+            {"registration": {"homography": {"min_inliers": "many"}}},
+            "min_inliers.*expected an integer",
         ),
         (
-            {"silhouette_gap": -1},
-            "CmoHmmParams.silhouette_gap: must be an integer in \\[0, 10\\], got -1",
+            {"measurement": {"z_norm": 0.0}},
+            r"MeasurementParams\.z_norm: must be a finite number > 0, got 0\.0",
         ),
         (
-            {"silhouette_radius": 0},
-            "CmoHmmParams.silhouette_radius: must be an integer >= 1, got 0",
+            {"measurement": {"z_max": 40.0}},
+            r"MeasurementParams\.z_max: must be such that snr \* \(z_max - z_norm\) <= 60, "
+            r"got 40\.0",
         ),
         (
-            {"silhouette_sigmas": -1.0},
-            "CmoHmmParams.silhouette_sigmas: must be a finite number >= 0, got -1.0",
+            {"bank": {"fast_filters": 17}},
+            r"BankParams\.fast_filters: must be an integer in \[0, 16\], got 17",
         ),
+        ({"bank": {"fast_speed": 0.0}}, r"BankParams\.fast_speed: must be in \(0, 50\], got 0\.0"),
+        (
+            {"bank": {"fast_radius": 11}},
+            r"BankParams\.fast_radius: must be an integer in \[0, 10\], got 11",
+        ),
+        ({"box": {"kind": "circle"}}, "'circle' is not one of 'silhouette', 'cmo'"),
+        (
+            {"box": {"silhouette_fraction": 0.0}},
+            r"BoxParams\.silhouette_fraction: must be in \(0, 1\], got 0\.0",
+        ),
+        (
+            {"box": {"silhouette_gap": -1}},
+            r"BoxParams\.silhouette_gap: must be an integer in \[0, 10\], got -1",
+        ),
+        (
+            {"box": {"silhouette_radius": 0}},
+            r"BoxParams\.silhouette_radius: must be an integer >= 1, got 0",
+        ),
+        (
+            {"box": {"silhouette_sigmas": -1.0}},
+            r"BoxParams\.silhouette_sigmas: must be a finite number >= 0, got -1\.0",
+        ),
+        ({"bank": {"method": "grouped"}}, "unknown parameter 'method'"),  # cmo-viterbi's only
     ],
 )
 def test_bad_parameters_are_refused_with_the_field_named(overrides, fragment):
@@ -281,25 +329,58 @@ def test_bad_parameters_are_refused_with_the_field_named(overrides, fragment):
         create("cmo-hmm", **overrides)
 
 
+@pytest.mark.parametrize(
+    ("name", "old", "new"),
+    [(n, old, new) for n in ("cmo-hmm", "cmo-viterbi") for old, new in RENAMED.items()]
+    + [("cmo-viterbi", "method", "bank.method")],
+)
+def test_a_former_flat_parameter_name_is_refused_naming_its_new_dotted_name(name, old, new):
+    """Every former flat name (`params.RENAMED`), given as before (a value, not a
+    table: ``cmo = "square"``, ``stationary = true``), is refused with its new name;
+    the new name holds a field of the same default."""
+    default = getattr(PREVIOUS_DEFAULTS, old) if old != "method" else "grouped"
+    with pytest.raises(ParamError, match=rf"parameter '{old}' is now '{re.escape(new)}'"):
+        create(name, **{old: default})
+    value = registry.get(name).Params()
+    for part in new.split("."):
+        value = getattr(value, part)
+    assert value == default
+
+
+def test_the_former_registration_table_names_its_new_place():
+    with pytest.raises(ParamError, match=r"'max_corners' is now 'homography\.max_corners'"):
+        create("cmo-hmm", registration={"max_corners": 50})
+    with pytest.raises(ParamError, match=r"search space names 'snr', now 'measurement\.snr'"):
+        field_type(CmoHmmParams, "snr")
+    assert field_type(CmoHmmParams, "measurement.snr") is float
+
+
 def test_params_range_errors_without_the_registry():
     with pytest.raises(
         ValueError,
-        match=r"CmoViterbiParams\.method: must be one of 'grouped', 'shifts', 'scipy', got 'fft'",
+        match=r"ViterbiBankParams\.method: must be one of 'grouped', 'shifts', 'scipy', got 'fft'",
     ):
-        CmoViterbiParams(method="fft")
+        ViterbiBankParams(method="fft")
+    with pytest.raises(ValueError, match=r"PeakParams\.min_relative: must be in \(0, 1\], got 0.0"):
+        PeakParams(min_relative=0.0)
     with pytest.raises(
-        ValueError, match=r"CmoHmmParams.min_relative: must be in \(0, 1\], got 0.0"
+        ValueError, match=r"BoxParams\.kind: must be one of 'silhouette', 'cmo', got 'circle'"
     ):
-        CmoHmmParams(min_relative=0.0)
-    with pytest.raises(
-        ValueError, match=r"CmoHmmParams\.box: must be one of 'silhouette', 'cmo', got 'circle'"
-    ):
-        CmoHmmParams(box="circle")
+        BoxParams(kind="circle")
+    with pytest.raises(ValueError, match=r"CmoViterbiParams\.bank: must be a ViterbiBankParams"):
+        CmoViterbiParams(bank=BankParams())
 
 
 def test_overrides_reach_the_detector():
-    detector = create("cmo-viterbi", threshold=0.5, registration={"max_corners": 50})
-    assert detector.params.threshold == 0.5 and detector.params.registration.max_corners == 50
+    detector = create(
+        "cmo-viterbi",
+        decision={"threshold": 0.5},
+        registration={"homography": {"max_corners": 50}},
+        bank={"method": "shifts"},
+    )
+    p = detector.params
+    assert p.decision.threshold == 0.5 and p.registration.homography.max_corners == 50
+    assert p.bank.method == "shifts" and p.bank.fast_filters == 8
 
 
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
@@ -310,12 +391,12 @@ def test_the_gaussian_model_detects_more_than_the_papers_ratio_model_at_equal_fa
     camera = Camera.from_fov(160, 120, 50.0, 15.0)
     detection = {}
     for model in ("gaussian", "ratio"):
-        params = cls.Params(measurement=model)
+        params = tbd_params(cls, {"measurement.model": model})
         noise = [
             statistic_trace(cls(params), camera, noise_frames(160, 120, 60, sigma, seed=700 + i))
             for i, sigma in enumerate([2.0, 4.0, 8.0] * 3)
         ]
-        threshold = false_alarm_threshold(noise, 1e-2, params.warmup)
+        threshold = false_alarm_threshold(noise, 1e-2, params.decision.warmup)
         target = np.concatenate(
             [
                 statistic_trace(
@@ -338,18 +419,20 @@ def test_fast_filters_follow_a_target_crossing_faster_than_the_sector_patches_al
     camera = Camera.from_fov(160, 120, 50.0, 15.0)
     found = {}
     for fast in (0, 8):
-        params = cls.Params(fast_filters=fast, threshold=1e9)
+        params = tbd_params(cls, {"bank.fast_filters": fast, "decision.threshold": 1e9})
         noise = [
             statistic_trace(cls(params), camera, noise_frames(160, 120, 60, 4.0, seed=800 + i))
             for i in range(4)
         ]
-        threshold = false_alarm_threshold(noise, 1e-2, params.warmup)
+        threshold = false_alarm_threshold(noise, 1e-2, params.decision.warmup)
         hits = []
         for seed in (1, 2):
             sequence, centres = dim_target(
                 contrast=16.0, velocity=(4.0, 0.0), start=(5.0, 60.0), n_frames=36, seed=seed
             )
-            detector = cls(cls.Params(fast_filters=fast, threshold=threshold))
+            detector = cls(
+                tbd_params(cls, {"bank.fast_filters": fast, "decision.threshold": threshold})
+            )
             hits += list(_on_target(run_detector(detector, sequence), centres, radius=6.0)[20:])
         found[fast] = float(np.mean(hits))
     assert found[8] >= 0.8, found

@@ -109,4 +109,9 @@ def test_the_measurement_default_z_max_is_the_detectors():
 
     for function in (likelihood, log_likelihood):
         default = inspect.signature(function).parameters["z_max"].default
-        assert default == CmoHmmParams().z_max == CmoViterbiParams().z_max == 20.0
+        assert (
+            default
+            == CmoHmmParams().measurement.z_max
+            == CmoViterbiParams().measurement.z_max
+            == 20.0
+        )

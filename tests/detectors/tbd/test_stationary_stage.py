@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from datasets.model import Camera, Frame
-from detectors.tbd.detectors import CmoHmmDetector, CmoHmmParams, CmoViterbiParams
+from detectors.tbd.detectors import CmoHmmDetector
+from detectors.tbd.params import CmoHmmParams, TbdStationaryParams
 
 SIZE = 160
 
@@ -46,7 +47,7 @@ def test_without_the_stage_the_filter_locks_onto_the_fixed_bush():
 
 
 def test_with_the_stage_the_filter_follows_the_moving_target():
-    last = np.array(centres(CmoHmmParams(stationary=True))[-15:])
+    last = np.array(centres(CmoHmmParams(stationary=TbdStationaryParams(enabled=True)))[-15:])
     truth_x = 21.5 + np.arange(45, 60)  # the target's centre in frames 45-59
     assert np.all(np.abs(last[:, 1] - 41.5) <= 2.0)
     # Reported within a few pixels of the truth (the filter lags by about a frame).
@@ -55,11 +56,11 @@ def test_with_the_stage_the_filter_follows_the_moving_target():
 
 def test_stationary_parameters_are_checked():
     with pytest.raises(
-        ValueError, match=r"CmoViterbiParams.stationary: must be true or false, got 1"
+        ValueError, match=r"TbdStationaryParams\.enabled: must be true or false, got 1"
     ):
-        CmoViterbiParams(stationary=1)
+        TbdStationaryParams(enabled=1)
     with pytest.raises(
         ValueError,
-        match=r"CmoHmmParams.stationary_candidates: must be an integer in \[1, 64\], got 0",
+        match=r"TbdStationaryParams\.candidates: must be an integer in \[1, 64\], got 0",
     ):
-        CmoHmmParams(stationary_candidates=0)
+        TbdStationaryParams(candidates=0)
