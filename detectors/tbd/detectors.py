@@ -28,7 +28,13 @@ from detectors.registration import estimate_homography
 from detectors.registry import register
 from detectors.stationary import StationaryFilter
 from detectors.tbd.bank import HmmFilterBank, ViterbiFilterBank
-from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
+from detectors.tbd.extraction import (
+    KalmanTrackAssigner,
+    TrackAssigner,
+    blob_box,
+    find_peaks,
+    silhouette_box,
+)
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
 from detectors.tbd.params import CmoHmmParams, CmoViterbiParams, TbdParams
 from detectors.tbd.transitions import filter_bank_patches, velocity_filters
@@ -57,7 +63,15 @@ class _TbdDetector:
             patches += tuple(patch for _, patch in fast)
             shifts += tuple(shift for shift, _ in fast)
         self.bank = self._make_bank(patches, shifts)
-        self.tracks = TrackAssigner(p.association.gate, p.association.memory)
+        a = p.association
+        self.tracks: TrackAssigner | KalmanTrackAssigner
+        if a.method == "kalman":
+            self.tracks = KalmanTrackAssigner(
+                a.kalman_gate, a.memory, a.measurement_sigma, a.acceleration_sigma,
+                a.initial_speed_sigma,
+            )  # fmt: skip
+        else:
+            self.tracks = TrackAssigner(a.gate, a.memory)
         self.previous_gray: np.ndarray | None = None
         #: Largest test statistic of the last frame (for threshold calibration).
         self.statistic = 0.0

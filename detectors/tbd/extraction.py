@@ -6,8 +6,10 @@ map, at least ``min_separation`` pixels from the stronger ones and no weaker
 than ``min_relative`` times the peak. The box comes from the CMO blob around
 the estimate (the connected region where the response is at least ``fraction``
 of its local peak), grown to a minimum size, since a state is one pixel but the
-target may cover several. Track ids link an estimate to the nearest one of the
-previous frames within a gate (greedy nearest neighbour).
+target may cover several. Track ids link an estimate to a track of the previous
+frames: by a constant-velocity Kalman filter per track, gated on the predicted
+position by the Mahalanobis distance of the innovation (`KalmanTrackAssigner`), or
+by the nearest last position within a fixed gate (`TrackAssigner`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+from scipy.optimize import linear_sum_assignment
 
 #: Candidates examined per requested peak (bounds the work on flat maps).
 _CANDIDATES_PER_PEAK = 64
@@ -42,6 +47,15 @@ def find_peaks(
     -------
     list of (int, int)
     """
+    # Hand-written rather than skimage.feature.peak_local_max, which gives the same
+    # peaks (a test compares them: p_norm=2, exclude_border=False) but is 4-6 times
+    # slower: `python -m experiments bench tbd`, 8 peaks 10 px apart in a CMO
+    # response, 6.3 ms here against 36.8 ms at 640x480, 24.7 against 125 ms at
+    # 1280x720 (2026-12-17, shared machine): cv2.dilate is faster than
+    # scipy.ndimage.maximum_filter, and only a few candidates are sorted here.
+    # Differences at the edges of the definition: a peak at exactly
+    # ``min_separation`` from a stronger one is kept here (skimage drops it), and
+    # ``min_value`` is inclusive here (skimage's threshold is strict).
     _, _, _, (col, row) = cv2.minMaxLoc(values)
     if max_peaks == 1:
         return [(row, col)]
@@ -228,4 +242,125 @@ class TrackAssigner:
             best.x, best.y, best.frame = x, y, frame
             taken.add(best.id)
             ids.append(best.id)
+        return ids
+
+
+#: Measurement matrix of the constant-velocity state ``(x, vx, y, vy)``: positions.
+_H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+
+
+@dataclass
+class _KalmanTrack:
+    id: int
+    filter: KalmanFilter
+    frame: int  # the frame the state is predicted to
+    seen: int  # the last frame with an estimate
+
+
+class KalmanTrackAssigner:
+    """Stable ids for target estimates by a constant-velocity Kalman filter per track.
+
+    A crossing aircraft moves 3 to 20 px per frame in the simulator's grid, more
+    than a fixed gate around its last position allows (`TrackAssigner`, 10 px), so
+    each track predicts where its target is now: state ``(x, vx, y, vy)`` in pixels
+    and pixels per frame, ``x_k = F(dt) x_{k-1}`` with the white-noise-acceleration
+    process noise of `filterpy.common.Q_discrete_white_noise` (Bar-Shalom, Li and
+    Kirubarajan 2001, section 6.3.2), positions measured with noise
+    ``measurement_sigma``. An estimate continues a track when the squared
+    Mahalanobis distance of the innovation, ``y' S^-1 y`` with
+    ``S = H P H' + R``, is at most ``gate`` (a chi-square quantile with 2 degrees of
+    freedom); estimates and tracks are paired by the least total distance
+    (`scipy.optimize.linear_sum_assignment`), which keeps two crossing targets
+    apart where a greedy choice may swap them. A new track starts at the estimate
+    with zero velocity of spread ``initial_speed_sigma``, so its first gate covers
+    a fast target's first move.
+
+    Parameters
+    ----------
+    gate : float
+        Largest squared Mahalanobis distance of a continued track (9.21: the 0.99
+        quantile of chi-square with 2 degrees of freedom).
+    memory : int
+        Frames a track survives without an estimate (it coasts on its prediction).
+    measurement_sigma : float
+        Standard deviation of an estimate's position, px.
+    acceleration_sigma : float
+        Standard deviation of the target's image acceleration, px/frame^2.
+    initial_speed_sigma : float
+        Standard deviation of a new track's velocity along each axis, px/frame.
+    """
+
+    def __init__(
+        self,
+        gate: float,
+        memory: int,
+        measurement_sigma: float,
+        acceleration_sigma: float,
+        initial_speed_sigma: float,
+    ) -> None:
+        self.gate = gate
+        self.memory = memory
+        self.measurement_sigma = measurement_sigma
+        self.acceleration_sigma = acceleration_sigma
+        self.initial_speed_sigma = initial_speed_sigma
+        self.tracks: list[_KalmanTrack] = []
+        self.next_id = 0
+
+    def _new(self, x: float, y: float, frame: int) -> _KalmanTrack:
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.x = np.array([x, 0.0, y, 0.0])
+        kf.H = _H.copy()
+        kf.R = np.eye(2) * self.measurement_sigma**2
+        kf.P = np.diag(
+            [
+                self.measurement_sigma**2,
+                self.initial_speed_sigma**2,
+                self.measurement_sigma**2,
+                self.initial_speed_sigma**2,
+            ]
+        )
+        track = _KalmanTrack(self.next_id, kf, frame, frame)
+        self.next_id += 1
+        return track
+
+    def _predict(self, track: _KalmanTrack, frame: int) -> None:
+        dt = float(frame - track.frame)
+        if dt <= 0:
+            return
+        kf = track.filter
+        kf.F = np.array(
+            [[1.0, dt, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, dt], [0.0, 0.0, 0.0, 1.0]]
+        )
+        kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=self.acceleration_sigma**2, block_size=2)
+        kf.predict()
+        track.frame = frame
+
+    def assign(self, points: list[tuple[float, float]], frame: int) -> list[int]:
+        """Track ids of ``points`` (``(x, y)`` pixels, strongest first) in ``frame``."""
+        self.tracks = [t for t in self.tracks if frame - t.seen <= self.memory]
+        for track in self.tracks:
+            self._predict(track, frame)
+        ids = [-1] * len(points)
+        if points and self.tracks:
+            z = np.asarray(points, dtype=np.float64)  # (P, 2)
+            cost = np.empty((len(points), len(self.tracks)))
+            for j, track in enumerate(self.tracks):  # a few tracks, not pixels
+                kf = track.filter
+                s_inv = np.linalg.inv(kf.H @ kf.P @ kf.H.T + kf.R)
+                y = z - (kf.H @ kf.x)[None, :]
+                cost[:, j] = np.einsum("pi,ij,pj->p", y, s_inv, y)
+            # Pairs beyond the gate cost more than any admissible set of pairs.
+            big = self.gate * (len(points) + len(self.tracks)) + 1.0
+            rows, cols = linear_sum_assignment(np.where(cost <= self.gate, cost, big))
+            for i, j in zip(rows, cols):
+                if cost[i, j] <= self.gate:
+                    track = self.tracks[j]
+                    track.filter.update(z[i])
+                    track.seen = frame
+                    ids[i] = track.id
+        for i, (x, y) in enumerate(points):
+            if ids[i] < 0:
+                track = self._new(x, y, frame)
+                self.tracks.append(track)
+                ids[i] = track.id
         return ids

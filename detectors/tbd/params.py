@@ -291,15 +291,42 @@ class AssociationParams:
 
     Attributes
     ----------
+    method : {"nearest", "kalman"}
+        ``"kalman"``: a constant-velocity Kalman filter per track, an estimate
+        continues the track whose predicted position it is within ``kalman_gate``
+        of (squared Mahalanobis distance of the innovation;
+        `extraction.KalmanTrackAssigner`); ``"nearest"``: the nearest last position
+        within ``gate`` px (`extraction.TrackAssigner`), which a crossing aircraft
+        (3 to 20 px/frame) outruns.
     gate : float
-        Largest jump in pixels of a target between reports for it to keep its track
-        id, >= 0 (10).
+        ``"nearest"``: largest jump in pixels of a target between reports for it to
+        keep its track id, >= 0 (10).
     memory : int
         Frames a track id is remembered without a report, >= 0 (5).
+    kalman_gate : float
+        ``"kalman"``: largest squared Mahalanobis distance of the innovation of a
+        continued track, > 0 (9.21, the 0.99 quantile of chi-square with 2 degrees
+        of freedom).
+    measurement_sigma : float
+        ``"kalman"``: standard deviation of a reported position, px, > 0 (3: the
+        filter's arg-max sits on the part of an aircraft the CMO passes, a wing tip
+        or the fin, which changes from frame to frame by a few pixels).
+    acceleration_sigma : float
+        ``"kalman"``: standard deviation of the image acceleration, px/frame^2,
+        >= 0 (1: a crossing aircraft's image speed changes slowly).
+    initial_speed_sigma : float
+        ``"kalman"``: standard deviation of a new track's velocity along each
+        axis, px/frame, > 0 (10: the first gate, about 33 px, covers the first move
+        of a target crossing at 20 px/frame).
     """
 
+    method: Literal["nearest", "kalman"] = param("nearest", choices=("nearest", "kalman"))
     gate: float = param(10.0, ge=0, finite=True)
     memory: int = param(5, integer=True, ge=0)
+    kalman_gate: float = param(9.21, gt=0, finite=True)
+    measurement_sigma: float = param(3.0, gt=0, finite=True)
+    acceleration_sigma: float = param(1.0, ge=0, finite=True)
+    initial_speed_sigma: float = param(10.0, gt=0, finite=True)
 
     def __post_init__(self) -> None:
         validate(self)

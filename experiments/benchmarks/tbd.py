@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from skimage.feature import peak_local_max
 
 from datasets.model import Camera, Sequence
 from datasets.sim.dataset import SimDataset
@@ -40,6 +41,7 @@ from detectors.tbd.calibration import (
     statistic_trace,
 )
 from detectors.tbd.detectors import CmoHmmDetector, CmoViterbiDetector
+from detectors.tbd.extraction import find_peaks
 from detectors.tbd.hmm import hmm_step, prediction_kernel
 from detectors.tbd.measurement import cmo_response, likelihood
 from detectors.tbd.params import DecisionParams
@@ -102,6 +104,12 @@ def bench_tbd(options: BenchOptions) -> list[Row]:
             "cmo (1-D lines)": lambda g=gray: cmo_response(g),
             "likelihood (gaussian)": lambda r=response: likelihood(r),
             "hmm step, one filter": lambda p=prob, b=b: hmm_step(p, b, kernel, defaults.bank.jump),
+            # The stationary stage's 8 CMO peaks 10 px apart: the hand-written
+            # find_peaks (cv2.dilate) against skimage.feature.peak_local_max.
+            "8 peaks, find_peaks (cv2.dilate)": lambda r=response: find_peaks(r, 8, 10.0, 0.0),
+            "8 peaks, skimage peak_local_max": lambda r=response: peak_local_max(
+                r, min_distance=10, threshold_abs=0.0, num_peaks=8, exclude_border=False, p_norm=2
+            ),
         }
         for method in METHODS:
             label = f"grouped, {len(masks)} dilations" if method == "grouped" else method

@@ -1,6 +1,15 @@
+import cv2
 import numpy as np
+from skimage.feature import peak_local_max
 
-from detectors.tbd.extraction import TrackAssigner, blob_box, find_peaks, silhouette_box
+from detectors.tbd.extraction import (
+    KalmanTrackAssigner,
+    TrackAssigner,
+    blob_box,
+    find_peaks,
+    silhouette_box,
+)
+from detectors.tbd.params import AssociationParams
 
 
 def test_peaks_are_separated_local_maxima_strongest_first():
@@ -12,6 +21,21 @@ def test_peaks_are_separated_local_maxima_strongest_first():
     assert find_peaks(values, 1, 10, 0.1) == [(5, 5)]
     assert find_peaks(values, 5, 10, 0.1) == [(5, 5), (20, 30)]
     assert find_peaks(values, 5, 2, 0.01) == [(5, 5), (5, 8), (20, 30), (25, 5)]
+
+
+def test_peaks_equal_skimage_peak_local_max_on_smooth_random_maps():
+    """skimage's peak_local_max (Euclidean spacing, borders included) is the
+    reference; it is not used at run time because it is slower (`find_peaks`)."""
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        values = cv2.GaussianBlur(rng.random((120, 160)).astype(np.float32), (0, 0), 2.0)
+        low = float(np.quantile(values, 0.5))
+        for k in (2, 3, 8):
+            expected = peak_local_max(
+                values, min_distance=10, threshold_abs=low, num_peaks=k, exclude_border=False,
+                p_norm=2,
+            )  # fmt: skip
+            assert find_peaks(values, k, 10.0, low) == [tuple(map(int, rc)) for rc in expected]
 
 
 def test_a_flat_map_gives_one_peak_per_separation_cell_at_most():
@@ -142,3 +166,65 @@ def test_a_dim_silhouette_stops_at_the_noise():
         32.5,
         32.5,
     )
+
+
+def _kalman(**overrides):
+    p = AssociationParams(method="kalman", **overrides)
+    return KalmanTrackAssigner(
+        p.kalman_gate, p.memory, p.measurement_sigma, p.acceleration_sigma, p.initial_speed_sigma
+    )
+
+
+def test_a_target_crossing_at_15_px_per_frame_keeps_one_track_id():
+    """Known answer: 15 px/frame along x with 0.5 px of position noise; the
+    constant-velocity filter keeps id 0 on all 30 frames (and through a gap of two
+    frames without a report, coasting on its prediction), while the 10 px gate on
+    the last position starts a new track on every frame."""
+    rng = np.random.default_rng(3)
+    xs = 20.0 + 15.0 * np.arange(30) + rng.normal(0, 0.5, 30)
+    ys = 200.0 + rng.normal(0, 0.5, 30)
+    kalman, nearest = _kalman(), TrackAssigner(gate=10.0, memory=5)
+    ids_k, ids_n = [], []
+    for k, (x, y) in enumerate(zip(xs, ys)):
+        if k in (12, 13):  # no report on two frames
+            continue
+        ids_k += kalman.assign([(x, y)], k)
+        ids_n += nearest.assign([(x, y)], k)
+    assert ids_k == [0] * 28
+    assert ids_n == list(range(28))
+
+
+def test_two_crossing_targets_keep_their_track_ids():
+    """Known answer: two targets crossing in an X at 10 px/frame along each axis
+    (2 px apart at the crossing, frame 10), reported in a random order each frame,
+    keep ids 0 and 1 from the first frame to the last."""
+    rng = np.random.default_rng(5)
+    tracks = _kalman()
+    for k in range(21):
+        a = (10.0 * k + rng.normal(0, 0.3), 10.0 * k + rng.normal(0, 0.3))
+        b = (200.0 - 10.0 * k + rng.normal(0, 0.3), 2.0 + 10.0 * k + rng.normal(0, 0.3))
+        if rng.random() < 0.5:
+            assert tracks.assign([a, b], k) == [0, 1]
+        else:
+            assert tracks.assign([b, a], k) == [1, 0]
+
+
+def test_kalman_tracks_start_forget_and_gate_like_the_nearest_neighbour():
+    tracks = _kalman(memory=2)
+    assert tracks.assign([(10, 10), (50, 50)], 0) == [0, 1]
+    assert tracks.assign([(52, 50), (12, 11)], 1) == [1, 0]
+    assert tracks.assign([(150, 150)], 2) == [2]  # outside every gate: a new track
+    assert tracks.assign([(16, 13)], 3) == [0]  # track 0 remembered for 2 frames
+    assert tracks.assign([(56, 51)], 6) == [3]  # track 1 forgotten after 2 frames
+
+
+def test_the_mahalanobis_gate_of_a_new_track_is_hand_worked():
+    """A new track: P = diag(s^2, v^2, s^2, v^2), s = 2, v = 10; one frame later
+    (acceleration noise 0) the predicted position variance is s^2 + v^2 = 104 per
+    axis and the innovation's S = 104 + s^2 = 108, so a move of d px has squared
+    distance d^2 / 108: 31 px (961 / 108 = 8.90) continues the track at the gate
+    9.21, 32 px (1024 / 108 = 9.48) does not."""
+    for step, same in ((31.0, True), (32.0, False)):
+        tracks = _kalman(measurement_sigma=2.0, initial_speed_sigma=10.0, acceleration_sigma=0.0)
+        tracks.assign([(100.0, 100.0)], 0)
+        assert (tracks.assign([(100.0 + step, 100.0)], 1) == [0]) is same
