@@ -240,8 +240,9 @@ class BoxParams:
     ----------
     kind : {"silhouette", "cmo"}
         What the box covers: ``"silhouette"`` (default) the object in the gray frame
-        (`extraction.silhouette_box`): the CMO responds to a part of an aircraft
-        wider than its element only (a wing tip, the fin), and a box on that part
+        (`detectors.silhouette` with `extraction.silhouette_rule`): the CMO responds
+        to a part of an aircraft wider than its element only (a wing tip, the fin),
+        and a box on that part
         fails the matching against the aircraft's box; ``"cmo"`` the CMO blob
         (`extraction.blob_box`), the few-pixel target's box.
     min_size : float
@@ -291,13 +292,17 @@ class AssociationParams:
 
     Attributes
     ----------
-    method : {"nearest", "kalman"}
-        ``"kalman"``: a constant-velocity Kalman filter per track, an estimate
+    method : {"kalman", "nearest"}
+        ``"kalman"`` (default): a constant-velocity Kalman filter per track, an estimate
         continues the track whose predicted position it is within ``kalman_gate``
         of (squared Mahalanobis distance of the innovation;
         `extraction.KalmanTrackAssigner`); ``"nearest"``: the nearest last position
         within ``gate`` px (`extraction.TrackAssigner`), which a crossing aircraft
-        (3 to 20 px/frame) outruns.
+        (3 to 20 px/frame) outruns. Track ids do not change the frame counts (P, R,
+        F); on simulator seed 1 (validation) the Kalman filter cut the changes of
+        id on the intruder from 21 to 7 (HMM) and 18 to 8 (Viterbi) on the 36 quick
+        sequences and from 20 to 2 and 22 to 5 on 4 full-size crossing ones
+        (``README.md``, section 7).
     gate : float
         ``"nearest"``: largest jump in pixels of a target between reports for it to
         keep its track id, >= 0 (10).
@@ -320,7 +325,7 @@ class AssociationParams:
         of a target crossing at 20 px/frame).
     """
 
-    method: Literal["nearest", "kalman"] = param("nearest", choices=("nearest", "kalman"))
+    method: Literal["kalman", "nearest"] = param("kalman", choices=("kalman", "nearest"))
     gate: float = param(10.0, ge=0, finite=True)
     memory: int = param(5, integer=True, ge=0)
     kalman_gate: float = param(9.21, gt=0, finite=True)
