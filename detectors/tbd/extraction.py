@@ -269,9 +269,10 @@ class KalmanTrackAssigner:
     ``measurement_sigma``. An estimate continues a track when the squared
     Mahalanobis distance of the innovation, ``y' S^-1 y`` with
     ``S = H P H' + R``, is at most ``gate`` (a chi-square quantile with 2 degrees of
-    freedom); estimates and tracks are paired by the least total distance
-    (`scipy.optimize.linear_sum_assignment`), which keeps two crossing targets
-    apart where a greedy choice may swap them. A new track starts at the estimate
+    freedom); estimates and tracks are paired by the least total negative
+    log-likelihood, ``y' S^-1 y + ln det S`` (`scipy.optimize.linear_sum_assignment`),
+    which keeps two crossing targets apart where a greedy choice may swap them, and
+    a well-predicting track's estimate from a vague one. A new track starts at the estimate
     with zero velocity of spread ``initial_speed_sigma``, so its first gate covers
     a fast target's first move.
 
@@ -343,17 +344,25 @@ class KalmanTrackAssigner:
         ids = [-1] * len(points)
         if points and self.tracks:
             z = np.asarray(points, dtype=np.float64)  # (P, 2)
-            cost = np.empty((len(points), len(self.tracks)))
+            d2 = np.empty((len(points), len(self.tracks)))
+            log_det = np.empty(len(self.tracks))
             for j, track in enumerate(self.tracks):  # a few tracks, not pixels
                 kf = track.filter
-                s_inv = np.linalg.inv(kf.H @ kf.P @ kf.H.T + kf.R)
+                innovation = kf.H @ kf.P @ kf.H.T + kf.R
                 y = z - (kf.H @ kf.x)[None, :]
-                cost[:, j] = np.einsum("pi,ij,pj->p", y, s_inv, y)
-            # Pairs beyond the gate cost more than any admissible set of pairs.
-            big = self.gate * (len(points) + len(self.tracks)) + 1.0
-            rows, cols = linear_sum_assignment(np.where(cost <= self.gate, cost, big))
+                d2[:, j] = np.einsum("pi,ij,pj->p", y, np.linalg.inv(innovation), y)
+                log_det[j] = np.linalg.slogdet(innovation)[1]
+            # The pairing cost is the negative log-likelihood of the innovation,
+            # d^2 + ln det S (Blackman and Popoli 1999, section 6.4): by d^2 alone a
+            # vague track (new, or coasting) would take an estimate from a track
+            # that predicts it well. Pairs beyond the gate cost more than any set
+            # of admissible pairs.
+            cost = d2 + log_det[None, :]
+            admissible = d2 <= self.gate
+            big = float(np.abs(cost[admissible]).sum()) + 1.0 if admissible.any() else 1.0
+            rows, cols = linear_sum_assignment(np.where(admissible, cost, big))
             for i, j in zip(rows, cols):
-                if cost[i, j] <= self.gate:
+                if admissible[i, j]:
                     track = self.tracks[j]
                     track.filter.update(z[i])
                     track.seen = frame
