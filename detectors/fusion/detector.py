@@ -11,7 +11,7 @@ Per frame:
 3. a TBD report inside a blob's box (grown by ``merge_px``) is one measurement
    seen by both sources;
 4. each measurement's centre and size are read from the gray frame by the TBD
-   package's silhouette (`detectors.tbd.extraction.silhouette_box` with a one
+   package's silhouette (`detectors.silhouette.silhouette_at` with a one
    pixel minimum), the same way for either source, so a track that passes from
    one source to the other sees no jump in size (which would read as looming);
    measurements whose silhouettes overlap by half (IoU) are one object (the
@@ -40,8 +40,9 @@ from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD
 from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
 from detectors.registry import register
+from detectors.silhouette import silhouette_at
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
-from detectors.tbd.extraction import silhouette_box
+from detectors.tbd.extraction import silhouette_rule
 
 Box = tuple[float, float, float, float]
 
@@ -248,16 +249,8 @@ class FusionDetector:
         height, width = self.shape
         row = min(max(int(cy), 0), height - 1)
         col = min(max(int(cx), 0), width - 1)
-        x0, y0, x1, y1 = silhouette_box(
-            gray,
-            row,
-            col,
-            min_size=1.0,
-            fraction=q.silhouette_fraction,
-            search_radius=radius,
-            gap=q.silhouette_gap,
-            sigmas=q.silhouette_sigmas,
-        )
+        rule = replace(silhouette_rule(q), margin_px=radius)
+        x0, y0, x1, y1 = silhouette_at(gray, row, col, rule, 1.0)
         size = math.sqrt((x1 - x0) * (y1 - y0))
         shown = _grow_box(box, q.min_size, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)

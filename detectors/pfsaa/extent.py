@@ -25,14 +25,15 @@ candidate is measured at the centre of its silhouette, where the object now is.
 
 from __future__ import annotations
 
-import math
+import functools
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from detectors.pfsaa.candidates import Candidates
+from detectors.silhouette import SilhouetteRule
+from detectors.silhouette import silhouette_box as shared_silhouette_box
 from plumbing.checks import check_fields
 
 
@@ -114,7 +115,8 @@ class ExtentParams:
 def silhouette_box(
     gray: np.ndarray, box: np.ndarray, params: ExtentParams = ExtentParams()
 ) -> np.ndarray | None:
-    """Box of the foreground components of ``gray`` that touch ``box``.
+    """Box of the foreground components of ``gray`` that touch ``box``: the shared
+    `detectors.silhouette.silhouette_box` with pf-saa's rule (`extent_rule`).
 
     Parameters
     ----------
@@ -133,71 +135,32 @@ def silhouette_box(
         touches the box without reaching the window's border, or when it
         exceeds ``max_extent_fraction`` of the image.
     """
-    height, width = gray.shape
-    bx0, by0 = math.floor(box[0]), math.floor(box[1])
-    bx1, by1 = math.ceil(box[2]), math.ceil(box[3])
-    margin = max(params.window_px, math.ceil(params.window_scale * max(bx1 - bx0, by1 - by0)))
-    for _ in range(params.max_doublings + 1):
-        wx0, wy0 = max(bx0 - margin, 0), max(by0 - margin, 0)
-        wx1, wy1 = min(bx1 + margin, width), min(by1 + margin, height)
-        patch = gray[wy0:wy1, wx0:wx1].astype(np.float32)
-        # Background of each row: the median of the window's side columns in that
-        # row. Near the horizon the scene is layered in rows (sky gradient, haze,
-        # skyline, terrain), which one median of the whole border would mix.
-        # A side cut by the image edge may lie on the object itself: the other one
-        # alone is the background then.
-        left_side, right_side = patch[:, : params.side_px], patch[:, -params.side_px :]
-        if wx0 == 0 and bx0 - margin < 0 and wx1 < width:
-            sides = right_side
-        elif wx1 == width and bx1 + margin > width and wx0 > 0:
-            sides = left_side
-        else:
-            sides = np.concatenate([left_side, right_side], axis=1)
-        background = np.median(sides, axis=1)[:, None]
-        # The spread about that model over the whole window border, the top and
-        # bottom rows included: they test the model rather than fit it.
-        ring = np.concatenate(
-            [(sides - background).ravel(), patch[0] - background[0], patch[-1] - background[-1]]
-        )
-        spread = 1.4826 * float(np.median(np.abs(ring)))
-        if spread > params.max_spread:
-            return None
-        limit = max(params.extent_sigma * spread, params.min_contrast)
-        contrast = np.abs(patch - background)
-        # Hysteresis (as in Canny 1986): components of the weak foreground that
-        # hold a strong pixel, so that the silhouette keeps its faint rim.
-        weak_limit = max(params.hysteresis * limit, params.min_contrast)
-        weak = (contrast > weak_limit).view(np.uint8)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8)
-        strong = np.zeros(n, bool)
-        strong[labels[contrast > limit]] = True
-        touching = np.unique(labels[by0 - wy0 : by1 - wy0, bx0 - wx0 : bx1 - wx0])
-        touching = touching[(touching > 0) & strong[touching]]
-        if len(touching) == 0:
-            # Nothing, or a structure crossing the side columns (which then hides
-            # it from its rows' background): a larger window tells.
-            margin *= 2
-            continue
-        left = stats[touching, cv2.CC_STAT_LEFT]
-        top = stats[touching, cv2.CC_STAT_TOP]
-        right = left + stats[touching, cv2.CC_STAT_WIDTH]
-        bottom = top + stats[touching, cv2.CC_STAT_HEIGHT]
-        # A side of the window that is an image edge does not cut the silhouette.
-        cut = (
-            ((left.min() == 0) & (wx0 > 0))
-            | ((top.min() == 0) & (wy0 > 0))
-            | ((right.max() == wx1 - wx0) & (wx1 < width))
-            | ((bottom.max() == wy1 - wy0) & (wy1 < height))
-        )
-        if not cut:
-            grown = np.array(
-                [wx0 + left.min(), wy0 + top.min(), wx0 + right.max(), wy0 + bottom.max()],
-                dtype=np.float64,
-            )
-            area = (grown[2] - grown[0]) * (grown[3] - grown[1])
-            return grown if area <= params.max_extent_fraction * width * height else None
-        margin *= 2
-    return None
+    return shared_silhouette_box(gray, box, extent_rule(params))
+
+
+@functools.lru_cache(maxsize=8)
+def extent_rule(params: ExtentParams) -> SilhouetteRule:
+    """pf-saa's silhouette rule (the module docstring): a background per row from
+    the window's side columns, foreground of either polarity above
+    ``extent_sigma`` spreads and ``min_contrast`` with hysteresis, the components
+    touching the candidate's box, the window doubled while they reach its side."""
+    return SilhouetteRule(
+        seed="box",
+        background="rows",
+        margin_px=params.window_px,
+        margin_scale=params.window_scale,
+        max_doublings=params.max_doublings,
+        on_cut="double",
+        side_px=params.side_px,
+        fraction=0.0,
+        sigmas=params.extent_sigma,
+        min_contrast=params.min_contrast,
+        hysteresis=params.hysteresis,
+        gap=0,
+        max_spread=params.max_spread,
+        max_area_fraction=params.max_extent_fraction,
+        inclusive=False,
+    )
 
 
 def _groups(boxes: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ from datasets.model import Camera, Frame
 from detectors.base import Detection
 from detectors.registration import estimate_homography
 from detectors.registry import register
+from detectors.silhouette import silhouette_at
 from detectors.stationary import StationaryFilter
 from detectors.tbd.bank import HmmFilterBank, ViterbiFilterBank
 from detectors.tbd.extraction import (
@@ -33,7 +34,7 @@ from detectors.tbd.extraction import (
     TrackAssigner,
     blob_box,
     find_peaks,
-    silhouette_box,
+    silhouette_rule,
 )
 from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
 from detectors.tbd.params import CmoHmmParams, CmoViterbiParams, TbdParams
@@ -63,6 +64,7 @@ class _TbdDetector:
             patches += tuple(patch for _, patch in fast)
             shifts += tuple(shift for shift, _ in fast)
         self.bank = self._make_bank(patches, shifts)
+        self.silhouette = silhouette_rule(p.box)
         a = p.association
         self.tracks: TrackAssigner | KalmanTrackAssigner
         if a.method == "kalman":
@@ -140,16 +142,7 @@ class _TbdDetector:
         for row, col in peaks:
             q = p.box
             if q.kind == "silhouette":
-                box = silhouette_box(
-                    gray,
-                    row,
-                    col,
-                    min_size=q.min_size,
-                    fraction=q.silhouette_fraction,
-                    search_radius=q.silhouette_radius,
-                    gap=q.silhouette_gap,
-                    sigmas=q.silhouette_sigmas,
-                )
+                box = silhouette_at(gray, row, col, self.silhouette, q.min_size)
             else:
                 box = blob_box(
                     response,

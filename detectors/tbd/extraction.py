@@ -23,6 +23,9 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from scipy.optimize import linear_sum_assignment
 
+from detectors.silhouette import SilhouetteRule, grow_box
+from detectors.tbd.params import BoxParams
+
 #: Candidates examined per requested peak (bounds the work on flat maps).
 _CANDIDATES_PER_PEAK = 64
 
@@ -114,88 +117,39 @@ def blob_box(
         y0, y1 = r0 + rows.min(), r0 + rows.max() + 1.0
     else:  # nothing stands out: a box around the estimated pixel
         x0, x1, y0, y1 = col, col + 1.0, row, row + 1.0
-    x0, x1 = _grow(float(x0), float(x1), min_size, float(width))
-    y0, y1 = _grow(float(y0), float(y1), min_size, float(height))
+    x0, x1 = grow_box(float(x0), float(x1), min_size, float(width))
+    y0, y1 = grow_box(float(y0), float(y1), min_size, float(height))
     return x0, y0, x1, y1
 
 
-def silhouette_box(
-    gray: np.ndarray,
-    row: int,
-    col: int,
-    *,
-    min_size: float,
-    fraction: float,
-    search_radius: int,
-    gap: int = 0,
-    sigmas: float = 0.0,
-) -> tuple[float, float, float, float]:
-    """Box ``(x0, y0, x1, y1)`` of the object's silhouette in the gray frame at ``(row, col)``.
+def silhouette_rule(box: BoxParams) -> SilhouetteRule:
+    """The TBD box's silhouette rule (`detectors.silhouette`), from `BoxParams`.
 
-    The CMO passes only features smaller than its element, so on an aircraft
-    wider than that (a crossing or close target, tens of pixels) its response,
-    and the filter's estimate, sit on a small part (a fin, a wing tip, a wheel)
-    and the CMO blob box misses the rest. The silhouette is read from the gray
-    levels instead: the background is the median of the outer frame of pixels of
-    the window within ``search_radius`` of the estimate; the seed is the pixel of the 3x3
-    neighbourhood that departs most from it, whose sign gives the polarity (a
-    dark aircraft on bright sky, or a bright one); the silhouette is the
-    8-connected region around the seed departing from the background with that
-    sign by at least ``fraction`` of the seed's departure and by at least
-    ``sigmas`` times the background's noise (1.4826 times the median absolute
-    deviation of the outer frame: the silhouette of a dim target must not run
-    into the noise around it), where pieces separated
-    by up to ``2 gap`` pixels count as connected (parts of an aircraft joined by
-    thin, faint structure: wheels and gear legs, fin and fuselage). The box covers it
-    (pixel ``(r, c)`` spans ``[c, c + 1] x [r, r + 1]``), grown about its centre to
-    at least ``min_size`` and clipped to the image; a window with no departure
-    or a seed within the noise gives the ``min_size`` box around the estimate. An
-    object larger than the
-    window is cut to it, so the box never exceeds ``2 search_radius + 1`` pixels.
+    The CMO passes only features smaller than its element, so on an aircraft wider
+    than that (a crossing or close target, tens of pixels) its response, and the
+    filter's estimate, sit on a small part (a fin, a wing tip, a wheel) and the CMO
+    blob box misses the rest. The silhouette is read from the gray levels instead:
+    within ``silhouette_radius`` of the estimate, the background is the median of
+    the window's outer frame; the seed is the pixel of the 3x3 neighbourhood that
+    departs most from it, whose sign gives the polarity (a dark aircraft on bright
+    sky, or a bright one); the silhouette is the 8-connected region around the seed
+    departing with that sign by at least ``silhouette_fraction`` of the seed's
+    departure and ``silhouette_sigmas`` noise sigmas (the silhouette of a dim
+    target must not run into the noise around it), pieces up to
+    ``2 silhouette_gap`` px apart joined (wheels, fin and fuselage). An object
+    larger than the window is cut to it (boxes of at most
+    ``2 silhouette_radius + 1`` px).
     """
-    height, width = gray.shape
-    r0, r1 = max(row - search_radius, 0), min(row + search_radius + 1, height)
-    c0, c1 = max(col - search_radius, 0), min(col + search_radius + 1, width)
-    window = gray[r0:r1, c0:c1].astype(np.float32)
-    # The background is the median of the window's outer frame of pixels, not of
-    # the whole window, which a close aircraft may fill more than half of.
-    frame = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
-    background = float(np.median(frame))
-    noise = 1.4826 * float(np.median(np.abs(frame - background)))
-    departure = window - np.float32(background)
-    sr0, sc0 = max(row - 1, r0) - r0, max(col - 1, c0) - c0
-    seed_area = departure[sr0 : row + 2 - r0, sc0 : col + 2 - c0]
-    sr, sc = np.unravel_index(int(np.argmax(np.abs(seed_area))), seed_area.shape)
-    sr, sc = int(sr) + sr0, int(sc) + sc0
-    peak = float(departure[sr, sc])
-    level = max(fraction * abs(peak), sigmas * noise)
-    if peak != 0.0 and abs(peak) >= level:
-        signed = departure if peak > 0 else -departure
-        mask = (signed >= np.float32(level)).astype(np.uint8)
-        joined = cv2.dilate(mask, np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) if gap else mask
-        _, labels = cv2.connectedComponents(joined, connectivity=8)
-        # The silhouette's own pixels only: the dilation joins, it does not grow.
-        rows, cols = np.nonzero((labels == labels[sr, sc]) & (mask > 0))
-        x0, x1 = c0 + cols.min(), c0 + cols.max() + 1.0
-        y0, y1 = r0 + rows.min(), r0 + rows.max() + 1.0
-    else:
-        x0, x1, y0, y1 = col, col + 1.0, row, row + 1.0
-    x0, x1 = _grow(float(x0), float(x1), min_size, float(width))
-    y0, y1 = _grow(float(y0), float(y1), min_size, float(height))
-    return x0, y0, x1, y1
-
-
-def _grow(lo: float, hi: float, size: float, limit: float) -> tuple[float, float]:
-    """``[lo, hi]`` grown about its centre to ``size`` at least, then shifted into
-    ``[0, limit]`` (and cut to it if longer)."""
-    if hi - lo < size:
-        centre = (lo + hi) / 2
-        lo, hi = centre - size / 2, centre + size / 2
-    if lo < 0:
-        lo, hi = 0.0, hi - lo
-    if hi > limit:
-        lo, hi = max(lo - (hi - limit), 0.0), limit
-    return lo, hi
+    return SilhouetteRule(
+        seed="peak",
+        background="border",
+        margin_px=box.silhouette_radius,
+        on_cut="clip",
+        fraction=box.silhouette_fraction,
+        sigmas=box.silhouette_sigmas,
+        gap=box.silhouette_gap,
+        inclusive=True,
+    )
 
 
 @dataclass

@@ -2,14 +2,33 @@ import cv2
 import numpy as np
 from skimage.feature import peak_local_max
 
+from detectors.silhouette import SilhouetteRule, silhouette_at
 from detectors.tbd.extraction import (
     KalmanTrackAssigner,
     TrackAssigner,
     blob_box,
     find_peaks,
-    silhouette_box,
+    silhouette_rule,
 )
-from detectors.tbd.params import AssociationParams
+from detectors.tbd.params import AssociationParams, BoxParams
+
+
+def silhouette_box(gray, row, col, *, min_size, fraction, search_radius, gap=0, sigmas=0.0):
+    """The TBD box's silhouette (`silhouette_rule`) at pixel (row, col)."""
+    box = BoxParams(
+        silhouette_fraction=fraction,
+        silhouette_radius=search_radius,
+        silhouette_gap=gap,
+        silhouette_sigmas=sigmas,
+    )
+    return silhouette_at(gray, row, col, silhouette_rule(box), min_size)
+
+
+def test_the_silhouette_rule_of_the_default_box():
+    assert silhouette_rule(BoxParams()) == SilhouetteRule(
+        seed="peak", background="border", margin_px=24, on_cut="clip", fraction=0.3,
+        sigmas=3.0, gap=2, inclusive=True,
+    )  # fmt: skip
 
 
 def test_peaks_are_separated_local_maxima_strongest_first():
