@@ -11,7 +11,7 @@ Per frame:
 3. a TBD report inside a blob's box (grown by ``merge_px``) is one measurement
    seen by both sources;
 4. each measurement's centre and size are read from the gray frame by the TBD
-   package's silhouette (`detectors.tbd.extraction.silhouette_box` with a one
+   package's silhouette (`detectors.silhouette.silhouette_at` with a one
    pixel minimum), the same way for either source, so a track that passes from
    one source to the other sees no jump in size (which would read as looming);
    measurements whose silhouettes overlap by half (IoU) are one object (the
@@ -40,8 +40,9 @@ from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD
 from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
 from detectors.registry import register
+from detectors.silhouette import silhouette_at
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
-from detectors.tbd.extraction import silhouette_box
+from detectors.tbd.extraction import silhouette_rule
 
 Box = tuple[float, float, float, float]
 
@@ -199,7 +200,7 @@ class FusionDetector:
         """One measurement per object from the TBD ``reports`` and difference
         ``blobs`` of the gray frame ``gray`` (steps 3 and 4 of the module docstring)."""
         p = self.params
-        threshold = p.tbd.threshold
+        threshold = p.tbd.decision.threshold
         scale = max(abs(threshold), 1.0)
         taken: set[int] = set()
         out: list[tuple[Box, Measurement]] = []
@@ -208,7 +209,7 @@ class FusionDetector:
             cx, cy = det.center
             box: Box = (det.x0, det.y0, det.x1, det.y1)
             sources = TBD
-            radius = p.tbd.silhouette_radius
+            radius = p.tbd.box.silhouette_radius
             match = self._blob_at(cx, cy, blobs, taken)
             if match is not None:
                 taken.add(match)
@@ -222,7 +223,7 @@ class FusionDetector:
             if i in taken:
                 continue
             cx, cy = blob.center
-            radius = max(p.tbd.silhouette_radius, _half_extent(blob))
+            radius = max(p.tbd.box.silhouette_radius, _half_extent(blob))
             box = (blob.x0, blob.y0, blob.x1, blob.y1)
             out.append(self._measure(gray, cx, cy, radius, box, DIFF, blob.evidence))
         return _merge_overlapping(out)
@@ -244,22 +245,14 @@ class FusionDetector:
         sources: int,
         evidence: float,
     ) -> tuple[Box, Measurement]:
-        q = self.params.tbd
+        q = self.params.tbd.box
         height, width = self.shape
         row = min(max(int(cy), 0), height - 1)
         col = min(max(int(cx), 0), width - 1)
-        x0, y0, x1, y1 = silhouette_box(
-            gray,
-            row,
-            col,
-            min_size=1.0,
-            fraction=q.silhouette_fraction,
-            search_radius=radius,
-            gap=q.silhouette_gap,
-            sigmas=q.silhouette_sigmas,
-        )
+        rule = replace(silhouette_rule(q), margin_px=radius)
+        x0, y0, x1, y1 = silhouette_at(gray, row, col, rule, 1.0)
         size = math.sqrt((x1 - x0) * (y1 - y0))
-        shown = _grow_box(box, q.min_box, width, height)
+        shown = _grow_box(box, q.min_size, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
         return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence)
 

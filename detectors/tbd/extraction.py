@@ -6,8 +6,10 @@ map, at least ``min_separation`` pixels from the stronger ones and no weaker
 than ``min_relative`` times the peak. The box comes from the CMO blob around
 the estimate (the connected region where the response is at least ``fraction``
 of its local peak), grown to a minimum size, since a state is one pixel but the
-target may cover several. Track ids link an estimate to the nearest one of the
-previous frames within a gate (greedy nearest neighbour).
+target may cover several. Track ids link an estimate to a track of the previous
+frames: by a constant-velocity Kalman filter per track, gated on the predicted
+position by the Mahalanobis distance of the innovation (`KalmanTrackAssigner`), or
+by the nearest last position within a fixed gate (`TrackAssigner`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+from scipy.optimize import linear_sum_assignment
+
+from detectors.silhouette import SilhouetteRule, grow_box
+from detectors.tbd.params import BoxParams
 
 #: Candidates examined per requested peak (bounds the work on flat maps).
 _CANDIDATES_PER_PEAK = 64
@@ -42,6 +50,15 @@ def find_peaks(
     -------
     list of (int, int)
     """
+    # Hand-written rather than skimage.feature.peak_local_max, which gives the same
+    # peaks (a test compares them: p_norm=2, exclude_border=False) but is 4-6 times
+    # slower: `python -m experiments bench tbd`, 8 peaks 10 px apart in a CMO
+    # response, 6.3 ms here against 36.8 ms at 640x480, 24.7 against 125 ms at
+    # 1280x720 (2026-12-17, shared machine): cv2.dilate is faster than
+    # scipy.ndimage.maximum_filter, and only a few candidates are sorted here.
+    # Differences at the edges of the definition: a peak at exactly
+    # ``min_separation`` from a stronger one is kept here (skimage drops it), and
+    # ``min_value`` is inclusive here (skimage's threshold is strict).
     _, _, _, (col, row) = cv2.minMaxLoc(values)
     if max_peaks == 1:
         return [(row, col)]
@@ -100,88 +117,39 @@ def blob_box(
         y0, y1 = r0 + rows.min(), r0 + rows.max() + 1.0
     else:  # nothing stands out: a box around the estimated pixel
         x0, x1, y0, y1 = col, col + 1.0, row, row + 1.0
-    x0, x1 = _grow(float(x0), float(x1), min_size, float(width))
-    y0, y1 = _grow(float(y0), float(y1), min_size, float(height))
+    x0, x1 = grow_box(float(x0), float(x1), min_size, float(width))
+    y0, y1 = grow_box(float(y0), float(y1), min_size, float(height))
     return x0, y0, x1, y1
 
 
-def silhouette_box(
-    gray: np.ndarray,
-    row: int,
-    col: int,
-    *,
-    min_size: float,
-    fraction: float,
-    search_radius: int,
-    gap: int = 0,
-    sigmas: float = 0.0,
-) -> tuple[float, float, float, float]:
-    """Box ``(x0, y0, x1, y1)`` of the object's silhouette in the gray frame at ``(row, col)``.
+def silhouette_rule(box: BoxParams) -> SilhouetteRule:
+    """The TBD box's silhouette rule (`detectors.silhouette`), from `BoxParams`.
 
-    The CMO passes only features smaller than its element, so on an aircraft
-    wider than that (a crossing or close target, tens of pixels) its response,
-    and the filter's estimate, sit on a small part (a fin, a wing tip, a wheel)
-    and the CMO blob box misses the rest. The silhouette is read from the gray
-    levels instead: the background is the median of the outer frame of pixels of
-    the window within ``search_radius`` of the estimate; the seed is the pixel of the 3x3
-    neighbourhood that departs most from it, whose sign gives the polarity (a
-    dark aircraft on bright sky, or a bright one); the silhouette is the
-    8-connected region around the seed departing from the background with that
-    sign by at least ``fraction`` of the seed's departure and by at least
-    ``sigmas`` times the background's noise (1.4826 times the median absolute
-    deviation of the outer frame: the silhouette of a dim target must not run
-    into the noise around it), where pieces separated
-    by up to ``2 gap`` pixels count as connected (parts of an aircraft joined by
-    thin, faint structure: wheels and gear legs, fin and fuselage). The box covers it
-    (pixel ``(r, c)`` spans ``[c, c + 1] x [r, r + 1]``), grown about its centre to
-    at least ``min_size`` and clipped to the image; a window with no departure
-    or a seed within the noise gives the ``min_size`` box around the estimate. An
-    object larger than the
-    window is cut to it, so the box never exceeds ``2 search_radius + 1`` pixels.
+    The CMO passes only features smaller than its element, so on an aircraft wider
+    than that (a crossing or close target, tens of pixels) its response, and the
+    filter's estimate, sit on a small part (a fin, a wing tip, a wheel) and the CMO
+    blob box misses the rest. The silhouette is read from the gray levels instead:
+    within ``silhouette_radius`` of the estimate, the background is the median of
+    the window's outer frame; the seed is the pixel of the 3x3 neighbourhood that
+    departs most from it, whose sign gives the polarity (a dark aircraft on bright
+    sky, or a bright one); the silhouette is the 8-connected region around the seed
+    departing with that sign by at least ``silhouette_fraction`` of the seed's
+    departure and ``silhouette_sigmas`` noise sigmas (the silhouette of a dim
+    target must not run into the noise around it), pieces up to
+    ``2 silhouette_gap`` px apart joined (wheels, fin and fuselage). An object
+    larger than the window is cut to it (boxes of at most
+    ``2 silhouette_radius + 1`` px).
     """
-    height, width = gray.shape
-    r0, r1 = max(row - search_radius, 0), min(row + search_radius + 1, height)
-    c0, c1 = max(col - search_radius, 0), min(col + search_radius + 1, width)
-    window = gray[r0:r1, c0:c1].astype(np.float32)
-    # The background is the median of the window's outer frame of pixels, not of
-    # the whole window, which a close aircraft may fill more than half of.
-    frame = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
-    background = float(np.median(frame))
-    noise = 1.4826 * float(np.median(np.abs(frame - background)))
-    departure = window - np.float32(background)
-    sr0, sc0 = max(row - 1, r0) - r0, max(col - 1, c0) - c0
-    seed_area = departure[sr0 : row + 2 - r0, sc0 : col + 2 - c0]
-    sr, sc = np.unravel_index(int(np.argmax(np.abs(seed_area))), seed_area.shape)
-    sr, sc = int(sr) + sr0, int(sc) + sc0
-    peak = float(departure[sr, sc])
-    level = max(fraction * abs(peak), sigmas * noise)
-    if peak != 0.0 and abs(peak) >= level:
-        signed = departure if peak > 0 else -departure
-        mask = (signed >= np.float32(level)).astype(np.uint8)
-        joined = cv2.dilate(mask, np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) if gap else mask
-        _, labels = cv2.connectedComponents(joined, connectivity=8)
-        # The silhouette's own pixels only: the dilation joins, it does not grow.
-        rows, cols = np.nonzero((labels == labels[sr, sc]) & (mask > 0))
-        x0, x1 = c0 + cols.min(), c0 + cols.max() + 1.0
-        y0, y1 = r0 + rows.min(), r0 + rows.max() + 1.0
-    else:
-        x0, x1, y0, y1 = col, col + 1.0, row, row + 1.0
-    x0, x1 = _grow(float(x0), float(x1), min_size, float(width))
-    y0, y1 = _grow(float(y0), float(y1), min_size, float(height))
-    return x0, y0, x1, y1
-
-
-def _grow(lo: float, hi: float, size: float, limit: float) -> tuple[float, float]:
-    """``[lo, hi]`` grown about its centre to ``size`` at least, then shifted into
-    ``[0, limit]`` (and cut to it if longer)."""
-    if hi - lo < size:
-        centre = (lo + hi) / 2
-        lo, hi = centre - size / 2, centre + size / 2
-    if lo < 0:
-        lo, hi = 0.0, hi - lo
-    if hi > limit:
-        lo, hi = max(lo - (hi - limit), 0.0), limit
-    return lo, hi
+    return SilhouetteRule(
+        seed="peak",
+        background="border",
+        margin_px=box.silhouette_radius,
+        on_cut="clip",
+        fraction=box.silhouette_fraction,
+        sigmas=box.silhouette_sigmas,
+        gap=box.silhouette_gap,
+        inclusive=True,
+    )
 
 
 @dataclass
@@ -228,4 +196,134 @@ class TrackAssigner:
             best.x, best.y, best.frame = x, y, frame
             taken.add(best.id)
             ids.append(best.id)
+        return ids
+
+
+#: Measurement matrix of the constant-velocity state ``(x, vx, y, vy)``: positions.
+_H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+
+
+@dataclass
+class _KalmanTrack:
+    id: int
+    filter: KalmanFilter
+    frame: int  # the frame the state is predicted to
+    seen: int  # the last frame with an estimate
+
+
+class KalmanTrackAssigner:
+    """Stable ids for target estimates by a constant-velocity Kalman filter per track.
+
+    A crossing aircraft moves 3 to 20 px per frame in the simulator's grid, more
+    than a fixed gate around its last position allows (`TrackAssigner`, 10 px), so
+    each track predicts where its target is now: state ``(x, vx, y, vy)`` in pixels
+    and pixels per frame, ``x_k = F(dt) x_{k-1}`` with the white-noise-acceleration
+    process noise of `filterpy.common.Q_discrete_white_noise` (Bar-Shalom, Li and
+    Kirubarajan 2001, section 6.3.2), positions measured with noise
+    ``measurement_sigma``. An estimate continues a track when the squared
+    Mahalanobis distance of the innovation, ``y' S^-1 y`` with
+    ``S = H P H' + R``, is at most ``gate`` (a chi-square quantile with 2 degrees of
+    freedom); estimates and tracks are paired by the least total negative
+    log-likelihood, ``y' S^-1 y + ln det S`` (`scipy.optimize.linear_sum_assignment`),
+    which keeps two crossing targets apart where a greedy choice may swap them, and
+    a well-predicting track's estimate from a vague one. A new track starts at the estimate
+    with zero velocity of spread ``initial_speed_sigma``, so its first gate covers
+    a fast target's first move.
+
+    Parameters
+    ----------
+    gate : float
+        Largest squared Mahalanobis distance of a continued track (9.21: the 0.99
+        quantile of chi-square with 2 degrees of freedom).
+    memory : int
+        Frames a track survives without an estimate (it coasts on its prediction).
+    measurement_sigma : float
+        Standard deviation of an estimate's position, px.
+    acceleration_sigma : float
+        Standard deviation of the target's image acceleration, px/frame^2.
+    initial_speed_sigma : float
+        Standard deviation of a new track's velocity along each axis, px/frame.
+    """
+
+    def __init__(
+        self,
+        gate: float,
+        memory: int,
+        measurement_sigma: float,
+        acceleration_sigma: float,
+        initial_speed_sigma: float,
+    ) -> None:
+        self.gate = gate
+        self.memory = memory
+        self.measurement_sigma = measurement_sigma
+        self.acceleration_sigma = acceleration_sigma
+        self.initial_speed_sigma = initial_speed_sigma
+        self.tracks: list[_KalmanTrack] = []
+        self.next_id = 0
+
+    def _new(self, x: float, y: float, frame: int) -> _KalmanTrack:
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.x = np.array([x, 0.0, y, 0.0])
+        kf.H = _H.copy()
+        kf.R = np.eye(2) * self.measurement_sigma**2
+        kf.P = np.diag(
+            [
+                self.measurement_sigma**2,
+                self.initial_speed_sigma**2,
+                self.measurement_sigma**2,
+                self.initial_speed_sigma**2,
+            ]
+        )
+        track = _KalmanTrack(self.next_id, kf, frame, frame)
+        self.next_id += 1
+        return track
+
+    def _predict(self, track: _KalmanTrack, frame: int) -> None:
+        dt = float(frame - track.frame)
+        if dt <= 0:
+            return
+        kf = track.filter
+        kf.F = np.array(
+            [[1.0, dt, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, dt], [0.0, 0.0, 0.0, 1.0]]
+        )
+        kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=self.acceleration_sigma**2, block_size=2)
+        kf.predict()
+        track.frame = frame
+
+    def assign(self, points: list[tuple[float, float]], frame: int) -> list[int]:
+        """Track ids of ``points`` (``(x, y)`` pixels, strongest first) in ``frame``."""
+        self.tracks = [t for t in self.tracks if frame - t.seen <= self.memory]
+        for track in self.tracks:
+            self._predict(track, frame)
+        ids = [-1] * len(points)
+        if points and self.tracks:
+            z = np.asarray(points, dtype=np.float64)  # (P, 2)
+            d2 = np.empty((len(points), len(self.tracks)))
+            log_det = np.empty(len(self.tracks))
+            for j, track in enumerate(self.tracks):  # a few tracks, not pixels
+                kf = track.filter
+                innovation = kf.H @ kf.P @ kf.H.T + kf.R
+                y = z - (kf.H @ kf.x)[None, :]
+                d2[:, j] = np.einsum("pi,ij,pj->p", y, np.linalg.inv(innovation), y)
+                log_det[j] = np.linalg.slogdet(innovation)[1]
+            # The pairing cost is the negative log-likelihood of the innovation,
+            # d^2 + ln det S (Blackman and Popoli 1999, section 6.4): by d^2 alone a
+            # vague track (new, or coasting) would take an estimate from a track
+            # that predicts it well. Pairs beyond the gate cost more than any set
+            # of admissible pairs.
+            cost = d2 + log_det[None, :]
+            admissible = d2 <= self.gate
+            big = float(np.abs(cost[admissible]).sum()) + 1.0 if admissible.any() else 1.0
+            rows, cols = linear_sum_assignment(np.where(admissible, cost, big))
+            for i, j in zip(rows, cols):
+                if admissible[i, j]:
+                    track = self.tracks[j]
+                    track.filter.update(z[i])
+                    track.seen = frame
+                    ids[i] = track.id
+        for i, (x, y) in enumerate(points):
+            if ids[i] < 0:
+                track = self._new(x, y, frame)
+                self.tracks.append(track)
+                ids[i] = track.id
         return ids

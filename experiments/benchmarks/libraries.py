@@ -1,6 +1,6 @@
 """Library routines against the project's own (issue 18 point 6): speed and agreement.
 
-``bench pfsaa-hysteresis``: `detectors.pfsaa.extent.hysteresis_components` (one
+``bench pfsaa-hysteresis``: `detectors.silhouette.hysteresis_components` (one
 8-connected labelling with OpenCV, the strong components marked) against
 ``skimage.filters.apply_hysteresis_threshold`` followed by the labelling the
 silhouette needs anyway for its boxes. Inputs: a deterministic synthetic contrast
@@ -75,7 +75,7 @@ def _best_ms(func: Callable[[], object], calls: int, repeat: int) -> float:
 def bench_pfsaa_hysteresis(options: BenchOptions) -> list[Row]:
     from skimage.filters import apply_hysteresis_threshold
 
-    from detectors.pfsaa.extent import hysteresis_components
+    from detectors.silhouette import hysteresis_components
 
     def library(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mask = apply_hysteresis_threshold(image, _LOW, _HIGH)
@@ -96,10 +96,12 @@ def bench_pfsaa_hysteresis(options: BenchOptions) -> list[Row]:
     for width, height in sizes:
         image = contrast_image(height, width)
         calls = 2 if options.quick else max(5, 2_000_000 // (width * height))
-        labels, _, strong = hysteresis_components(image, _LOW, _HIGH)
+        labels, _, strong = hysteresis_components(image > _LOW, image > _HIGH)
         own = strong[labels]
         skimage_mask = library(image)[0]
-        own_ms = _best_ms(lambda im=image: hysteresis_components(im, _LOW, _HIGH), calls, repeat)
+        own_ms = _best_ms(
+            lambda im=image: hysteresis_components(im > _LOW, im > _HIGH), calls, repeat
+        )
         lib_ms = _best_ms(lambda im=image: library(im), calls, repeat)
         rows.append(
             {

@@ -42,8 +42,6 @@ NOT_YET_CONVERTED: set[str] = {
     "detectors.horizon.line.HorizonParams",
     "detectors.registration.RegistrationParams",
     "detectors.stationary.StationaryParams",
-    "detectors.tbd.detectors.CmoHmmParams",
-    "detectors.tbd.detectors.CmoViterbiParams",
 }
 
 #: Numeric fields that genuinely have no constraint, ``"module.Class.field"`` to why.
