@@ -25,7 +25,7 @@ declared on the fields of `FrameDifferenceParams`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -34,7 +34,7 @@ from datasets.model import Camera, Frame
 from detectors.base import Detection
 from detectors.changes import changed_components
 from detectors.registry import register
-from plumbing.params import search
+from plumbing.params import param, search, validate
 
 
 @dataclass(frozen=True)
@@ -56,19 +56,14 @@ class FrameDifferenceParams:
         At most this many detections per frame, the highest scores first.
     """
 
-    threshold: float = field(default=25.0, metadata=search(8.0, 60.0))
-    blur_sigma: float = field(default=1.0, metadata=search(0.0, 3.0))
-    merge_px: int = field(default=2, metadata=search(0, 6))
-    min_area: int = field(default=16, metadata=search(4, 64, log=True))
-    max_detections: int = 20
+    threshold: float = param(25.0, ge=0, le=255, search=search(8.0, 60.0))
+    blur_sigma: float = param(1.0, ge=0, search=search(0.0, 3.0))
+    merge_px: int = param(2, integer=True, ge=0, search=search(0, 6))
+    min_area: int = param(16, integer=True, ge=1, search=search(4, 64, log=True))
+    max_detections: int = param(20, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if not 0 <= self.threshold <= 255:
-            raise ValueError(f"threshold must be in [0, 255], got {self.threshold}")
-        if self.blur_sigma < 0 or self.merge_px < 0 or self.min_area < 1:
-            raise ValueError("blur_sigma and merge_px must be >= 0 and min_area >= 1")
-        if self.max_detections < 1:
-            raise ValueError(f"max_detections must be >= 1, got {self.max_detections}")
+        validate(self)
 
 
 @register("frame-diff")

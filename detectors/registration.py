@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from plumbing.params import param, validate
+
 
 @dataclass(frozen=True)
 class RegistrationParams:
@@ -46,15 +48,18 @@ class RegistrationParams:
         Fewer RANSAC inliers than this and no homography is returned.
     """
 
-    max_corners: int = 300
-    quality_level: float = 0.01
-    min_distance: float = 8.0
-    block_size: int = 7
-    lk_window: int = 21
-    lk_levels: int = 3
-    fb_max_error: float = 1.0
-    ransac_threshold: float = 1.5
-    min_inliers: int = 12
+    max_corners: int = param(300, integer=True, ge=1)
+    quality_level: float = param(0.01, gt=0, lt=1)
+    min_distance: float = param(8.0, ge=0, finite=True)
+    block_size: int = param(7, integer=True, ge=1)
+    lk_window: int = param(21, integer=True, ge=3)
+    lk_levels: int = param(3, integer=True, ge=0)
+    fb_max_error: float = param(1.0, gt=0)
+    ransac_threshold: float = param(1.5, gt=0, finite=True)
+    min_inliers: int = param(12, integer=True, ge=4)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,7 @@ import cv2
 import numpy as np
 
 from detectors.registration import RegistrationParams, estimate_homography
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -92,40 +93,29 @@ class StationaryParams:
         `detectors.registration`).
     """
 
-    baseline: int = 10
-    margin: float = 12.0
-    ring_points: int = 16
-    lk_window: int = 15
-    lk_levels: int = 3
-    min_eigen: float = 1e-3
-    fb_max_error: float = 1.0
-    min_textured: float = 0.5
-    tolerance_px: float = 1.5
-    search_px: int = 32
+    baseline: int = param(10, integer=True, ge=1)
+    margin: float = param(12.0, ge=0)
+    ring_points: int = param(16, integer=True, ge=4)
+    lk_window: int = param(15, integer=True, ge=3)
+    lk_levels: int = param(3, integer=True, ge=0)
+    min_eigen: float = param(1e-3, ge=0)
+    fb_max_error: float = param(1.0, gt=0)
+    min_textured: float = param(0.5, gt=0, le=1)
+    tolerance_px: float = param(1.5, ge=0)
+    search_px: int = param(32, integer=True, ge=1)
     registration: RegistrationParams = field(default_factory=RegistrationParams)
 
     def __post_init__(self) -> None:
-        checks = {
-            "baseline": self.baseline >= 1 and float(self.baseline).is_integer(),
-            "margin": self.margin >= 0,
-            "ring_points": self.ring_points >= 4 and float(self.ring_points).is_integer(),
-            "lk_window": self.lk_window >= 3 and float(self.lk_window).is_integer(),
-            "lk_levels": self.lk_levels >= 0 and float(self.lk_levels).is_integer(),
-            "min_eigen": self.min_eigen >= 0,
-            "fb_max_error": self.fb_max_error > 0,
-            "min_textured": 0 < self.min_textured <= 1,
-            "tolerance_px": self.tolerance_px >= 0,
-            "search_px": self.search_px >= 1 and float(self.search_px).is_integer(),
-        }
-        if not isinstance(self.registration, RegistrationParams):
-            raise ValueError("StationaryParams: field 'registration' must be a RegistrationParams")
-        bad = [name for name, ok in checks.items() if not ok]
-        if bad:
-            raise ValueError(
-                f"StationaryParams: field '{bad[0]}' out of range, got {getattr(self, bad[0])!r} "
-                "(baseline, ring_points >= 4, lk_window >= 3, search_px >= 1 integers; "
-                "min_textured in (0, 1]; the others >= 0, fb_max_error > 0)"
-            )
+        validate(
+            self,
+            [
+                (
+                    "registration",
+                    isinstance(self.registration, RegistrationParams),
+                    "a RegistrationParams",
+                )
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ import numpy as np
 
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
 from detectors.registration import warp_previous
-from plumbing.checks import check_fields
+from plumbing.params import param, validate
 
 #: 1 / Phi^-1(3/4): turns a median absolute deviation into a Gaussian sigma.
 MAD_TO_SIGMA = 1.4826
@@ -79,35 +79,27 @@ class CandidateParams:
         At most this many candidates per frame, the strongest first, >= 1.
     """
 
-    cmo: Literal["rect", "lines"] = "rect"
-    cmo_size: int = 11
-    tolerance_px: int = 1
-    threshold_sigma: float = 6.0
-    min_threshold: float = 12.0
-    noise_stride: int = 4
-    border_px: int = 4
-    merge_px: int = 2
-    min_area: int = 4
-    max_area: int = 4000
-    max_changed_fraction: float = 0.05
-    max_candidates: int = 40
+    cmo: Literal["rect", "lines"] = param("rect", choices=("rect", "lines"))
+    cmo_size: int = param(11, integer=True, ge=3)
+    tolerance_px: int = param(1, integer=True, ge=0)
+    threshold_sigma: float = param(6.0, gt=0)
+    min_threshold: float = param(12.0, gt=0)
+    noise_stride: int = param(4, integer=True, ge=1)
+    border_px: int = param(4, integer=True, ge=0)
+    merge_px: int = param(2, integer=True, ge=0)
+    min_area: int = param(4, integer=True, ge=1)
+    max_area: int = param(4000, integer=True, ge=1)
+    max_changed_fraction: float = param(0.05, gt=0, le=1)
+    max_candidates: int = param(40, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("cmo", self.cmo in ("rect", "lines"), "'rect' or 'lines'"),
-            ("cmo_size", self.cmo_size >= 3 and self.cmo_size % 2 == 1, "odd and >= 3"),
-            ("tolerance_px", self.tolerance_px >= 0, ">= 0"),
-            ("threshold_sigma", self.threshold_sigma > 0, "> 0"),
-            ("min_threshold", self.min_threshold > 0, "> 0"),
-            ("noise_stride", self.noise_stride >= 1, ">= 1"),
-            ("border_px", self.border_px >= 0, ">= 0"),
-            ("merge_px", self.merge_px >= 0, ">= 0"),
-            ("min_area", self.min_area >= 1, ">= 1"),
-            ("max_area", self.max_area >= self.min_area, ">= min_area"),
-            ("max_changed_fraction", 0 < self.max_changed_fraction <= 1, "in (0, 1]"),
-            ("max_candidates", self.max_candidates >= 1, ">= 1"),
-        ]
-        check_fields(self, checks)
+        validate(
+            self,
+            [
+                ("cmo_size", lambda: self.cmo_size % 2 == 1, "odd and >= 3"),
+                ("max_area", lambda: self.max_area >= self.min_area, ">= min_area"),
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
 from detectors.egodiff.tracks import Tracker, TrackParams
 from detectors.registration import RegistrationParams, warp_previous
 from detectors.registry import register
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -76,39 +77,29 @@ class EgoDiffParams:
             max_corners=200, min_distance=4.0, lk_window=15, lk_levels=2, ransac_threshold=1.0
         )
     )
-    registration_scale: float = 0.5
+    registration_scale: float = param(0.5, gt=0, le=1)
     candidates: CandidateParams = field(default_factory=CandidateParams)
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
-    without_registration: Literal["identity", "skip"] = "identity"
-    group_px: float = 8.0
-    max_detections: int = 5
+    without_registration: Literal["identity", "skip"] = param(
+        "identity", choices=("identity", "skip")
+    )
+    group_px: float = param(8.0, ge=0)
+    max_detections: int = param(5, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if self.group_px < 0:
-            raise ValueError(f"EgoDiffParams: field 'group_px' must be >= 0, got {self.group_px!r}")
-        if self.without_registration not in ("identity", "skip"):
-            raise ValueError(
-                "EgoDiffParams: field 'without_registration' must be 'identity' or 'skip', "
-                f"got {self.without_registration!r}"
-            )
-        for name, cls in (
-            ("registration", RegistrationParams),
-            ("candidates", CandidateParams),
-            ("parallax", ParallaxParams),
-            ("tracks", TrackParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"EgoDiffParams: field '{name}' must be a {cls.__name__}")
-        if not 0 < self.registration_scale <= 1:
-            raise ValueError(
-                "EgoDiffParams: field 'registration_scale' must be in (0, 1], got "
-                f"{self.registration_scale!r}"
-            )
-        if self.max_detections < 1:
-            raise ValueError(
-                f"EgoDiffParams: field 'max_detections' must be >= 1, got {self.max_detections!r}"
-            )
+        validate(
+            self,
+            [
+                (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
+                for name, cls in (
+                    ("registration", RegistrationParams),
+                    ("candidates", CandidateParams),
+                    ("parallax", ParallaxParams),
+                    ("tracks", TrackParams),
+                )
+            ],
+        )
 
 
 @register("egomotion-diff")

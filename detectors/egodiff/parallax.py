@@ -42,7 +42,7 @@ import numpy as np
 
 from detectors.egodiff.background import BackgroundMotion
 from detectors.egodiff.candidates import Candidates
-from plumbing.checks import check_fields
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -84,34 +84,32 @@ class ParallaxParams:
         Largest forward-backward error (px) of a probe, > 0.
     """
 
-    parallax_test: bool = True
-    gap_px: float = 3.0
-    radius_px: float = 48.0
-    min_features: int = 3
-    min_shift_px: float = 0.5
-    max_spread_px: float = 1.5
-    explained_fraction: float = 0.3
-    probes: int = 12
-    probe_px: float = 12.0
-    probe_window: int = 15
-    probe_min_eigenvalue: float = 1e-4
-    probe_fb_px: float = 0.5
+    parallax_test: bool = param(True, choices=(True, False))
+    gap_px: float = param(3.0, ge=0)
+    radius_px: float = param(48.0, gt=0)
+    min_features: int = param(3, integer=True, ge=1)
+    min_shift_px: float = param(0.5, ge=0)
+    max_spread_px: float = param(1.5, gt=0)
+    explained_fraction: float = param(0.3, ge=0, lt=1)
+    probes: int = param(12, integer=True, ge=0)
+    probe_px: float = param(12.0, gt=0)
+    probe_window: int = param(15, integer=True, ge=5)
+    probe_min_eigenvalue: float = param(1e-4, gt=0)
+    probe_fb_px: float = param(0.5, gt=0)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("gap_px", self.gap_px >= 0, ">= 0"),
-            ("radius_px", self.radius_px > self.gap_px, "> gap_px"),
-            ("min_features", self.min_features >= 1, ">= 1"),
-            ("min_shift_px", self.min_shift_px >= 0, ">= 0"),
-            ("max_spread_px", self.max_spread_px > 0, "> 0"),
-            ("explained_fraction", 0 <= self.explained_fraction < 1, "in [0, 1)"),
-            ("probes", self.probes >= 0, ">= 0"),
-            ("probe_window", self.probe_window >= 5 and self.probe_window % 2 == 1, "odd, >= 5"),
-            ("probe_px", self.probe_px > self.probe_window / 2 + self.gap_px, "> window/2 + gap"),
-            ("probe_min_eigenvalue", self.probe_min_eigenvalue > 0, "> 0"),
-            ("probe_fb_px", self.probe_fb_px > 0, "> 0"),
-        ]
-        check_fields(self, checks)
+        validate(
+            self,
+            [
+                ("radius_px", lambda: self.radius_px > self.gap_px, "> gap_px"),
+                ("probe_window", lambda: self.probe_window % 2 == 1, "odd, >= 5"),
+                (
+                    "probe_px",
+                    lambda: self.probe_px > self.probe_window / 2 + self.gap_px,
+                    "> probe_window / 2 + gap_px",
+                ),
+            ],
+        )
 
 
 def probe_residuals(

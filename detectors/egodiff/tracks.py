@@ -25,7 +25,7 @@ from filterpy.kalman import KalmanFilter
 from scipy.optimize import linear_sum_assignment
 
 from detectors.egodiff.candidates import Candidates
-from plumbing.checks import check_fields
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -52,25 +52,25 @@ class TrackParams:
         Prior standard deviation (px per frame) of a new track's velocity, > 0.
     """
 
-    gate_px: float = 12.0
-    confirm_hits: int = 3
-    confirm_window: int = 4
-    max_misses: int = 2
-    measurement_px: float = 1.5
-    acceleration_px: float = 1.0
-    initial_speed_px: float = 4.0
+    gate_px: float = param(12.0, gt=0)
+    confirm_hits: int = param(3, integer=True, ge=1)
+    confirm_window: int = param(4, integer=True, ge=1)
+    max_misses: int = param(2, integer=True, ge=0)
+    measurement_px: float = param(1.5, gt=0)
+    acceleration_px: float = param(1.0, gt=0)
+    initial_speed_px: float = param(4.0, gt=0)
 
     def __post_init__(self) -> None:
-        checks = [
-            ("gate_px", self.gate_px > 0, "> 0"),
-            ("confirm_hits", self.confirm_hits >= 1, ">= 1"),
-            ("confirm_window", self.confirm_window >= self.confirm_hits, ">= confirm_hits"),
-            ("max_misses", self.max_misses >= 0, ">= 0"),
-            ("measurement_px", self.measurement_px > 0, "> 0"),
-            ("acceleration_px", self.acceleration_px > 0, "> 0"),
-            ("initial_speed_px", self.initial_speed_px > 0, "> 0"),
-        ]
-        check_fields(self, checks)
+        validate(
+            self,
+            [
+                (
+                    "confirm_window",
+                    lambda: self.confirm_window >= self.confirm_hits,
+                    ">= confirm_hits",
+                )
+            ],
+        )
 
 
 @dataclass

@@ -42,6 +42,7 @@ from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackPar
 from detectors.registry import register
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
 from detectors.tbd.extraction import silhouette_box
+from plumbing.params import param, validate
 
 Box = tuple[float, float, float, float]
 
@@ -76,40 +77,31 @@ class FusionParams:
     difference: DifferenceParams = field(default_factory=DifferenceParams)
     kalman: KalmanParams = field(default_factory=KalmanParams)
     tracking: TrackParams = field(default_factory=TrackParams)
-    use_tbd: bool = True
-    use_difference: bool = True
-    merge_px: float = 4.0
-    max_detections: int = 1
+    use_tbd: bool = param(True, choices=(True, False))
+    use_difference: bool = param(True, choices=(True, False))
+    merge_px: float = param(4.0, ge=0, finite=True)
+    max_detections: int = param(1, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        for name, cls in (
-            ("tbd", CmoHmmParams),
-            ("difference", DifferenceParams),
-            ("kalman", KalmanParams),
-            ("tracking", TrackParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"FusionParams: field '{name}' must be a {cls.__name__}")
-        for name in ("use_tbd", "use_difference"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"FusionParams: field '{name}' must be true or false")
-        if not (self.use_tbd or self.use_difference):
-            raise ValueError("FusionParams: fields 'use_tbd' and 'use_difference' are both false")
-        if not (
-            isinstance(self.merge_px, int | float)
-            and math.isfinite(self.merge_px)
-            and self.merge_px >= 0
-        ):
-            raise ValueError(f"FusionParams: field 'merge_px' must be >= 0, got {self.merge_px!r}")
-        if (
-            isinstance(self.max_detections, bool)
-            or not isinstance(self.max_detections, int)
-            or self.max_detections < 1
-        ):
-            raise ValueError(
-                f"FusionParams: field 'max_detections' must be an integer >= 1, "
-                f"got {self.max_detections!r}"
-            )
+        validate(
+            self,
+            [
+                *(
+                    (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
+                    for name, cls in (
+                        ("tbd", CmoHmmParams),
+                        ("difference", DifferenceParams),
+                        ("kalman", KalmanParams),
+                        ("tracking", TrackParams),
+                    )
+                ),
+                (
+                    "use_difference",
+                    self.use_tbd or self.use_difference,
+                    "true when use_tbd is false",
+                ),
+            ],
+        )
 
 
 @register("fusion")

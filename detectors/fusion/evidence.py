@@ -39,6 +39,7 @@ import numpy as np
 
 from detectors.changes import changed_components
 from detectors.registration import RegistrationParams, estimate_homography, warp_previous
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -77,46 +78,27 @@ class DifferenceParams:
         Feature tracking and RANSAC of the background homography.
     """
 
-    lag: int = 4
-    blur_sigma: float = 1.0
-    threshold: float = 12.0
-    noise_sigmas: float = 5.0
-    open_px: int = 2
-    merge_px: int = 2
-    min_area: int = 25
-    max_blobs: int = 8
+    lag: int = param(4, integer=True, ge=1, le=15)
+    blur_sigma: float = param(1.0, ge=0, le=10)
+    threshold: float = param(12.0, ge=0, le=255)
+    noise_sigmas: float = param(5.0, ge=0, le=100)
+    open_px: int = param(2, integer=True, ge=1, le=5)
+    merge_px: int = param(2, integer=True, ge=0, le=20)
+    min_area: int = param(25, integer=True, ge=1)
+    max_blobs: int = param(8, integer=True, ge=1, le=100)
     registration: RegistrationParams = field(default_factory=RegistrationParams)
 
     def __post_init__(self) -> None:
-        def bad(name: str, rule: str) -> ValueError:
-            return ValueError(
-                f"DifferenceParams: field '{name}' must be {rule}, got {getattr(self, name)!r}"
-            )
-
-        for name, low, high in (
-            ("lag", 1, 15),
-            ("open_px", 1, 5),
-            ("merge_px", 0, 20),
-            ("max_blobs", 1, 100),
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise bad(name, f"an integer in [{low}, {high}]")
-        if isinstance(self.min_area, bool) or not isinstance(self.min_area, int):
-            raise bad("min_area", "an integer >= 1")
-        if self.min_area < 1:
-            raise bad("min_area", "an integer >= 1")
-        for name, low, high in (
-            ("blur_sigma", 0.0, 10.0),
-            ("threshold", 0.0, 255.0),
-            ("noise_sigmas", 0.0, 100.0),
-        ):
-            value = getattr(self, name)
-            number = isinstance(value, int | float) and math.isfinite(value)
-            if not (number and low <= value <= high):
-                raise bad(name, f"a number in [{low}, {high}]")
-        if not isinstance(self.registration, RegistrationParams):
-            raise bad("registration", "a RegistrationParams")
+        validate(
+            self,
+            [
+                (
+                    "registration",
+                    isinstance(self.registration, RegistrationParams),
+                    "a RegistrationParams",
+                )
+            ],
+        )
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,8 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from scipy.linalg import block_diag
 
+from plumbing.params import param, validate
+
 #: Indices of the state vector: position, velocity, inverse size and its rate.
 X, Y, VX, VY, W, DW = range(6)
 
@@ -77,31 +79,16 @@ class KalmanParams:
         track, 1/s (0.5: a time to contact of 2 s at one sigma).
     """
 
-    position_sigma: float = 1.0
-    size_sigma: float = 1.0
-    size_sigma_fraction: float = 0.08
-    acceleration: float = 60.0
-    inverse_size_acceleration: float = 0.05
-    initial_velocity_sigma: float = 150.0
-    initial_looming_sigma: float = 0.5
+    position_sigma: float = param(1.0, gt=0, finite=True)
+    size_sigma: float = param(1.0, gt=0, finite=True)
+    size_sigma_fraction: float = param(0.08, ge=0, lt=1)
+    acceleration: float = param(60.0, gt=0, finite=True)
+    inverse_size_acceleration: float = param(0.05, gt=0, finite=True)
+    initial_velocity_sigma: float = param(150.0, gt=0, finite=True)
+    initial_looming_sigma: float = param(0.5, gt=0, finite=True)
 
     def __post_init__(self) -> None:
-        for name in (
-            "position_sigma",
-            "size_sigma",
-            "acceleration",
-            "inverse_size_acceleration",
-            "initial_velocity_sigma",
-            "initial_looming_sigma",
-        ):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"KalmanParams: field '{name}' must be > 0, got {value!r}")
-        fraction = self.size_sigma_fraction
-        if not (isinstance(fraction, int | float) and 0 <= fraction < 1):
-            raise ValueError(
-                f"KalmanParams: field 'size_sigma_fraction' must be in [0, 1), got {fraction!r}"
-            )
+        validate(self)
 
 
 def transition(dt: float) -> np.ndarray:

@@ -28,7 +28,6 @@ Kalman filter over position, size and growth rate (`kalman`). Per frame:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +38,7 @@ from scipy.stats import chi2
 from detectors.fusion import kalman
 from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD, source_name, track_id
+from plumbing.params import param, validate
 
 Box = tuple[float, float, float, float]
 
@@ -82,36 +82,17 @@ class TrackParams:
         track.
     """
 
-    gate_probability: float = 0.999
-    max_misses: int = 5
-    tbd_hits: int = 2
-    diff_hits: int = 4
-    evidence_memory: float = 0.8
-    looming_gain: float = 20.0
-    looming_sigmas: float = 2.0
-    max_tracks: int = 64
+    gate_probability: float = param(0.999, gt=0, lt=1)
+    max_misses: int = param(5, integer=True, ge=0)
+    tbd_hits: int = param(2, integer=True, ge=1)
+    diff_hits: int = param(4, integer=True, ge=1)
+    evidence_memory: float = param(0.8, ge=0, lt=1)
+    looming_gain: float = param(20.0, ge=0, finite=True)
+    looming_sigmas: float = param(2.0, ge=0, finite=True)
+    max_tracks: int = param(64, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if not 0 < self.gate_probability < 1:
-            raise ValueError(
-                "TrackParams: field 'gate_probability' must be in (0, 1), "
-                f"got {self.gate_probability!r}"
-            )
-        for name, low in (("max_misses", 0), ("tbd_hits", 1), ("diff_hits", 1), ("max_tracks", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(
-                    f"TrackParams: field '{name}' must be an integer >= {low}, got {value!r}"
-                )
-        if not 0 <= self.evidence_memory < 1:
-            raise ValueError(
-                "TrackParams: field 'evidence_memory' must be in [0, 1), "
-                f"got {self.evidence_memory!r}"
-            )
-        for name in ("looming_gain", "looming_sigmas"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"TrackParams: field '{name}' must be >= 0, got {value!r}")
+        validate(self)
 
 
 @dataclass(frozen=True)

@@ -46,9 +46,12 @@ import numpy as np
 
 from datasets.model import Camera, Ownship
 from datasets.sim.geometry import body_rotation, camera_rotation
+from plumbing.params import param, validate
 
 HorizonSource = Literal["auto", "image", "attitude", "none", "attitude-first"]
 ImageMethod = Literal["otsu", "ridge"]
+_SOURCES = get_args(HorizonSource)
+_IMAGE_METHODS = get_args(ImageMethod)
 
 
 @dataclass(frozen=True)
@@ -116,68 +119,22 @@ class HorizonParams:
         the simulator's seed-1 frames score 1-4.
     """
 
-    source: HorizonSource = "auto"
-    analysis_width: int = 64
-    refine_width: int = 256
-    max_roll_deg: float = 45.0
-    roll_step_deg: float = 5.0
-    min_separation: float = 0.3
-    min_fraction: float = 0.05
-    margin_px: float = 6.0
-    image_method: ImageMethod = "otsu"
-    ridge_half_width_px: float = 10.0
-    ridge_search_px: float = 120.0
-    min_ridge: float = 0.5
+    # RUF009: `param` returns a dataclass field (ruff cannot tell through the alias).
+    source: HorizonSource = param("auto", choices=_SOURCES)  # noqa: RUF009
+    analysis_width: int = param(64, integer=True, ge=16, le=2048)
+    refine_width: int = param(256, integer=True, ge=16, le=2048)
+    max_roll_deg: float = param(45.0, ge=0, lt=90)
+    roll_step_deg: float = param(5.0, gt=0, le=45)
+    min_separation: float = param(0.3, ge=0, le=1)
+    min_fraction: float = param(0.05, gt=0, lt=0.5)
+    margin_px: float = param(6.0, ge=0)
+    image_method: ImageMethod = param("otsu", choices=_IMAGE_METHODS)  # noqa: RUF009
+    ridge_half_width_px: float = param(10.0, gt=0, le=200)
+    ridge_search_px: float = param(120.0, ge=0, le=4096)
+    min_ridge: float = param(0.5, ge=0)
 
     def __post_init__(self) -> None:
-        sources = get_args(HorizonSource)
-        if self.source not in sources:
-            raise ValueError(
-                f"HorizonParams: field 'source' must be one of {', '.join(sources)}, "
-                f"got {self.source!r}"
-            )
-        for name in ("analysis_width", "refine_width"):
-            value = getattr(self, name)
-            if not 16 <= value <= 2048:
-                raise ValueError(
-                    f"HorizonParams: field '{name}' must be in [16, 2048] px, got {value}"
-                )
-        if not 0 <= self.max_roll_deg < 90:
-            raise ValueError(
-                f"HorizonParams: field 'max_roll_deg' must be in [0, 90), got {self.max_roll_deg}"
-            )
-        if not 0 < self.roll_step_deg <= 45:
-            raise ValueError(
-                f"HorizonParams: field 'roll_step_deg' must be in (0, 45], got {self.roll_step_deg}"
-            )
-        if not 0 <= self.min_separation <= 1:
-            raise ValueError(
-                f"HorizonParams: field 'min_separation' must be in [0, 1], "
-                f"got {self.min_separation}"
-            )
-        if not 0 < self.min_fraction < 0.5:
-            raise ValueError(
-                f"HorizonParams: field 'min_fraction' must be in (0, 0.5), got {self.min_fraction}"
-            )
-        if self.margin_px < 0:
-            raise ValueError(f"HorizonParams: field 'margin_px' must be >= 0, got {self.margin_px}")
-        if self.image_method not in get_args(ImageMethod):
-            raise ValueError(
-                f"HorizonParams: field 'image_method' must be one of otsu, ridge, "
-                f"got {self.image_method!r}"
-            )
-        if not 0 < self.ridge_half_width_px <= 200:
-            raise ValueError(
-                f"HorizonParams: field 'ridge_half_width_px' must be in (0, 200] px, "
-                f"got {self.ridge_half_width_px}"
-            )
-        if not 0 <= self.ridge_search_px <= 4096:
-            raise ValueError(
-                f"HorizonParams: field 'ridge_search_px' must be in [0, 4096] px, "
-                f"got {self.ridge_search_px}"
-            )
-        if not self.min_ridge >= 0:
-            raise ValueError(f"HorizonParams: field 'min_ridge' must be >= 0, got {self.min_ridge}")
+        validate(self)
 
 
 @dataclass(frozen=True)

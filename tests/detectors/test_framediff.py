@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from datasets.memory import InMemorySequence
 from datasets.model import Camera
@@ -50,3 +51,18 @@ def test_max_detections_keeps_the_highest_scores():
     out = run_detector(FrameDifferenceDetector(params), InMemorySequence("three", cam, [a, b]))
     assert [round(d.x0) for d in out[1]] == [88, 48]
     assert out[1][0].score > out[1][1].score
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "rule"),
+    [
+        ("threshold", 300.0, "in [0, 255]"),
+        ("blur_sigma", -1.0, ">= 0"),
+        ("min_area", 0, "an integer >= 1"),
+        ("max_detections", 0, "an integer >= 1"),
+    ],
+)
+def test_bad_params_name_field_rule_and_value(field, value, rule):
+    with pytest.raises(ValueError) as caught:
+        FrameDifferenceParams(**{field: value})
+    assert str(caught.value) == f"FrameDifferenceParams.{field}: must be {rule}, got {value!r}"

@@ -1,7 +1,9 @@
 import cv2
 import numpy as np
+import pytest
 
-from detectors.registration import estimate_homography, warp_previous
+from detectors.registration import RegistrationParams, estimate_homography, warp_previous
+from plumbing.params import ParamError
 
 
 def _texture(h=240, w=320, seed=0):
@@ -50,3 +52,20 @@ def test_mask_restricts_where_features_are_taken():
     result = estimate_homography(previous, shifted, mask=mask)
     assert result.homography is not None
     assert abs(result.homography[0, 2] - 2.0) < 0.2
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "rule"),
+    [
+        ("max_corners", 0, "an integer >= 1"),
+        ("quality_level", 1.0, "in (0, 1)"),
+        ("lk_window", 2, "an integer >= 3"),
+        ("ransac_threshold", 0.0, "a finite number > 0"),
+        ("min_inliers", 3, "an integer >= 4"),
+    ],
+)
+def test_bad_registration_params_name_field_rule_and_value(field, value, rule):
+    # A homography needs 4 point pairs, hence min_inliers >= 4.
+    with pytest.raises(ParamError) as caught:
+        RegistrationParams(**{field: value})
+    assert str(caught.value) == f"RegistrationParams.{field}: must be {rule}, got {value!r}"

@@ -105,7 +105,9 @@ def test_no_decision_before_the_baseline_is_filled_and_bad_input():
     assert not stage.test(np.array([image_box(120, 120)])).measured.any()
     with pytest.raises(ValueError, match=r"uint8 gray frame"):
         stage.push(np.zeros((4, 4, 3), np.uint8))
-    with pytest.raises(ValueError, match=r"field 'min_textured'"):
+    with pytest.raises(
+        ValueError, match=r"StationaryParams\.min_textured: must be in \(0, 1\], got 0\.0"
+    ):
         StationaryParams(min_textured=0.0)
 
 

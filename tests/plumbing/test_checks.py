@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import pytest
 
-from detectors.egodiff.candidates import CandidateParams as EgoCandidateParams
 from detectors.pfsaa.particles import FilterParams
 from plumbing.checks import check_fields
 
@@ -32,10 +31,6 @@ def test_first_failure_is_reported() -> None:
 @pytest.mark.parametrize(
     ("make", "message"),
     [
-        (
-            lambda: EgoCandidateParams(max_candidates=0),
-            "CandidateParams: field 'max_candidates' must be >= 1, got 0",
-        ),
         (lambda: FilterParams(n_particles=0), "FilterParams: field 'n_particles'"),
     ],
 )

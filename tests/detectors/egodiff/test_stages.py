@@ -99,7 +99,7 @@ def test_registration_failure_over_the_whole_frame_gives_no_candidates():
     ("field", "value"), [("cmo_size", 4), ("threshold_sigma", 0.0), ("max_area", 0)]
 )
 def test_candidate_params_name_the_bad_field(field, value):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=rf"^CandidateParams\.{field}: must be .*, got {value!r}$"):
         CandidateParams(**{field: value})
 
 

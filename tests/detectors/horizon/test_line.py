@@ -160,5 +160,5 @@ def test_estimate_horizon_sources():
     ],
 )
 def test_params_name_the_bad_field(field, value):
-    with pytest.raises(ValueError, match=f"'{field}'"):
+    with pytest.raises(ValueError, match=rf"HorizonParams\.{field}: must be"):
         HorizonParams(**{field: value})
