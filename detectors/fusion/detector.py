@@ -253,7 +253,8 @@ class FusionDetector:
         size = math.sqrt((x1 - x0) * (y1 - y0))
         shown = _grow_box(box, q.min_box, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
-        return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence)
+        gap = max(min(x0, y0, width - x1, height - y1), 0.0)
+        return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence, gap)
 
 
 def _merge_overlapping(found: list[tuple[Box, Measurement]]) -> list[Measurement]:
@@ -271,6 +272,7 @@ def _merge_overlapping(found: list[tuple[Box, Measurement]]) -> list[Measurement
                         sources=other.sources | m.sources,
                         evidence=max(other.evidence, m.evidence),
                         box=_union(other.box, m.box),
+                        border_gap=min(other.border_gap, m.border_gap),
                     ),
                 )
                 break

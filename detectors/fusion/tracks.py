@@ -28,6 +28,7 @@ Kalman filter over position, size and growth rate (`kalman`). Per frame:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,6 +81,16 @@ class TrackParams:
     max_tracks : int
         At most this many tracks at a time (64); further measurements start no
         track.
+    looming_border_px : float
+        A track whose silhouette has come within this many pixels of the image
+        border in any of its frames scores no looming. A silhouette cut by the
+        border changes size from frame to frame as the cut moves, which the
+        filter reads as growth; a collision course keeps a constant bearing and
+        does not enter from the edge. 2 px (chosen on seed 1's intruder-free
+        footage, ``README.md``).
+    looming_at_border : bool
+        Score looming on border tracks too (False; True is the detector before
+        the border rule, the ablation).
     """
 
     gate_probability: float = param(0.999, gt=0, lt=1)
@@ -90,6 +101,8 @@ class TrackParams:
     looming_gain: float = param(20.0, ge=0, finite=True)
     looming_sigmas: float = param(2.0, ge=0, finite=True)
     max_tracks: int = param(64, integer=True, ge=1)
+    looming_border_px: float = param(2.0, ge=0, finite=True)
+    looming_at_border: bool = param(False, choices=(True, False))
 
     def __post_init__(self) -> None:
         validate(self)
@@ -111,6 +124,9 @@ class Measurement:
         Bit mask of the sources that saw it (`sources.TBD`, `sources.DIFF`).
     evidence : float
         Normalised evidence (about 1 at the source's own threshold).
+    border_gap : float
+        Distance of the silhouette from the nearest image border, px (0: it
+        touches it; infinite when unknown).
     """
 
     x: float
@@ -119,6 +135,7 @@ class Measurement:
     box: Box
     sources: int
     evidence: float
+    border_gap: float = math.inf
 
 
 @dataclass
@@ -134,6 +151,8 @@ class Track:
     id: int | None = None
     source: str | None = None
     updated_by: int = 0
+    #: The least `Measurement.border_gap` of the track's silhouettes so far, px.
+    border_gap: float = math.inf
 
     @property
     def confirmed(self) -> bool:
@@ -194,6 +213,7 @@ class FusionTracker:
             track.misses = 0
             track.box = m.box
             track.updated_by = m.sources
+            track.border_gap = min(track.border_gap, m.border_gap)
             w = self.params.evidence_memory
             track.evidence = w * track.evidence + (1 - w) * m.evidence
             for bit in (TBD, DIFF):
@@ -211,6 +231,7 @@ class FusionTracker:
                 continue
             track = Track(kalman.new_filter(m.x, m.y, m.size, kp), m.box, m.evidence, t)
             track.updated_by = m.sources
+            track.border_gap = m.border_gap
             for bit in (TBD, DIFF):
                 if m.sources & bit:
                     track.hits[bit] += 1
@@ -244,6 +265,8 @@ class FusionTracker:
     def _report(self, track: Track) -> Report:
         p = self.params
         grow = kalman.significant_looming(track.kf, p.looming_sigmas)
+        if not p.looming_at_border and track.border_gap <= p.looming_border_px:
+            grow = 0.0  # a border-cut silhouette's size is not the object's
         assert track.id is not None and track.source is not None
         return Report(
             box=track.box,

@@ -7,6 +7,7 @@ import pytest
 
 from detectors.explain import check_explain
 from detectors.fusion import FusionDetector, FusionParams, confirmed_by
+from detectors.fusion.tracks import TrackParams
 from detectors.registry import registry
 from detectors.tbd import CmoHmmParams
 from detectors.tbd.calibration import NOISE_THRESHOLDS
@@ -83,6 +84,24 @@ def test_a_growing_target_gives_its_growth_rate_and_time_to_contact():
     assert reports[0].time_to_contact == pytest.approx(contact - end, rel=0.2)
     assert reports[0].looming == pytest.approx(1.0 / (contact - end), rel=0.2)
     assert reports[0].looming_score > 0
+
+
+def test_a_disk_entering_from_the_border_scores_no_looming():
+    # A 30 px disk whose centre moves in from x = -12 px at 6 px/s: its visible
+    # part, cut by the left border, widens from 3 px to 30 px, which the filter
+    # reads as a growth rate near 0.5/s (a looming score of about 8 without the
+    # border rule: the README's border-cut false tracks). Its silhouette touches
+    # the border (x0 = 0) on every frame until the end, so with the rule the score
+    # counts no looming.
+    sequence = disk_sequence(lambda t: (-12.0 + 6.0 * t, 75.0), lambda t: 30.0, n_frames=45)
+    scores = {}
+    for at_border in (True, False):
+        params = FusionParams(tracking=TrackParams(looming_at_border=at_border))
+        reports = [r for _, rs in _run(FusionDetector(params), sequence) for r in rs]
+        assert reports and reports[-1].looming > 0.3
+        scores[at_border] = [r.looming_score for r in reports]
+    assert max(scores[True]) > 5.0
+    assert max(scores[False]) == 0.0
 
 
 def test_a_static_blob_scores_no_looming():

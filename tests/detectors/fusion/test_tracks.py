@@ -10,8 +10,8 @@ from detectors.fusion.tracks import FusionTracker, Measurement, TrackParams
 FPS = 15.0
 
 
-def _m(x, y, size=6.0, sources=DIFF, evidence=1.0):
-    return Measurement(x, y, size, (x - 3, y - 3, x + 3, y + 3), sources, evidence)
+def _m(x, y, size=6.0, sources=DIFF, evidence=1.0, border_gap=float("inf")):
+    return Measurement(x, y, size, (x - 3, y - 3, x + 3, y + 3), sources, evidence, border_gap)
 
 
 def test_two_crossing_targets_keep_their_identities():
@@ -77,6 +77,25 @@ def test_score_rises_with_growth_and_not_without():
     assert s[0].looming_score == 0.0 and s[0].score == pytest.approx(1.0)
     assert g[0].looming_score > 20.0 * 0.25  # growth rate 0.5/s, sure of half of it
     assert g[0].time_to_contact == pytest.approx(2.0, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("gap", "at_border", "scores"),
+    [(0.0, False, False), (2.0, False, False), (2.5, False, True), (0.0, True, True)],
+)
+def test_no_looming_for_a_track_that_touched_the_border(gap, at_border, scores):
+    # The growing target of the test above, its silhouette `gap` px from the
+    # border in frame 10 only (as a border-cut false track's would be): with the
+    # 2 px rule it scores no looming for the rest of its life, unless the rule
+    # is off (`looming_at_border`) or the silhouette stayed more than 2 px away.
+    params = TrackParams(tbd_hits=1, looming_border_px=2.0, looming_at_border=at_border)
+    tracker = FusionTracker(params, KalmanParams(), 1.0 / FPS)
+    for k in range(60):
+        t = k / FPS
+        m = _m(50.0, 50.0, size=24.0 / (6.0 - t), sources=TBD, border_gap=gap if k == 10 else 50.0)
+        reports = tracker.step(t, [m])
+    assert (reports[0].looming_score > 20.0 * 0.25) is scores
+    assert reports[0].looming == pytest.approx(0.5, rel=0.1)  # the estimate is kept
 
 
 def test_track_ids_encode_the_source():
