@@ -15,8 +15,6 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from datasets.model import Camera, Frame
 from detectors.base import Detection
@@ -28,6 +26,7 @@ from detectors.egodiff.candidates import (
     find_candidates,
 )
 from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
+from detectors.egodiff.silhouette import SilhouetteParams, group_boxes, to_silhouettes
 from detectors.egodiff.tracks import Tracker, TrackParams
 from detectors.registration import RegistrationParams, warp_previous
 from detectors.registry import register
@@ -56,6 +55,10 @@ class EgoDiffParams:
         The residual-flow consistency test against near-terrain parallax.
     tracks : TrackParams
         Kalman association and the short confirmation.
+    silhouette : SilhouetteParams
+        Before the parallax test, candidates at most ``group_px`` apart are one
+        group, read as one object's silhouette in the gray frame
+        (`silhouette.to_silhouettes`).
     without_registration : {"identity", "skip"}
         What a frame without a homography (too few corners or inliers: clear
         sky over a calm sea) does. ``"identity"``: difference against the
@@ -81,6 +84,7 @@ class EgoDiffParams:
     candidates: CandidateParams = field(default_factory=CandidateParams)
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
+    silhouette: SilhouetteParams = field(default_factory=SilhouetteParams)
     without_registration: Literal["identity", "skip"] = param(
         "identity", choices=("identity", "skip")
     )
@@ -97,6 +101,7 @@ class EgoDiffParams:
                     ("candidates", CandidateParams),
                     ("parallax", ParallaxParams),
                     ("tracks", TrackParams),
+                    ("silhouette", SilhouetteParams),
                 )
             ],
         )
@@ -148,6 +153,7 @@ class EgoDiffDetector:
                 return []
             motion = replace(motion, homography=np.eye(3))
         candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
+        candidates = to_silhouettes(gray, cmo, candidates, p.group_px, p.silhouette)
         grays = None
         if len(candidates) and p.parallax.parallax_test and p.parallax.probes > 0:
             grays = (warp_previous(previous, motion.homography), gray)
@@ -181,20 +187,3 @@ class EgoDiffDetector:
             )
         detections.sort(key=lambda d: (-d.score, d.track))
         return detections[: p.max_detections]
-
-
-def group_boxes(boxes: np.ndarray, gap_px: float) -> np.ndarray:
-    """Group label of each box: boxes at most ``gap_px`` apart (Chebyshev gap
-    between their edges, 0 when they overlap) are joined, transitively.
-
-    >>> group_boxes(np.array([[0, 0, 2, 2], [5, 0, 7, 2], [30, 0, 32, 2.0]]), 3.0).tolist()
-    [0, 0, 1]
-    """
-    n = len(boxes)
-    if n <= 1 or gap_px <= 0:
-        return np.arange(n)
-    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
-    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
-    near = np.maximum(np.maximum(gx, gy), 0.0) <= gap_px
-    _, labels = connected_components(csr_matrix(near), directed=False)
-    return labels

@@ -127,3 +127,31 @@ def two_depth_sequence(scene: TwoDepthScene) -> InMemorySequence:
         out.append(cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR))
     camera = Camera.from_fov(w, h, 50.0, 15.0)
     return InMemorySequence("egodiff-two-depth", camera, out)
+
+
+def aircraft_sequence(n_frames: int = 14, speed: int = 3) -> tuple[InMemorySequence, list[tuple]]:
+    """A near aircraft on a noisy sky above a still, blocky ground.
+
+    Fuselage 70 x 24 px (thicker than the 11 px CMO element, so the CMO does not
+    respond inside it), wings 8 x 90 px and tail 6 x 50 px (thin: the CMO keeps
+    them), gray level 120 on a sky of 180 (noise 2 levels); it moves ``speed``
+    px per frame to the right. The ground (rows 160-239, 8 px blocks of random
+    levels) has strong corners, so the registration fits the still ground and
+    not the aircraft. Returns the sequence and the aircraft's box
+    ``(x0, y0, x1, y1)`` (pixel edges) per frame.
+    """
+    rng = np.random.default_rng(0)
+    blocks = np.random.default_rng(1).uniform(40.0, 220.0, (10, 40))
+    ground = cv2.resize(blocks, (320, 80), interpolation=cv2.INTER_NEAREST)
+    frames, boxes = [], []
+    for k in range(n_frames):
+        image = 180.0 + rng.normal(0.0, 2.0, (240, 320))
+        image[160:] = ground
+        x = 100 + speed * k
+        image[48:72, x : x + 70] = 120.0  # fuselage
+        image[15:105, x + 30 : x + 38] = 120.0  # wings
+        image[35:85, x + 2 : x + 8] = 120.0  # tail
+        gray = np.clip(np.rint(image), 0, 255).astype(np.uint8)
+        frames.append(cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR))
+        boxes.append((float(x), 15.0, float(x + 70), 105.0))
+    return InMemorySequence("aircraft", Camera.from_fov(320, 240, 50.0, 15.0), frames), boxes

@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 
 from detectors.egodiff import EgoDiffDetector, EgoDiffParams, ParallaxParams, TrackParams
+from detectors.egodiff.silhouette import SilhouetteParams
 from detectors.registry import create, registry
 from detectors.testing import check_detector, run_detector
 from plumbing.params import ParamError
 from tests.detectors.egodiff.scenes import (
     Scene,
     TwoDepthScene,
+    aircraft_sequence,
     sequence,
     target_centre,
     two_depth_sequence,
@@ -135,3 +137,30 @@ def test_without_texture_to_register_a_target_on_clear_sky_is_still_found():
         assert _contains(det, (42.0 + 3 * k, 60.0)), (k, det)
     skip = EgoDiffDetector(EgoDiffParams(without_registration="skip"))
     assert all(d == [] for d in run_detector(skip, seq))
+
+
+def _iou(det, box):
+    w = min(det.x1, box[2]) - max(det.x0, box[0])
+    h = min(det.y1, box[3]) - max(det.y0, box[1])
+    if w <= 0 or h <= 0:
+        return 0.0
+    area = (det.x1 - det.x0) * (det.y1 - det.y0) + (box[2] - box[0]) * (box[3] - box[1])
+    return w * h / (area - w * h)
+
+
+def test_a_near_aircraft_is_one_box_covering_it_not_its_fragments():
+    # The CMO keeps the wings and the tail (four fragments, 25-30 px apart),
+    # not the 24 px thick fuselage. With the silhouette step every detection is
+    # one box covering the aircraft (IoU >= 0.9: the mask's 2 px dilation at the
+    # wing tips), on most frames from the first report on (the parallax test
+    # drops the silhouette on a few: measured 3 of 11); without it the
+    # fragments' boxes never cover it (their parallax rings lie on the aircraft
+    # itself, which also drops them as "explained").
+    seq, truth = aircraft_sequence()
+    per_frame = run_detector(EgoDiffDetector(), seq)
+    assert all(len(dets) <= 1 for dets in per_frame)
+    assert all(_iou(d, truth[k]) >= 0.9 for k, dets in enumerate(per_frame) for d in dets)
+    assert sum(len(dets) for dets in per_frame[FIRST_REPORT:]) >= 7
+    fragments = EgoDiffParams(silhouette=SilhouetteParams(grow_to_silhouette=False))
+    before = run_detector(EgoDiffDetector(fragments), seq)
+    assert all(_iou(d, truth[k]) < 0.5 for k, dets in enumerate(before) for d in dets)
