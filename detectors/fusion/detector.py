@@ -253,7 +253,11 @@ class FusionDetector:
         size = math.sqrt((x1 - x0) * (y1 - y0))
         shown = _grow_box(box, q.min_box, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
-        gap = max(min(x0, y0, width - x1, height - y1), 0.0)
+        # The object's extent: its silhouette and the sources' boxes (a blob of
+        # registration residue along the border has its silhouette inside).
+        ex0, ey0 = min(x0, box[0]), min(y0, box[1])
+        ex1, ey1 = max(x1, box[2]), max(y1, box[3])
+        gap = max(min(ex0, ey0, width - ex1, height - ey1), 0.0)
         return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence, gap)
 
 

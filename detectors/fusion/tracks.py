@@ -82,11 +82,12 @@ class TrackParams:
         At most this many tracks at a time (64); further measurements start no
         track.
     looming_border_px : float
-        A track whose silhouette has come within this many pixels of the image
-        border in any of its frames scores no looming. A silhouette cut by the
-        border changes size from frame to frame as the cut moves, which the
-        filter reads as growth; a collision course keeps a constant bearing and
-        does not enter from the edge. 2 px (chosen on seed 1's intruder-free
+        A track whose object (silhouette or source box) has come within this
+        many pixels of the image border in any of its frames scores no looming.
+        A silhouette cut by the border changes size from frame to frame as the
+        cut moves, and the registration's residue along the border flickers,
+        which the filter reads as growth; a collision course keeps a constant
+        bearing and does not enter from the edge. 2 px (chosen on seed 1's intruder-free
         footage, ``README.md``).
     looming_at_border : bool
         Score looming on border tracks too (False; True is the detector before
@@ -125,8 +126,8 @@ class Measurement:
     evidence : float
         Normalised evidence (about 1 at the source's own threshold).
     border_gap : float
-        Distance of the silhouette from the nearest image border, px (0: it
-        touches it; infinite when unknown).
+        Distance of the object (its silhouette and the sources' boxes) from the
+        nearest image border, px (0: it touches it; infinite when unknown).
     """
 
     x: float
