@@ -70,7 +70,8 @@ class SilhouetteParams:
         is grown, px, >= 0 (16, about 1.5 CMO elements: a near aircraft's
         fragments are wings and fuselages, long; a small target needs no
         silhouette, and on textured ground its silhouette would run into the
-        texture). The other candidates stay as they are.
+        texture). The other candidates stay as they are, unless their centre lies
+        in a silhouette (they are part of it).
     """
 
     grow_to_silhouette: bool = param(True, choices=(True, False))
@@ -229,6 +230,11 @@ def to_silhouettes(
     ).reshape(-1, 4)
     # Two groups of one aircraft grow into the same silhouette: one candidate.
     merged = _unite(grouped, group_boxes(grown, 1.0), grown)
+    # A short fragment inside a silhouette is part of that object.
+    cx, cy = keep.centres[:, 0, None], keep.centres[:, 1, None]
+    b = merged.boxes
+    inside = ((cx >= b[:, 0]) & (cx <= b[:, 2]) & (cy >= b[:, 1]) & (cy <= b[:, 3])).any(axis=1)
+    keep = keep.subset(~inside)
     out = Candidates(
         np.concatenate([merged.boxes, keep.boxes]),
         np.concatenate([merged.centres, keep.centres]),

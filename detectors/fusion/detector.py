@@ -39,12 +39,45 @@ from detectors.fusion.evidence import Blob, DifferenceEvidence, DifferenceParams
 from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD
 from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
+from detectors.horizon import HorizonParams, estimate_horizon, signed_distance
 from detectors.registry import register
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
 from detectors.tbd.extraction import silhouette_box
 from plumbing.params import param, validate
 
 Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class HorizonPriorParams:
+    """The score prior for tracks near the horizon (issue 17, item 3: "use it to
+    prioritise"): an intruder on a collision course at the ownship's altitude
+    sits on the horizon, so a track there gains
+    ``horizon_gain * max(0, 1 - |d| / horizon_band_px)``, ``d`` its centre's
+    distance from the horizon line of the shared stage (`detectors.horizon`).
+
+    Attributes
+    ----------
+    horizon_gain : float
+        Score added on the line, >= 0 (0: off, the default until the full DAA
+        grid has measured it; ``README.md`` has the seed-1 ablation).
+    horizon_band_px : float
+        Half-width of the band, px, > 0 (20: a 65 ft altitude offset at 1 km is
+        about 14 px at 640x480 and 50 degrees).
+    horizon_source : str
+        Where the line comes from (`detectors.horizon.HorizonParams.source`;
+        "attitude-first": the ownship's attitude where the frame has it, the
+        image estimate otherwise).
+    """
+
+    horizon_gain: float = param(0.0, ge=0, finite=True)
+    horizon_band_px: float = param(20.0, gt=0, finite=True)
+    horizon_source: str = param(
+        "attitude-first", choices=("auto", "image", "attitude", "none", "attitude-first")
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -62,6 +95,8 @@ class FusionParams:
         The track filter's noise model (`kalman.KalmanParams`).
     tracking : TrackParams
         Association, confirmation and score (`tracks.TrackParams`).
+    horizon : HorizonPriorParams
+        The score prior near the horizon (off by default).
     use_tbd, use_difference : bool
         Switch a source off (both on by default; the ablations of ``README.md``).
         At least one must be on.
@@ -77,6 +112,7 @@ class FusionParams:
     difference: DifferenceParams = field(default_factory=DifferenceParams)
     kalman: KalmanParams = field(default_factory=KalmanParams)
     tracking: TrackParams = field(default_factory=TrackParams)
+    horizon: HorizonPriorParams = field(default_factory=HorizonPriorParams)
     use_tbd: bool = param(True, choices=(True, False))
     use_difference: bool = param(True, choices=(True, False))
     merge_px: float = param(4.0, ge=0, finite=True)
@@ -93,6 +129,7 @@ class FusionParams:
                         ("difference", DifferenceParams),
                         ("kalman", KalmanParams),
                         ("tracking", TrackParams),
+                        ("horizon", HorizonPriorParams),
                     )
                 ),
                 (
@@ -132,6 +169,7 @@ class FusionDetector:
         """Start a sequence: fresh sources and no tracks."""
         p = self.params
         self.shape = (camera.height, camera.width)
+        self.camera = camera
         self.tbd = CmoHmmDetector(p.tbd, seed=self.seed)
         self.tbd.reset(camera)
         self.difference = DifferenceEvidence(p.difference)
@@ -180,10 +218,32 @@ class FusionDetector:
             blobs = []
         measurements = self.measurements(gray, reports, blobs)
         found = self.tracker.step(frame.t, measurements)
-        found.sort(key=lambda r: (-r.score, r.track))
-        self.reports = found[: p.max_detections]
-        detections = [Detection(*r.box, score=r.score, track=r.track) for r in self.reports]
+        prior = self._horizon_prior(gray, frame, found)
+        order = sorted(
+            range(len(found)), key=lambda i: (-(found[i].score + prior[i]), found[i].track)
+        )
+        chosen = order[: p.max_detections]
+        self.reports = [found[i] for i in chosen]
+        detections = [
+            Detection(*found[i].box, score=found[i].score + prior[i], track=found[i].track)
+            for i in chosen
+        ]
         return detections, len(reports), len(blobs)
+
+    def _horizon_prior(self, gray: np.ndarray, frame: Frame, found: list[Report]) -> list[float]:
+        """Each report's score prior near the horizon (`HorizonPriorParams`)."""
+        h = self.params.horizon
+        if h.horizon_gain == 0.0 or not found:
+            return [0.0] * len(found)
+        line = estimate_horizon(
+            gray, self.camera, frame.ownship, HorizonParams(source=h.horizon_source)
+        )
+        if line is None:
+            return [0.0] * len(found)
+        x = np.array([(r.box[0] + r.box[2]) / 2 for r in found])
+        y = np.array([(r.box[1] + r.box[3]) / 2 for r in found])
+        near = np.clip(1.0 - np.abs(signed_distance(line, x, y)) / h.horizon_band_px, 0.0, 1.0)
+        return [float(v) for v in h.horizon_gain * near]
 
     def measurements(
         self, gray: np.ndarray, reports: list[Detection], blobs: list[Blob]

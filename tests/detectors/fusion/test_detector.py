@@ -152,3 +152,28 @@ def test_deterministic_on_noise():
     a = [d for dets, _ in _run(FusionDetector(), sequence) for d in dets]
     b = [d for dets, _ in _run(FusionDetector(), sequence) for d in dets]
     assert a == b and np.all([d.score > 0 for d in a])
+
+
+def test_the_horizon_prior_adds_its_gain_on_the_line_and_nothing_outside_the_band():
+    # Level flight: the attitude's horizon is the image's middle row (the
+    # camera looks along the nose), y = 75 at 200 x 150. Reports centred on it,
+    # 10 px below and 30 px below get gain x (1, 0.5, 0) with a 20 px band.
+    from datasets.model import Camera, Frame, Ownship
+    from detectors.fusion.detector import HorizonPriorParams
+    from detectors.fusion.tracks import Report
+
+    camera = Camera.from_fov(200, 150, 50.0, FPS)
+    level = Ownship(0.0, (0.0, 0.0, 300.0), (50.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    frame = Frame(0, 0.0, np.zeros((150, 200, 3), np.uint8), level)
+    gain = HorizonPriorParams(horizon_gain=4.0, horizon_band_px=20.0)
+    detector = FusionDetector(FusionParams(horizon=gain))
+    detector.reset(camera)
+    reports = [
+        Report((90.0, 70.0 + dy, 100.0, 80.0 + dy), 1.0, 1, "tbd", 0.0, 0.0, math.inf, "tbd")
+        for dy in (0.0, 10.0, 30.0)
+    ]
+    prior = detector._horizon_prior(np.zeros((150, 200), np.uint8), frame, reports)
+    assert prior == pytest.approx([4.0, 2.0, 0.0], abs=1e-6)
+    off = FusionDetector()
+    off.reset(camera)
+    assert off._horizon_prior(np.zeros((150, 200), np.uint8), frame, reports) == [0.0] * 3
