@@ -67,11 +67,12 @@ class SilhouetteParams:
         closest approach of the paper grid's close-in at 640x480).
     silhouette_min_px : float
         Only a group with a fragment at least this long (its box's longer side)
-        is grown, px, >= 0 (16, about 1.5 CMO elements: a near aircraft's
-        fragments are wings and fuselages, long; a small target needs no
-        silhouette, and on textured ground its silhouette would run into the
-        texture). The other candidates stay as they are, unless their centre lies
-        in a silhouette (they are part of it).
+        is grown, px, >= 0; the other candidates stay as they are, unless their
+        centre lies in a silhouette (they are part of it). 0 (every group):
+        on seed 1's close-in sequences 16 px gave F 7.4 % and 10 px 12.0 %
+        against 23.0 % at 0 (a 28 px aircraft's fragments are short), though on
+        textured ground a small target's silhouette can run into the texture
+        (``README.md``).
     """
 
     grow_to_silhouette: bool = param(True, choices=(True, False))
@@ -80,7 +81,7 @@ class SilhouetteParams:
     silhouette_sigmas: float = param(3.0, ge=0, finite=True)
     silhouette_margin_px: int = param(8, integer=True, ge=1)
     silhouette_max_radius: int = param(96, integer=True, ge=1)
-    silhouette_min_px: float = param(16.0, ge=0, finite=True)
+    silhouette_min_px: float = param(0.0, ge=0, finite=True)
 
     def __post_init__(self) -> None:
         validate(self)
