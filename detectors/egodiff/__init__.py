@@ -6,6 +6,7 @@ One module per stage (see ``README.md`` beside this file):
   (the shared `detectors.registration`), with each feature's residual motion;
 - `candidates`: the registered CMO difference (the shared `detectors.morphology`),
   robust threshold, connected components;
+- `silhouette`: groups of candidates grown to the object's silhouette;
 - `parallax`: drops candidates that the local background motion explains;
 - `tracks`: constant-velocity Kalman tracks (filterpy) carried by the
   homography, and the short confirmation;
