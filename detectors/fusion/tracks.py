@@ -87,8 +87,11 @@ class TrackParams:
         A silhouette cut by the border changes size from frame to frame as the
         cut moves, and the registration's residue along the border flickers,
         which the filter reads as growth; a collision course keeps a constant
-        bearing and does not enter from the edge. 2 px (chosen on seed 1's intruder-free
-        footage, ``README.md``).
+        bearing and does not enter from the edge. 24 px, the TBD source's
+        silhouette window (`silhouette_radius`): a window cut by the border
+        reads a biased background, and the size jumps before the object
+        touches the edge (chosen on seed 1's intruder-free minute, where 0, 2
+        and 8 px left the operating point unchanged; ``README.md``).
     looming_at_border : bool
         Score looming on border tracks too (False; True is the detector before
         the border rule, the ablation).
@@ -102,7 +105,7 @@ class TrackParams:
     looming_gain: float = param(20.0, ge=0, finite=True)
     looming_sigmas: float = param(2.0, ge=0, finite=True)
     max_tracks: int = param(64, integer=True, ge=1)
-    looming_border_px: float = param(2.0, ge=0, finite=True)
+    looming_border_px: float = param(24.0, ge=0, finite=True)
     looming_at_border: bool = param(False, choices=(True, False))
 
     def __post_init__(self) -> None:
