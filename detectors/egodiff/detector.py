@@ -15,8 +15,6 @@ from typing import Literal
 
 import cv2
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from datasets.model import Camera, Frame
 from detectors.base import Detection
@@ -28,9 +26,11 @@ from detectors.egodiff.candidates import (
     find_candidates,
 )
 from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
+from detectors.egodiff.silhouette import SilhouetteParams, group_boxes, to_silhouettes
 from detectors.egodiff.tracks import Tracker, TrackParams
 from detectors.registration import RegistrationParams, warp_previous
 from detectors.registry import register
+from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,10 @@ class EgoDiffParams:
         The residual-flow consistency test against near-terrain parallax.
     tracks : TrackParams
         Kalman association and the short confirmation.
+    silhouette : SilhouetteParams
+        Before the parallax test, candidates at most ``group_px`` apart are one
+        group, read as one object's silhouette in the gray frame
+        (`silhouette.to_silhouettes`).
     without_registration : {"identity", "skip"}
         What a frame without a homography (too few corners or inliers: clear
         sky over a calm sea) does. ``"identity"``: difference against the
@@ -76,39 +80,31 @@ class EgoDiffParams:
             max_corners=200, min_distance=4.0, lk_window=15, lk_levels=2, ransac_threshold=1.0
         )
     )
-    registration_scale: float = 0.5
+    registration_scale: float = param(0.5, gt=0, le=1)
     candidates: CandidateParams = field(default_factory=CandidateParams)
     parallax: ParallaxParams = field(default_factory=ParallaxParams)
     tracks: TrackParams = field(default_factory=TrackParams)
-    without_registration: Literal["identity", "skip"] = "identity"
-    group_px: float = 8.0
-    max_detections: int = 5
+    silhouette: SilhouetteParams = field(default_factory=SilhouetteParams)
+    without_registration: Literal["identity", "skip"] = param(
+        "identity", choices=("identity", "skip")
+    )
+    group_px: float = param(8.0, ge=0)
+    max_detections: int = param(5, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        if self.group_px < 0:
-            raise ValueError(f"EgoDiffParams: field 'group_px' must be >= 0, got {self.group_px!r}")
-        if self.without_registration not in ("identity", "skip"):
-            raise ValueError(
-                "EgoDiffParams: field 'without_registration' must be 'identity' or 'skip', "
-                f"got {self.without_registration!r}"
-            )
-        for name, cls in (
-            ("registration", RegistrationParams),
-            ("candidates", CandidateParams),
-            ("parallax", ParallaxParams),
-            ("tracks", TrackParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"EgoDiffParams: field '{name}' must be a {cls.__name__}")
-        if not 0 < self.registration_scale <= 1:
-            raise ValueError(
-                "EgoDiffParams: field 'registration_scale' must be in (0, 1], got "
-                f"{self.registration_scale!r}"
-            )
-        if self.max_detections < 1:
-            raise ValueError(
-                f"EgoDiffParams: field 'max_detections' must be >= 1, got {self.max_detections!r}"
-            )
+        validate(
+            self,
+            [
+                (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
+                for name, cls in (
+                    ("registration", RegistrationParams),
+                    ("candidates", CandidateParams),
+                    ("parallax", ParallaxParams),
+                    ("tracks", TrackParams),
+                    ("silhouette", SilhouetteParams),
+                )
+            ],
+        )
 
 
 @register("egomotion-diff")
@@ -157,6 +153,7 @@ class EgoDiffDetector:
                 return []
             motion = replace(motion, homography=np.eye(3))
         candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
+        candidates = to_silhouettes(gray, cmo, candidates, p.group_px, p.silhouette)
         grays = None
         if len(candidates) and p.parallax.parallax_test and p.parallax.probes > 0:
             grays = (warp_previous(previous, motion.homography), gray)
@@ -190,20 +187,3 @@ class EgoDiffDetector:
             )
         detections.sort(key=lambda d: (-d.score, d.track))
         return detections[: p.max_detections]
-
-
-def group_boxes(boxes: np.ndarray, gap_px: float) -> np.ndarray:
-    """Group label of each box: boxes at most ``gap_px`` apart (Chebyshev gap
-    between their edges, 0 when they overlap) are joined, transitively.
-
-    >>> group_boxes(np.array([[0, 0, 2, 2], [5, 0, 7, 2], [30, 0, 32, 2.0]]), 3.0).tolist()
-    [0, 0, 1]
-    """
-    n = len(boxes)
-    if n <= 1 or gap_px <= 0:
-        return np.arange(n)
-    gx = np.maximum(boxes[:, None, 0] - boxes[None, :, 2], boxes[None, :, 0] - boxes[:, None, 2])
-    gy = np.maximum(boxes[:, None, 1] - boxes[None, :, 3], boxes[None, :, 1] - boxes[:, None, 3])
-    near = np.maximum(np.maximum(gx, gy), 0.0) <= gap_px
-    _, labels = connected_components(csr_matrix(near), directed=False)
-    return labels

@@ -39,12 +39,46 @@ from detectors.fusion.evidence import Blob, DifferenceEvidence, DifferenceParams
 from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD
 from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
+from detectors.horizon import HorizonParams, estimate_horizon, signed_distance
 from detectors.registry import register
 from detectors.silhouette import silhouette_at
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
 from detectors.tbd.extraction import silhouette_rule
+from plumbing.params import param, validate
 
 Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class HorizonPriorParams:
+    """The score prior for tracks near the horizon (issue 17, item 3: "use it to
+    prioritise"): an intruder on a collision course at the ownship's altitude
+    sits on the horizon, so a track there gains
+    ``horizon_gain * max(0, 1 - |d| / horizon_band_px)``, ``d`` its centre's
+    distance from the horizon line of the shared stage (`detectors.horizon`).
+
+    Attributes
+    ----------
+    horizon_gain : float
+        Score added on the line, >= 0 (0: off, the default until the full DAA
+        grid has measured it; ``README.md`` has the seed-1 ablation).
+    horizon_band_px : float
+        Half-width of the band, px, > 0 (20: a 65 ft altitude offset at 1 km is
+        about 14 px at 640x480 and 50 degrees).
+    horizon_source : str
+        Where the line comes from (`detectors.horizon.HorizonParams.source`;
+        "attitude-first": the ownship's attitude where the frame has it, the
+        image estimate otherwise).
+    """
+
+    horizon_gain: float = param(0.0, ge=0, finite=True)
+    horizon_band_px: float = param(20.0, gt=0, finite=True)
+    horizon_source: str = param(
+        "attitude-first", choices=("auto", "image", "attitude", "none", "attitude-first")
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -62,6 +96,8 @@ class FusionParams:
         The track filter's noise model (`kalman.KalmanParams`).
     tracking : TrackParams
         Association, confirmation and score (`tracks.TrackParams`).
+    horizon : HorizonPriorParams
+        The score prior near the horizon (off by default).
     use_tbd, use_difference : bool
         Switch a source off (both on by default; the ablations of ``README.md``).
         At least one must be on.
@@ -77,40 +113,33 @@ class FusionParams:
     difference: DifferenceParams = field(default_factory=DifferenceParams)
     kalman: KalmanParams = field(default_factory=KalmanParams)
     tracking: TrackParams = field(default_factory=TrackParams)
-    use_tbd: bool = True
-    use_difference: bool = True
-    merge_px: float = 4.0
-    max_detections: int = 1
+    horizon: HorizonPriorParams = field(default_factory=HorizonPriorParams)
+    use_tbd: bool = param(True, choices=(True, False))
+    use_difference: bool = param(True, choices=(True, False))
+    merge_px: float = param(4.0, ge=0, finite=True)
+    max_detections: int = param(1, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        for name, cls in (
-            ("tbd", CmoHmmParams),
-            ("difference", DifferenceParams),
-            ("kalman", KalmanParams),
-            ("tracking", TrackParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"FusionParams: field '{name}' must be a {cls.__name__}")
-        for name in ("use_tbd", "use_difference"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"FusionParams: field '{name}' must be true or false")
-        if not (self.use_tbd or self.use_difference):
-            raise ValueError("FusionParams: fields 'use_tbd' and 'use_difference' are both false")
-        if not (
-            isinstance(self.merge_px, int | float)
-            and math.isfinite(self.merge_px)
-            and self.merge_px >= 0
-        ):
-            raise ValueError(f"FusionParams: field 'merge_px' must be >= 0, got {self.merge_px!r}")
-        if (
-            isinstance(self.max_detections, bool)
-            or not isinstance(self.max_detections, int)
-            or self.max_detections < 1
-        ):
-            raise ValueError(
-                f"FusionParams: field 'max_detections' must be an integer >= 1, "
-                f"got {self.max_detections!r}"
-            )
+        validate(
+            self,
+            [
+                *(
+                    (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
+                    for name, cls in (
+                        ("tbd", CmoHmmParams),
+                        ("difference", DifferenceParams),
+                        ("kalman", KalmanParams),
+                        ("tracking", TrackParams),
+                        ("horizon", HorizonPriorParams),
+                    )
+                ),
+                (
+                    "use_difference",
+                    self.use_tbd or self.use_difference,
+                    "true when use_tbd is false",
+                ),
+            ],
+        )
 
 
 @register("fusion")
@@ -141,6 +170,7 @@ class FusionDetector:
         """Start a sequence: fresh sources and no tracks."""
         p = self.params
         self.shape = (camera.height, camera.width)
+        self.camera = camera
         self.tbd = CmoHmmDetector(p.tbd, seed=self.seed)
         self.tbd.reset(camera)
         self.difference = DifferenceEvidence(p.difference)
@@ -189,10 +219,32 @@ class FusionDetector:
             blobs = []
         measurements = self.measurements(gray, reports, blobs)
         found = self.tracker.step(frame.t, measurements)
-        found.sort(key=lambda r: (-r.score, r.track))
-        self.reports = found[: p.max_detections]
-        detections = [Detection(*r.box, score=r.score, track=r.track) for r in self.reports]
+        prior = self._horizon_prior(gray, frame, found)
+        order = sorted(
+            range(len(found)), key=lambda i: (-(found[i].score + prior[i]), found[i].track)
+        )
+        chosen = order[: p.max_detections]
+        self.reports = [found[i] for i in chosen]
+        detections = [
+            Detection(*found[i].box, score=found[i].score + prior[i], track=found[i].track)
+            for i in chosen
+        ]
         return detections, len(reports), len(blobs)
+
+    def _horizon_prior(self, gray: np.ndarray, frame: Frame, found: list[Report]) -> list[float]:
+        """Each report's score prior near the horizon (`HorizonPriorParams`)."""
+        h = self.params.horizon
+        if h.horizon_gain == 0.0 or not found:
+            return [0.0] * len(found)
+        line = estimate_horizon(
+            gray, self.camera, frame.ownship, HorizonParams(source=h.horizon_source)
+        )
+        if line is None:
+            return [0.0] * len(found)
+        x = np.array([(r.box[0] + r.box[2]) / 2 for r in found])
+        y = np.array([(r.box[1] + r.box[3]) / 2 for r in found])
+        near = np.clip(1.0 - np.abs(signed_distance(line, x, y)) / h.horizon_band_px, 0.0, 1.0)
+        return [float(v) for v in h.horizon_gain * near]
 
     def measurements(
         self, gray: np.ndarray, reports: list[Detection], blobs: list[Blob]
@@ -254,7 +306,12 @@ class FusionDetector:
         size = math.sqrt((x1 - x0) * (y1 - y0))
         shown = _grow_box(box, q.min_size, width, height)
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
-        return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence)
+        # The object's extent: its silhouette and the sources' boxes (a blob of
+        # registration residue along the border has its silhouette inside).
+        ex0, ey0 = min(x0, box[0]), min(y0, box[1])
+        ex1, ey1 = max(x1, box[2]), max(y1, box[3])
+        gap = max(min(ex0, ey0, width - ex1, height - ey1), 0.0)
+        return (x0, y0, x1, y1), Measurement(*centre, size, shown, sources, evidence, gap)
 
 
 def _merge_overlapping(found: list[tuple[Box, Measurement]]) -> list[Measurement]:
@@ -272,6 +329,7 @@ def _merge_overlapping(found: list[tuple[Box, Measurement]]) -> list[Measurement
                         sources=other.sources | m.sources,
                         evidence=max(other.evidence, m.evidence),
                         box=_union(other.box, m.box),
+                        border_gap=min(other.border_gap, m.border_gap),
                     ),
                 )
                 break

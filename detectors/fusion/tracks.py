@@ -39,6 +39,7 @@ from scipy.stats import chi2
 from detectors.fusion import kalman
 from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD, source_name, track_id
+from plumbing.params import param, validate
 
 Box = tuple[float, float, float, float]
 
@@ -80,38 +81,35 @@ class TrackParams:
     max_tracks : int
         At most this many tracks at a time (64); further measurements start no
         track.
+    looming_border_px : float
+        A track whose object (silhouette or source box) has come within this
+        many pixels of the image border in any of its frames scores no looming.
+        A silhouette cut by the border changes size from frame to frame as the
+        cut moves, and the registration's residue along the border flickers,
+        which the filter reads as growth; a collision course keeps a constant
+        bearing and does not enter from the edge. 24 px, the TBD source's
+        silhouette window (`silhouette_radius`): a window cut by the border
+        reads a biased background, and the size jumps before the object
+        touches the edge (chosen on seed 1's intruder-free minute, where 0, 2
+        and 8 px left the operating point unchanged; ``README.md``).
+    looming_at_border : bool
+        Score looming on border tracks too (False; True is the detector before
+        the border rule, the ablation).
     """
 
-    gate_probability: float = 0.999
-    max_misses: int = 5
-    tbd_hits: int = 2
-    diff_hits: int = 4
-    evidence_memory: float = 0.8
-    looming_gain: float = 20.0
-    looming_sigmas: float = 2.0
-    max_tracks: int = 64
+    gate_probability: float = param(0.999, gt=0, lt=1)
+    max_misses: int = param(5, integer=True, ge=0)
+    tbd_hits: int = param(2, integer=True, ge=1)
+    diff_hits: int = param(4, integer=True, ge=1)
+    evidence_memory: float = param(0.8, ge=0, lt=1)
+    looming_gain: float = param(20.0, ge=0, finite=True)
+    looming_sigmas: float = param(2.0, ge=0, finite=True)
+    max_tracks: int = param(64, integer=True, ge=1)
+    looming_border_px: float = param(24.0, ge=0, finite=True)
+    looming_at_border: bool = param(False, choices=(True, False))
 
     def __post_init__(self) -> None:
-        if not 0 < self.gate_probability < 1:
-            raise ValueError(
-                "TrackParams: field 'gate_probability' must be in (0, 1), "
-                f"got {self.gate_probability!r}"
-            )
-        for name, low in (("max_misses", 0), ("tbd_hits", 1), ("diff_hits", 1), ("max_tracks", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(
-                    f"TrackParams: field '{name}' must be an integer >= {low}, got {value!r}"
-                )
-        if not 0 <= self.evidence_memory < 1:
-            raise ValueError(
-                "TrackParams: field 'evidence_memory' must be in [0, 1), "
-                f"got {self.evidence_memory!r}"
-            )
-        for name in ("looming_gain", "looming_sigmas"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"TrackParams: field '{name}' must be >= 0, got {value!r}")
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -130,6 +128,9 @@ class Measurement:
         Bit mask of the sources that saw it (`sources.TBD`, `sources.DIFF`).
     evidence : float
         Normalised evidence (about 1 at the source's own threshold).
+    border_gap : float
+        Distance of the object (its silhouette and the sources' boxes) from the
+        nearest image border, px (0: it touches it; infinite when unknown).
     """
 
     x: float
@@ -138,6 +139,7 @@ class Measurement:
     box: Box
     sources: int
     evidence: float
+    border_gap: float = math.inf
 
 
 @dataclass
@@ -153,6 +155,8 @@ class Track:
     id: int | None = None
     source: str | None = None
     updated_by: int = 0
+    #: The least `Measurement.border_gap` of the track's silhouettes so far, px.
+    border_gap: float = math.inf
 
     @property
     def confirmed(self) -> bool:
@@ -213,6 +217,7 @@ class FusionTracker:
             track.misses = 0
             track.box = m.box
             track.updated_by = m.sources
+            track.border_gap = min(track.border_gap, m.border_gap)
             w = self.params.evidence_memory
             track.evidence = w * track.evidence + (1 - w) * m.evidence
             for bit in (TBD, DIFF):
@@ -230,6 +235,7 @@ class FusionTracker:
                 continue
             track = Track(kalman.new_filter(m.x, m.y, m.size, kp), m.box, m.evidence, t)
             track.updated_by = m.sources
+            track.border_gap = m.border_gap
             for bit in (TBD, DIFF):
                 if m.sources & bit:
                     track.hits[bit] += 1
@@ -263,6 +269,8 @@ class FusionTracker:
     def _report(self, track: Track) -> Report:
         p = self.params
         grow = kalman.significant_looming(track.kf, p.looming_sigmas)
+        if not p.looming_at_border and track.border_gap <= p.looming_border_px:
+            grow = 0.0  # a border-cut silhouette's size is not the object's
         assert track.id is not None and track.source is not None
         return Report(
             box=track.box,

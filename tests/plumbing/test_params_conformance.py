@@ -25,25 +25,6 @@ import pytest
 
 from plumbing.params import CONSTRAINT_KEY, Constraint, ParamError
 
-#: Detector Params classes (module.qualname) not yet converted to `param` on this
-#: branch: the detector families are converted on their own branches (18-tbd,
-#: 18-flow, 17-detectors). The lead empties this set when merging them;
-#: `test_not_yet_converted_is_accurate` fails for an entry that is converted or gone.
-NOT_YET_CONVERTED: set[str] = {
-    "detectors.egodiff.candidates.CandidateParams",
-    "detectors.egodiff.detector.EgoDiffParams",
-    "detectors.egodiff.parallax.ParallaxParams",
-    "detectors.egodiff.tracks.TrackParams",
-    "detectors.framediff.FrameDifferenceParams",
-    "detectors.fusion.detector.FusionParams",
-    "detectors.fusion.evidence.DifferenceParams",
-    "detectors.fusion.kalman.KalmanParams",
-    "detectors.fusion.tracks.TrackParams",
-    "detectors.horizon.line.HorizonParams",
-    "detectors.registration.RegistrationParams",
-    "detectors.stationary.StationaryParams",
-}
-
 #: Numeric fields that genuinely have no constraint, ``"module.Class.field"`` to why.
 UNCONSTRAINED: dict[str, str] = {}
 
@@ -126,7 +107,7 @@ def _reachable(roots: list[Any]) -> dict[type, Any]:
 
 REGISTRY_CLASSES = _reachable(_registry_roots())
 ALL_CLASSES = {**REGISTRY_CLASSES, **_reachable(_metrics_and_experiments_roots())}
-CHECKED = {cls: obj for cls, obj in ALL_CLASSES.items() if _name(cls) not in NOT_YET_CONVERTED}
+CHECKED = dict(ALL_CLASSES)
 
 
 def _numeric(annotation: Any) -> bool:
@@ -230,15 +211,6 @@ def test_a_value_just_outside_the_bound_is_refused_in_the_one_format(obj, name, 
     message = str(caught.value)
     assert message.startswith(f"{type(obj).__name__}.{name}: must be "), message
     assert message.endswith(f", got {value!r}"), message
-
-
-def test_not_yet_converted_is_accurate():
-    by_name = {_name(cls): cls for cls in REGISTRY_CLASSES}
-    stale = sorted(n for n in NOT_YET_CONVERTED if n not in by_name)
-    assert not stale, f"no longer reachable from the registries: {stale}"
-    converted = sorted(n for n in NOT_YET_CONVERTED if not _unconstrained(by_name[n]))
-    assert not converted, f"converted: remove them from NOT_YET_CONVERTED: {converted}"
-    assert all(n.startswith("detectors.") for n in NOT_YET_CONVERTED)
 
 
 def test_allow_list_entries_name_real_unconstrained_fields():

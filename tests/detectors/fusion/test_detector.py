@@ -7,6 +7,7 @@ import pytest
 
 from detectors.explain import check_explain
 from detectors.fusion import FusionDetector, FusionParams, confirmed_by
+from detectors.fusion.tracks import TrackParams
 from detectors.registry import registry
 from detectors.tbd import CmoHmmParams
 from detectors.tbd.calibration import NOISE_THRESHOLDS
@@ -86,6 +87,24 @@ def test_a_growing_target_gives_its_growth_rate_and_time_to_contact():
     assert reports[0].looming_score > 0
 
 
+def test_a_disk_entering_from_the_border_scores_no_looming():
+    # A 30 px disk whose centre moves in from x = -12 px at 6 px/s: its visible
+    # part, cut by the left border, widens from 3 px to 30 px, which the filter
+    # reads as a growth rate near 0.5/s (a looming score of about 8 without the
+    # border rule: the README's border-cut false tracks). Its silhouette touches
+    # the border (x0 = 0) on every frame until the end, so with the rule the score
+    # counts no looming.
+    sequence = disk_sequence(lambda t: (-12.0 + 6.0 * t, 75.0), lambda t: 30.0, n_frames=45)
+    scores = {}
+    for at_border in (True, False):
+        params = FusionParams(tracking=TrackParams(looming_at_border=at_border))
+        reports = [r for _, rs in _run(FusionDetector(params), sequence) for r in rs]
+        assert reports and reports[-1].looming > 0.3
+        scores[at_border] = [r.looming_score for r in reports]
+    assert max(scores[True]) > 5.0
+    assert max(scores[False]) == 0.0
+
+
 def test_a_static_blob_scores_no_looming():
     sequence = disk_sequence(lambda t: (40.0 + 45.0 * t, 75.0), lambda t: 16.0, n_frames=40)
     out = _run(FusionDetector(), sequence)
@@ -136,3 +155,28 @@ def test_deterministic_on_noise():
     a = [d for dets, _ in _run(FusionDetector(), sequence) for d in dets]
     b = [d for dets, _ in _run(FusionDetector(), sequence) for d in dets]
     assert a == b and np.all([d.score > 0 for d in a])
+
+
+def test_the_horizon_prior_adds_its_gain_on_the_line_and_nothing_outside_the_band():
+    # Level flight: the attitude's horizon is the image's middle row (the
+    # camera looks along the nose), y = 75 at 200 x 150. Reports centred on it,
+    # 10 px below and 30 px below get gain x (1, 0.5, 0) with a 20 px band.
+    from datasets.model import Camera, Frame, Ownship
+    from detectors.fusion.detector import HorizonPriorParams
+    from detectors.fusion.tracks import Report
+
+    camera = Camera.from_fov(200, 150, 50.0, FPS)
+    level = Ownship(0.0, (0.0, 0.0, 300.0), (50.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    frame = Frame(0, 0.0, np.zeros((150, 200, 3), np.uint8), level)
+    gain = HorizonPriorParams(horizon_gain=4.0, horizon_band_px=20.0)
+    detector = FusionDetector(FusionParams(horizon=gain))
+    detector.reset(camera)
+    reports = [
+        Report((90.0, 70.0 + dy, 100.0, 80.0 + dy), 1.0, 1, "tbd", 0.0, 0.0, math.inf, "tbd")
+        for dy in (0.0, 10.0, 30.0)
+    ]
+    prior = detector._horizon_prior(np.zeros((150, 200), np.uint8), frame, reports)
+    assert prior == pytest.approx([4.0, 2.0, 0.0], abs=1e-6)
+    off = FusionDetector()
+    off.reset(camera)
+    assert off._horizon_prior(np.zeros((150, 200), np.uint8), frame, reports) == [0.0] * 3
