@@ -16,6 +16,7 @@ import importlib
 import json
 import math
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -81,6 +82,18 @@ def benchmark(name: str, description: str) -> Callable[[Callable], Callable]:
         return func
 
     return decorate
+
+
+def best_ms(func: Callable[[], object], calls: int, repeat: int) -> float:
+    """Milliseconds per call of ``func``: the best of ``repeat`` timings of ``calls``
+    calls each (the minimum is the least disturbed by other work on the machine)."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(calls):
+            func()
+        best = min(best, (time.perf_counter() - start) / calls)
+    return best * 1e3
 
 
 def benchmarks() -> dict[str, Benchmark]:

@@ -34,13 +34,12 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Callable
 from typing import get_args
 
 import cv2
 import numpy as np
 
-from experiments.bench import BenchOptions, Row, benchmark
+from experiments.bench import BenchOptions, Row, benchmark, best_ms
 
 #: Hysteresis thresholds of the benchmark (gray levels).
 _LOW, _HIGH = 12.0, 24.0
@@ -59,16 +58,6 @@ def contrast_image(height: int, width: int, seed: int = 0) -> np.ndarray:
         x, y = int(rng.integers(0, width)), int(rng.integers(0, height))
         cv2.line(image, (x, y), (x + 12, y + 12), 18.0, 1, cv2.LINE_8)
     return image
-
-
-def _best_ms(func: Callable[[], object], calls: int, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(calls):
-            func()
-        best = min(best, (time.perf_counter() - start) / calls)
-    return best * 1e3
 
 
 @benchmark("pfsaa-hysteresis", "ms of pf-saa's hysteresis against skimage's, and their agreement")
@@ -99,10 +88,10 @@ def bench_pfsaa_hysteresis(options: BenchOptions) -> list[Row]:
         labels, _, strong = hysteresis_components(image > _LOW, image > _HIGH)
         own = strong[labels]
         skimage_mask = library(image)[0]
-        own_ms = _best_ms(
+        own_ms = best_ms(
             lambda im=image: hysteresis_components(im > _LOW, im > _HIGH), calls, repeat
         )
-        lib_ms = _best_ms(lambda im=image: library(im), calls, repeat)
+        lib_ms = best_ms(lambda im=image: library(im), calls, repeat)
         rows.append(
             {
                 "size": f"{width}x{height}",

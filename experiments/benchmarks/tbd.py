@@ -24,7 +24,6 @@ figures behind the detectors' default thresholds.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -47,7 +46,7 @@ from detectors.tbd.measurement import cmo_response, likelihood
 from detectors.tbd.params import DecisionParams
 from detectors.tbd.transitions import filter_bank_patches
 from detectors.tbd.viterbi import METHODS, grouped_masks, log_patch, max_product_predict
-from experiments.bench import BenchOptions, Row, benchmark
+from experiments.bench import BenchOptions, Row, benchmark, best_ms
 
 SIZES: tuple[tuple[int, int], ...] = ((640, 480), (1280, 720))
 
@@ -65,16 +64,6 @@ CALIBRATION_RATE = 1e-3
 #: sequences, since the statistic's tail comes mostly from the frames soon after
 #: the warm-up.
 CALIBRATION_RUNS: tuple[int, int] = (12, 60)
-
-
-def _ms(repeat: int, func: Callable[[], object], calls: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(calls):
-            func()
-        best = min(best, (time.perf_counter() - start) / calls)
-    return 1e3 * best
 
 
 @benchmark("tbd", "ms of the stages of the CMO + HMM / Viterbi filters, and 3 max-product methods")
@@ -117,7 +106,7 @@ def bench_tbd(options: BenchOptions) -> list[Row]:
                 max_product_predict(ld, log_t, m, masks)
             )
         for name, func in stages.items():
-            rows.append({"stage": name, "size": size, "ms": _ms(repeat, func, calls)})
+            rows.append({"stage": name, "size": size, "ms": best_ms(func, calls, repeat)})
     return rows
 
 
