@@ -131,18 +131,23 @@ def develop(
         luma = cv2.cvtColor(out, cv2.COLOR_BGR2GRAY)
         sigma = cv2.LUT(luma, _sigma_lut(float(profile.read_noise), float(profile.shot_noise)))
         noise = sigma * unit_noise(rng, luma.shape)
-        noisy = out.astype(np.int16)
-        noisy += np.rint(noise).astype(np.int16)[..., None]
+        # The luma noise on the three channels as one contiguous int16 image
+        # (numpy's broadcast over a trailing axis of 3 is several times slower
+        # than cv2.merge plus a contiguous add; same integers).
+        luma_noise = np.rint(noise).astype(np.int16)
+        total = cv2.merge([luma_noise, luma_noise, luma_noise])
         if profile.chroma_noise > 0:
             # One chroma error per 2x2 Bayer quad (scaled by the noise level of
             # its first pixel): demosaicing interpolates each colour over the
             # quad, so its error is shared by the quad's pixels.
             hh, hw = (h + 1) // 2, (w + 1) // 2
             chroma = unit_noise(rng, (hh, hw, 3))
-            chroma *= (np.float32(profile.chroma_noise) * sigma[::2, ::2])[..., None]
+            scale = np.float32(profile.chroma_noise) * sigma[::2, ::2]
+            chroma *= cv2.merge([scale, scale, scale])
             quads = np.rint(chroma).astype(np.int16)
-            noisy += cv2.resize(quads, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)[:h, :w]
-        out = np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
+            total += cv2.resize(quads, (2 * hw, 2 * hh), interpolation=cv2.INTER_NEAREST)[:h, :w]
+        # uint8 + int16 saturated to uint8: the exact sum clipped to [0, 255].
+        out = cv2.add(out, total, dtype=cv2.CV_8U)
     if profile.jpeg_quality > 0:
         out = jpeg_round_trip(out, profile.jpeg_quality)
     return out

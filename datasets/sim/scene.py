@@ -564,7 +564,7 @@ class Scene:
         else:
             hits = vs.terrain.trace(pose.position, (0, v.height), (0, v.width))
             order, colour = vs.terrain.shade(hits)
-            flat[np.take(hits.flat, order)] = colour
+            put_pixels(flat, np.take(hits.flat, order), colour)
             depth = hits.depth_image()
         return canvas, depth
 
@@ -643,6 +643,18 @@ class Scene:
         region = canvas[y0:y1, x0:x1]
         region *= 1.0 - alpha
         region += colour
+
+
+def put_pixels(flat: np.ndarray, index: np.ndarray, colour: np.ndarray) -> None:
+    """``flat[index] = colour`` for (N, C) pixel rows, in place: each row moved
+    as one C-float item (numpy's row-wise fancy assignment is about three
+    times slower; same bytes)."""
+    item = np.dtype((np.void, flat.itemsize * flat.shape[1]))
+    if flat.flags.c_contiguous and colour.dtype == flat.dtype:
+        rows = np.ascontiguousarray(colour)
+        flat.view(item).reshape(-1)[index] = rows.view(item).reshape(-1)
+    else:
+        flat[index] = colour
 
 
 def _remember(cache: dict, key, value, size: int = 2) -> None:

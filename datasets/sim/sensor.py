@@ -35,8 +35,7 @@ def unit_noise(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     """Approximately standard-normal float32 samples (see the module docstring)."""
     n = int(np.prod(shape))
     raw = np.frombuffer(rng.bytes(4 * n), np.uint8).reshape(4, n)
-    total = raw[0].astype(np.uint16)
-    total += raw[1]
+    total = np.add(raw[0], raw[1], dtype=np.uint16)
     total += raw[2]
     total += raw[3]
     out = total.astype(np.float32)

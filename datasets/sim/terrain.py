@@ -233,6 +233,28 @@ class Terrain:
         self._drop = (self.steps**2 / (2.0 * earth_radius)).astype(np.float32)
         self._near_steps = int(np.count_nonzero(level == 0))
 
+    def _column_geometry(self, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What `trace` needs of columns ``c0:c1`` that does not depend on the
+        camera's position: the horizontal reach of every step along each
+        column, ``steps x dirs`` (x and y, (S, n) float64), and the inverse
+        depth ``1 / (steps cos_u)`` ((S, n) float32). Kept for the full width
+        (every frame traces it; the truth's patches are small and vary)."""
+        key = (c0, c1)
+        cache = self.__dict__.setdefault("_columns", {})
+        found = cache.get(key)
+        if found is not None:
+            return found
+        dirs = self.view.column_dirs[c0:c1]
+        s = self.steps
+        found = (
+            np.multiply.outer(s, dirs[:, 0]),
+            np.multiply.outer(s, dirs[:, 1]),
+            (1.0 / np.multiply.outer(s, self.view.column_cos[c0:c1])).astype(np.float32),
+        )
+        if (c0, c1) == (0, self.view.width):
+            cache[key] = found
+        return found
+
     def height_at(self, x: np.ndarray, y: np.ndarray, level: int = 0) -> np.ndarray:
         """Terrain height (metres) at world points, from mip level ``level``."""
         return self.heights.sample(level, x, y)
@@ -258,13 +280,14 @@ class Terrain:
         # the texture reads (fine to millimetres within the 32 km tile).
         tile = self.heights.tile_m
         ox, oy = float(np.mod(camera[0], tile)), float(np.mod(camera[1], tile))
-        xs = (ox + np.multiply.outer(s, dirs[:, 0])).astype(np.float32)
-        ys = (oy + np.multiply.outer(s, dirs[:, 1])).astype(np.float32)
+        reach_x, reach_y, inv_depth = self._column_geometry(c0, c1)
+        # Added in float64, rounded once to float32 (as ``(o + reach).astype``).
+        xs = np.add(reach_x, ox, out=np.empty(reach_x.shape, np.float32))
+        ys = np.add(reach_y, oy, out=np.empty(reach_y.shape, np.float32))
         heights = np.empty((s.size, nc), np.float32)
         for level, k0, k1 in self._step_blocks:
             heights[k0:k1] = self.height_at(xs[k0:k1], ys[k0:k1], level)
         heights -= self._drop[:, None]
-        inv_depth = (1.0 / np.multiply.outer(s, cos_u)).astype(np.float32)
         rows_proj = (np.float32(cz) - heights) * inv_depth
         rows_proj *= np.float32(v.fy)
         rows_proj += np.float32(v.cy - 0.5 - r0)

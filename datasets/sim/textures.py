@@ -293,9 +293,18 @@ class MipPlan:
         """Plan for pixels at continuous levels ``level`` (flat, >= 0)."""
         lv = np.asarray(level, np.float32).ravel()
         lo = lv.astype(np.int16)  # truncation is floor for levels >= 0
-        order = np.argsort(lo, kind="stable")
-        lo_sorted = lo[order]
-        counts = np.bincount(lo_sorted, minlength=1) if lo_sorted.size else np.zeros(1, int)
+        top = int(lo.max()) if lo.size else 0
+        if int(lo.min(initial=0)) >= 0 and top < 256:
+            # Mip levels are small: a one-byte key halves the radix sort, and
+            # one comparison pass per level counts them (bincount would first
+            # cast the keys to intp). Same order and counts as below.
+            key = lo.astype(np.uint8)
+            order = np.argsort(key, kind="stable")
+            counts = np.array([np.count_nonzero(key == i) for i in range(top + 1)], int)
+        else:
+            order = np.argsort(lo, kind="stable")
+            lo_sorted = lo[order]
+            counts = np.bincount(lo_sorted, minlength=1) if lo_sorted.size else np.zeros(1, int)
         ends = np.cumsum(counts)
         bounds = [
             (int(i), int(e - c), int(e)) for i, (c, e) in enumerate(zip(counts, ends)) if c > 0
@@ -344,7 +353,10 @@ class MipPlan:
             frac = self.level[a:b] - np.float32(level)
             if texture.channels:
                 frac = frac[:, None]
-            out[a:b] = v0 + frac * (v1 - v0)
+            # out = v0 + frac (v1 - v0), in v1's buffer (same roundings).
+            np.subtract(v1, v0, out=v1)
+            v1 *= frac
+            np.add(v0, v1, out=out[a:b])
         return out
 
 
