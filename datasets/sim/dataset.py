@@ -17,6 +17,14 @@ def none_manoeuvre(params: SimParams, flight: int, environment: str, clouds: str
     grid (`SimParams.none_manoeuvres`; a constant turn away from the clear
     ocean becomes S-turns with a climb or descent)."""
     name = params.none_manoeuvres[flight % len(params.none_manoeuvres)]
+    return manoeuvre_overrides(name, environment, clouds)
+
+
+def manoeuvre_overrides(name: str, environment: str, clouds: str) -> dict:
+    """`OwnshipParams` overrides of the `NONE_MANOEUVRES` entry ``name`` in an
+    environment: a constant turn away from the clear ocean (it would leave the
+    mountain valley or meet the scattered clouds) becomes S-turns with a climb
+    (``turn-left``) or a descent (``turn-right``)."""
     if name.startswith("turn-") and (environment != "ocean" or clouds == "yes"):
         name = "weave-left+climb" if name == "turn-left" else "weave-right+descent"
     return dict(NONE_MANOEUVRES[name])
@@ -33,7 +41,9 @@ class SimDataset:
     With ``encounters = "daa"`` (the detect-and-avoid grid, issue 13):
     ``environments x clouds x ownship speeds x scenarios x altitudes``, leaving out
     the kinds a forward camera cannot see at a speed (`daa_visible`), then
-    ``none_flights`` intruder-free flights per environment and clouds.
+    ``none_flights`` intruder-free flights per environment and clouds. Each kind
+    is followed by its copies flown with the ownship manoeuvres of
+    `DaaGridParams.manoeuvres` (none by default).
 
     Parameters
     ----------
@@ -87,7 +97,18 @@ class SimDataset:
                         if daa_visible(scenario, q) is not None:
                             continue
                         for altitude in p.altitudes:
+                            if daa_visible(scenario, q, altitude) is not None:
+                                continue  # a manoeuvre took the start behind the wing
                             out.append(SimSequence(q, env, clouds, scenario, altitude, self.seed))
+                        for name in p.daa.manoeuvres:  # opt-in manoeuvring copies
+                            own = replace(q.ownship, **manoeuvre_overrides(name, env, clouds))
+                            m = replace(q, ownship=own)
+                            for altitude in p.altitudes:
+                                if daa_visible(scenario, m, altitude) is not None:
+                                    continue
+                                out.append(
+                                    SimSequence(m, env, clouds, scenario, altitude, self.seed)
+                                )
         if p.include_none:
             for env in p.environments:
                 for clouds in p.clouds:

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from datasets.sim.params import FT, KT, NONE_SCENARIO, OVERTAKING_SCENARIO, SimParams
 
@@ -399,12 +400,22 @@ def _daa_intruder_speed(scenario: str, params: SimParams) -> float:
     return speed * KT
 
 
-def daa_visible(scenario: str, params: SimParams) -> str | None:
-    """Why a DAA kind cannot be flown at these speeds, or None when it can."""
+def daa_visible(scenario: str, params: SimParams, altitude: str = "same") -> str | None:
+    """Why a DAA kind cannot be flown at these speeds (and, for a manoeuvring
+    ownship, with its manoeuvre at ``altitude``), or None when it can."""
     if scenario == "close-in" and params.intruder.overtaken_speed_kt >= params.ownship.speed_kt:
         return "a close-in intruder at least as fast as the ownship is never overtaken"
     if abs(collision_bearing_deg(scenario, params)) > 90.0:
         return "its bearing is behind the wing, outside a forward camera"
+    if params.ownship.manoeuvring:
+        ownship, intruder, _ = _manoeuvring_daa_tracks(scenario, altitude, params)
+        rel = Encounter(scenario, altitude, ownship, intruder, 0.0, 0.0, 0.0, False)
+        bearing = start_bearing_deg(rel)
+        if abs(bearing) > 90.0:
+            return (
+                f"with the ownship's manoeuvre its bearing at the first frame ({bearing:.1f} deg) "
+                "is behind the wing, outside a forward camera"
+            )
     return None
 
 
@@ -424,13 +435,7 @@ def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encou
     """
     if scenario not in DAA_KINDS:
         raise ValueError(f"scenario {scenario!r} is not one of {', '.join(DAA_KINDS)}")
-    if params.ownship.manoeuvring:
-        raise ValueError(
-            "DAA encounters are collision courses at constant bearing, flown straight: "
-            "ownship.turn_rate_dps and ownship.climb_mps apply to the intruder-free flights "
-            "(scenario 'none') and the paper encounters only"
-        )
-    why = daa_visible(scenario, params)
+    why = daa_visible(scenario, params, altitude)
     if why is not None:
         raise ValueError(
             f"DAA scenario {scenario!r} at ownship speed {params.ownship.speed_kt:g} kt: {why}"
@@ -451,6 +456,8 @@ def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encou
     disc = max(ud * ud - uu * (dd - r_start**2), 0.0)
     tau_size = (-ud + math.sqrt(disc)) / uu
     tau0 = float(min(daa.max_lead_s, max(tau_size, 1.0)))
+    if params.ownship.manoeuvring:
+        return _manoeuvring_daa_encounter(scenario, altitude, params)
     z_own = params.ownship.height_ft * FT
     ownship = Track((0.0, 0.0, z_own), (v_own, 0.0, 0.0))
     meet = np.array([v_own * tau0, 0.0, z_own]) + d
@@ -472,20 +479,166 @@ def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encou
     return Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
 
 
+def _daa_kinematics(scenario: str, altitude: str, params: SimParams):
+    """Intruder velocity ``w_int`` (3,), altitude offset ``d`` (3,) and the start
+    rule's range ``r_start`` (m) of a DAA kind (`make_daa_encounter`)."""
+    angle, climb = DAA_KINDS[scenario]
+    v_int = _daa_intruder_speed(scenario, params)
+    a = math.radians(angle)
+    w_int = np.array([v_int * math.cos(a), v_int * math.sin(a), climb * params.daa.climb_mps])
+    d = np.array([0.0, 0.0, altitude_offset(altitude, params)])
+    fx, _, _ = focal_px(params)
+    return w_int, d, fx * params.intruder.wingspan_m / params.daa.start_size_px
+
+
+def _manoeuvring_daa_tracks(
+    scenario: str, altitude: str, params: SimParams
+) -> tuple[Track, Track, float]:
+    """Ownship and intruder tracks and the meeting time ``T`` of a manoeuvring
+    ownship's DAA encounter (`_manoeuvring_daa_encounter`)."""
+    w_int, d, r_start = _daa_kinematics(scenario, altitude, params)
+    daa = params.daa
+    ownship = ownship_track(params)
+    origin = ownship.position(0.0)
+    lead = np.arange(0.0, daa.max_lead_s + 5e-4, 1e-3)
+    start_range = np.linalg.norm(
+        ownship.position(lead) - origin + d - np.multiply.outer(lead, w_int), axis=-1
+    )
+    far = np.flatnonzero(start_range >= r_start)
+    tau_size = daa.max_lead_s
+    if far.size:
+        i = int(far[0])
+        tau_size = float(lead[i])
+        if i > 0:  # the crossing of r_start between samples i - 1 and i
+            a, b = start_range[i - 1], start_range[i]
+            tau_size = float(lead[i - 1] + 1e-3 * (r_start - a) / (b - a))
+    tau0 = float(min(daa.max_lead_s, max(tau_size, 1.0)))
+    meet = ownship.position(tau0) + d
+    intruder = Track(tuple(map(float, meet - w_int * tau0)), tuple(map(float, w_int)))
+    return ownship, intruder, tau0
+
+
+def _manoeuvring_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter:
+    """A DAA encounter of a manoeuvring ownship (`make_daa_encounter`).
+
+    The intruder keeps the kind's velocity ``w_int`` (its track angle and
+    climb relative to the ownship's initial track, ``+x``) and flies straight
+    to the point where the manoeuvring ownship will be at the meeting time
+    ``T`` (plus the altitude offset ``d``): ``intruder(t) = own(T) + d + w_int
+    (t - T)``. ``T`` is the start rule's: the smallest ``T`` (1 ms grid,
+    linearly refined) at which the range at ``t = 0``, ``|own(T) - own(0) + d
+    - w_int T|``, is the range at which the wingspan subtends `start_size_px`,
+    capped to [1 s, `max_lead_s`]. The bearing is no longer constant (the
+    ownship turns, climbs or descends under it), so the closest approach is
+    ``T`` with range 0 on a collision course (``d = 0``), else sampled
+    (`_sampled_approach`, 1 ms) and refined (`scipy.optimize.minimize_scalar`
+    on the squared range), first contact is the first 1 ms sample
+    within `collision_distance_m` (linearly refined), and the sequence ends
+    there, at the closest approach, or when the intruder's centre leaves the
+    (body-fixed) camera's image.
+    """
+    enc = params.encounter
+    ownship, intruder, tau0 = _manoeuvring_daa_tracks(scenario, altitude, params)
+    if altitude_offset(altitude, params) == 0.0:
+        # A collision course: they meet at T, range 0 (to rounding).
+        t_cpa = tau0
+        cpa = float(np.linalg.norm(intruder.position(tau0) - ownship.position(tau0)))
+    else:
+        t_cpa, _ = _sampled_approach(ownship, intruder, tau0 + 5.0)
+        best = minimize_scalar(  # the sampled minimum, refined on the smooth square
+            lambda t: float(np.sum((intruder.position(t) - ownship.position(t)) ** 2)),
+            bounds=(max(t_cpa - 2e-3, 0.0), t_cpa + 2e-3),
+            method="bounded",
+            options={"xatol": 1e-9},
+        )
+        t_cpa = float(best.x)
+        cpa = float(np.linalg.norm(intruder.position(t_cpa) - ownship.position(t_cpa)))
+    collision = bool(cpa < enc.collision_distance_m)
+    end = t_cpa
+    if collision:
+        t = np.arange(0.0, t_cpa + 5e-4, 1e-3)
+        rng = np.linalg.norm(intruder.position(t) - ownship.position(t), axis=-1)
+        inside = np.flatnonzero(rng <= enc.collision_distance_m)
+        i = int(inside[0]) if inside.size else len(t) - 1
+        end = float(t[i])
+        if i > 0 and rng[i] < rng[i - 1]:
+            a, b = rng[i - 1], rng[i]
+            end = float(t[i - 1] + 1e-3 * (a - enc.collision_distance_m) / (a - b))
+    out = Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+    yaw = camera_yaw_deg(out, params)
+    t = np.arange(0.0, end, 1e-3)
+    inside = in_view(out, t, params, yaw)
+    if inside.any() and not inside[np.argmax(inside) :].all():
+        first_in = int(np.argmax(inside))
+        leave = first_in + int(np.argmin(inside[first_in:]))
+        end = float(t[leave - 1])
+    return Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+
+
+def start_bearing_deg(enc: Encounter) -> float:
+    """Azimuth (deg, counter-clockwise from the ownship's nose, in (-180, 180])
+    of the intruder at ``t = 0``: the constant bearing of a straight DAA
+    encounter, where a manoeuvring ownship's body-fixed camera is aimed."""
+    r = enc.relative(0.0)
+    heading = float(enc.ownship.attitude_at(0.0)[2])
+    a = math.atan2(float(r[1]), float(r[0])) - heading
+    return math.degrees(math.atan2(math.sin(a), math.cos(a)))
+
+
 def camera_yaw_deg(enc: Encounter, params: SimParams) -> float:
-    """Camera yaw of a DAA encounter: its constant bearing when aimed, else 0."""
+    """Camera yaw of a DAA encounter: its constant bearing when aimed (a
+    manoeuvring ownship: the intruder's bearing at the first frame, the
+    camera then fixed to the airframe), else the configured yaw."""
     if params.encounters != "daa" or enc.intruder is None or not params.daa.aim_camera:
         return params.camera.yaw_deg
+    if not enc.ownship.straight:
+        return start_bearing_deg(enc)
     return collision_bearing_deg(enc.scenario, params)
+
+
+def _body_rotations(attitude: np.ndarray) -> np.ndarray:
+    """`datasets.sim.geometry.body_rotation` of every row of ``attitude`` (N, 3):
+    (N, 3, 3), ``Rz(yaw) Ry(-pitch) Rx(roll)``."""
+    roll, pitch, yaw = attitude[:, 0], attitude[:, 1], attitude[:, 2]
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    one, zero = np.ones_like(roll), np.zeros_like(roll)
+    rz = np.stack([cy, -sy, zero, sy, cy, zero, zero, zero, one], axis=-1).reshape(-1, 3, 3)
+    ry = np.stack([cp, zero, -sp, zero, one, zero, sp, zero, cp], axis=-1).reshape(-1, 3, 3)
+    rx = np.stack([one, zero, zero, zero, cr, -sr, zero, sr, cr], axis=-1).reshape(-1, 3, 3)
+    return rz @ ry @ rx
 
 
 def image_position(
     enc: Encounter, t: float | np.ndarray, params: SimParams, yaw_deg: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixel position (corner origin) of the intruder's centre and its depth (m)
-    in a level camera yawed ``yaw_deg`` from the nose of a ``+x`` ownship."""
+    in a level camera yawed ``yaw_deg`` from the nose of a ``+x`` ownship; for
+    a manoeuvring ownship, in its body-fixed camera (the path's attitude,
+    `Track.attitude_at`, and the camera's mounting roll and pitch with yaw
+    ``yaw_deg``; no jitter)."""
     fx, width, height = focal_px(params)
     r = enc.relative(t)
+    if not enc.ownship.straight:
+        tt = np.atleast_1d(np.asarray(t, float))
+        cam = params.camera
+        mount = _body_rotations(np.radians([[cam.roll_deg, cam.pitch_deg, yaw_deg]]))[0] @ np.array(
+            [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+        )
+        r_wc = _body_rotations(np.atleast_2d(enc.ownship.attitude_at(tt))) @ mount
+        c = np.einsum("nji,nj->ni", r_wc, np.atleast_2d(r))  # camera coordinates
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = width / 2 + fx * c[:, 0] / c[:, 2]
+            y = height / 2 + fx * c[:, 1] / c[:, 2]
+        if np.ndim(t) == 0:
+            return x[0], y[0], c[0, 2]
+        return x, y, c[:, 2]
     a = math.radians(yaw_deg)
     forward = np.array([math.cos(a), math.sin(a), 0.0])
     right = np.array([math.sin(a), -math.cos(a), 0.0])
@@ -540,5 +693,6 @@ def horizon_side(enc: Encounter, params: SimParams) -> str:
     r = enc.relative(t[i])
     elevation = math.atan2(r[2], math.hypot(r[0], r[1]))
     radius = params.world.earth_radius_m
-    dip = math.acos(radius / (radius + enc.ownship.start[2]))
+    # The ownship's height then (a climbing or descending ownship's changes).
+    dip = math.acos(radius / (radius + float(enc.ownship.position(t[i])[2])))
     return "below" if elevation < -dip else "above"

@@ -20,6 +20,7 @@ from typing import Literal
 from datasets.sim.camera import camera_profile as _camera_profile
 from datasets.sim.imu import GyroParams
 from datasets.sim.jitter import JitterParams, check_sampling
+from plumbing.params import param, validate
 
 #: 1 ft and 1 kt in SI units.
 FT = 0.3048
@@ -400,6 +401,15 @@ class DaaGridParams:
         90-degree crossing collision course at equal speeds (bearing 45 deg) is
         outside a 50 deg camera. Kinds whose bearing is more than 90 deg off
         the nose (behind the wing) are left out of the grid.
+    manoeuvres : tuple of str
+        Opt-in (default none, the grid unchanged): every collision course is
+        also flown with the ownship flying each of these `NONE_MANOEUVRES`
+        (not ``level``; a constant turn away from the clear ocean becomes
+        S-turns with a climb or descent, as for the intruder-free flights), id
+        suffix ``-<manoeuvre>`` (``+`` written ``_``). The intruder flies
+        straight to where the manoeuvring ownship will be at the meeting
+        (`datasets.sim.encounter.make_daa_encounter`); the camera, aimed at
+        the intruder's bearing at the first frame, stays fixed to the airframe.
     """
 
     start_size_px: float = 2.0
@@ -407,8 +417,12 @@ class DaaGridParams:
     visible_size_px: float = 1.0
     climb_mps: float = 5.0
     aim_camera: bool = True
+    manoeuvres: tuple[str, ...] = param(
+        (), each=True, choices=tuple(n for n in NONE_MANOEUVRES if n != "level")
+    )
 
     def __post_init__(self) -> None:
+        validate(self)
         _in_range("DaaGridParams", "start_size_px", self.start_size_px, 0.1, 1000.0)
         _in_range("DaaGridParams", "max_lead_s", self.max_lead_s, 1.0, 600.0)
         _in_range("DaaGridParams", "visible_size_px", self.visible_size_px, 0.01, 1000.0)

@@ -283,6 +283,8 @@ class SimSequence(Sequence):
             params = replace(params, camera=replace(params.camera, yaw_deg=round(yaw, 6) + 0.0))
             if params.ownship_speeds_kt:
                 ident += f"-{params.ownship.speed_kt:g}kt"
+            if params.ownship.manoeuvring:
+                ident += "-" + manoeuvre_name(params.ownship).replace("+", "_")
         else:
             enc = make_encounter(scenario, altitude or "same", params)
         self.params = params
@@ -339,7 +341,7 @@ class SimSequence(Sequence):
         seen = earliest_visible_s(enc, p, p.camera.yaw_deg, self.window.start_s, end)
         meta.update(
             flight="",
-            manoeuvre="",
+            manoeuvre=manoeuvre_name(p.ownship) if p.ownship.manoeuvring else "",
             visible_from_s="" if math.isnan(seen) else f"{seen - self.window.start_s:.3f}",
             max_warning_s="" if math.isnan(seen) else f"{enc.t_cpa - seen:.3f}",
             horizon=horizon_side(enc, p),
