@@ -25,7 +25,13 @@ import numpy as np
 
 from datasets.sim.params import CloudParams
 from datasets.sim.sky import Sky, transmittance
-from datasets.sim.textures import RowPlan, TiledTexture, spectral_noise, spectrum_levels
+from datasets.sim.textures import (
+    RowPlan,
+    TiledTexture,
+    spectral_noise,
+    spectrum_levels,
+    weighted_colour,
+)
 from datasets.sim.view import LevelView
 
 #: Texels across a sprite texture.
@@ -258,7 +264,8 @@ class Clouds:
         half[..., 0] = _smoothstep(excess)
         shade = (1.0 - 0.35 * _smoothstep(excess * 0.5 - 0.5)).astype(np.float32)
         h = self._haze
-        half[..., 1:] = (shade * h)[..., None] * self._white + (1.0 - h)[..., None] * self._horizon
+        lit = weighted_colour(shade * h, self._white)
+        half[..., 1:] = lit + weighted_colour(1.0 - h, self._horizon)
         full = cv2.resize(half, (self.view.width, self.rows), interpolation=cv2.INTER_LINEAR)
         return full[..., 0], full[..., 1:]
 

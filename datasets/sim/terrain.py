@@ -35,6 +35,7 @@ from datasets.sim.textures import (
     spectral_field,
     spectral_noise,
     spectrum_levels,
+    weighted_colour,
 )
 from datasets.sim.view import LevelView
 
@@ -303,7 +304,8 @@ class Terrain:
         step = _running_min(mark[:nr])
         mask = step < _BIG
         flat = np.flatnonzero(mask)
-        ii, uu = np.divmod(flat, nc)
+        ii = flat // nc  # (np.divmod has no fast path for a scalar divisor)
+        uu = flat - ii * nc
         k = np.take(step, flat)
         kp = np.maximum(k - 1, 0)
         # Ray drop per metre of horizontal distance, and the ray's height above
@@ -392,7 +394,7 @@ class Terrain:
         detail += np.float32(1.0)
         detail *= haze
         colour *= detail[:, None]
-        colour += (1.0 - haze)[:, None] * self._horizon
+        colour += weighted_colour(1.0 - haze, self._horizon)
         return o, colour
 
 

@@ -262,6 +262,25 @@ class TiledTexture:
         return np.clip(lv, 0.0, self.n_levels - 1).astype(np.float32)
 
 
+def weighted_colour(weight: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """``weight[..., None] * colour``: a per-pixel weight (N,) or (H, W) times a
+    3-vector, (..., 3). For float32 operands built as three float32 products
+    merged by `cv2.merge` (numpy's outer-product broadcast over a trailing axis
+    of 3 is about four times slower on one core; the same products, so the same
+    bytes); other dtypes take the numpy expression."""
+    c = np.asarray(colour)
+    if (
+        weight.dtype == np.float32
+        and c.dtype == np.float32
+        and c.shape == (3,)
+        and 1 <= weight.ndim <= 2
+        and weight.size > 0
+    ):
+        planes = [weight * c[0], weight * c[1], weight * c[2]]
+        return cv2.merge(planes).reshape(*weight.shape, 3)
+    return weight[..., None] * c
+
+
 @dataclass
 class MipPlan:
     """Pixels sorted by mip level, so each level is read on a contiguous slice.
