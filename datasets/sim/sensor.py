@@ -34,7 +34,14 @@ _IH_STD = math.sqrt(4 * (256**2 - 1) / 12.0)
 def unit_noise(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     """Approximately standard-normal float32 samples (see the module docstring)."""
     n = int(np.prod(shape))
-    raw = np.frombuffer(rng.bytes(4 * n), np.uint8).reshape(4, n)
+    if n == 0:  # rng.bytes(0) still draws one word: keep the generator's state
+        rng.bytes(0)
+        return np.zeros(shape, np.float32)
+    # The bytes of ``rng.bytes(4 n)`` (which numpy defines as these uint32
+    # draws, little-endian) without its two copies (to bytes, then sliced);
+    # test_fast_paths checks they are the same.
+    words = rng.integers(0, 4294967296, size=n, dtype=np.uint32)
+    raw = words.astype("<u4", copy=False).view(np.uint8).reshape(4, n)
     total = np.add(raw[0], raw[1], dtype=np.uint16)
     total += raw[2]
     total += raw[3]

@@ -100,3 +100,26 @@ def test_develop_matches_the_broadcast_pipeline(name, h, w, gain, seed):
     got = develop(radiance, profile, np.random.default_rng(seed + 1), 50.0, (), gain)
     want = reference_develop(radiance, profile, np.random.default_rng(seed + 1), 50.0, gain)
     assert got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.one_of(
+        st.tuples(st.integers(0, 50)), st.tuples(st.integers(1, 9), st.integers(1, 9), st.just(3))
+    ),
+    st.integers(0, 2**31),
+)
+def test_unit_noise_reads_the_generators_bytes(shape, seed):
+    """`unit_noise` draws the uint32 words that ``Generator.bytes`` is defined
+    by: the same samples as summing ``rng.bytes(4 n)`` (the frames' noise of
+    before), and the generator left in the same state."""
+    n = int(np.prod(shape))
+    a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+    raw = np.frombuffer(a.bytes(4 * n), np.uint8).reshape(4, n).astype(np.uint16).sum(axis=0)
+    want = (
+        (raw.astype(np.float32) - np.float32(4 * 127.5))
+        * np.float32(1.0 / (4 * (256**2 - 1) / 12.0) ** 0.5)
+    ).reshape(shape)
+    got = unit_noise(b, shape)
+    assert got.dtype == np.float32 and got.tobytes() == want.tobytes()
+    assert a.bytes(16) == b.bytes(16)
