@@ -358,6 +358,15 @@ class DaaGridParams:
         90-degree crossing collision course at equal speeds (bearing 45 deg) is
         outside a 50 deg camera. Kinds whose bearing is more than 90 deg off
         the nose (behind the wing) are left out of the grid.
+    manoeuvres : tuple of str
+        Opt-in (default none, the grid unchanged): every collision course is
+        also flown with the ownship flying each of these `NONE_MANOEUVRES`
+        (not ``level``; a constant turn away from the clear ocean becomes
+        S-turns with a climb or descent, as for the intruder-free flights), id
+        suffix ``-<manoeuvre>`` (``+`` written ``_``). The intruder flies
+        straight to where the manoeuvring ownship will be at the meeting
+        (`datasets.sim.encounter.make_daa_encounter`); the camera, aimed at
+        the intruder's bearing at the first frame, stays fixed to the airframe.
     """
 
     start_size_px: float = param(2.0, ge=0.1, le=1000.0)
@@ -365,6 +374,9 @@ class DaaGridParams:
     visible_size_px: float = param(1.0, ge=0.01, le=1000.0)
     climb_mps: float = param(5.0, ge=0.0, le=100.0)
     aim_camera: bool = True
+    manoeuvres: tuple[str, ...] = param(
+        (), each=True, choices=tuple(n for n in NONE_MANOEUVRES if n != "level")
+    )
 
     def __post_init__(self) -> None:
         validate(self, _boolean(self, "aim_camera"))

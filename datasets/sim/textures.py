@@ -262,6 +262,25 @@ class TiledTexture:
         return np.clip(lv, 0.0, self.n_levels - 1).astype(np.float32)
 
 
+def weighted_colour(weight: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """``weight[..., None] * colour``: a per-pixel weight (N,) or (H, W) times a
+    3-vector, (..., 3). For float32 operands built as three float32 products
+    merged by `cv2.merge` (numpy's outer-product broadcast over a trailing axis
+    of 3 is about four times slower on one core; the same products, so the same
+    bytes); other dtypes take the numpy expression."""
+    c = np.asarray(colour)
+    if (
+        weight.dtype == np.float32
+        and c.dtype == np.float32
+        and c.shape == (3,)
+        and 1 <= weight.ndim <= 2
+        and weight.size > 0
+    ):
+        planes = [weight * c[0], weight * c[1], weight * c[2]]
+        return cv2.merge(planes).reshape(*weight.shape, 3)
+    return weight[..., None] * c
+
+
 @dataclass
 class MipPlan:
     """Pixels sorted by mip level, so each level is read on a contiguous slice.
@@ -293,9 +312,18 @@ class MipPlan:
         """Plan for pixels at continuous levels ``level`` (flat, >= 0)."""
         lv = np.asarray(level, np.float32).ravel()
         lo = lv.astype(np.int16)  # truncation is floor for levels >= 0
-        order = np.argsort(lo, kind="stable")
-        lo_sorted = lo[order]
-        counts = np.bincount(lo_sorted, minlength=1) if lo_sorted.size else np.zeros(1, int)
+        top = int(lo.max()) if lo.size else 0
+        if int(lo.min(initial=0)) >= 0 and top < 256:
+            # Mip levels are small: a one-byte key halves the radix sort, and
+            # one comparison pass per level counts them (bincount would first
+            # cast the keys to intp). Same order and counts as below.
+            key = lo.astype(np.uint8)
+            order = np.argsort(key, kind="stable")
+            counts = np.array([np.count_nonzero(key == i) for i in range(top + 1)], int)
+        else:
+            order = np.argsort(lo, kind="stable")
+            lo_sorted = lo[order]
+            counts = np.bincount(lo_sorted, minlength=1) if lo_sorted.size else np.zeros(1, int)
         ends = np.cumsum(counts)
         bounds = [
             (int(i), int(e - c), int(e)) for i, (c, e) in enumerate(zip(counts, ends)) if c > 0
@@ -344,7 +372,10 @@ class MipPlan:
             frac = self.level[a:b] - np.float32(level)
             if texture.channels:
                 frac = frac[:, None]
-            out[a:b] = v0 + frac * (v1 - v0)
+            # out = v0 + frac (v1 - v0), in v1's buffer (same roundings).
+            np.subtract(v1, v0, out=v1)
+            v1 *= frac
+            np.add(v0, v1, out=out[a:b])
         return out
 
 
