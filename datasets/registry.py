@@ -18,8 +18,8 @@ from __future__ import annotations
 from typing import Any, Protocol, runtime_checkable
 
 from datasets.model import Sequence
-from datasets.plugins import Registry
 from plumbing.params import check_params_class
+from plumbing.plugins import Registry
 
 #: The project's own dataset modules, imported on first discovery.
 BUILTIN_MODULES: tuple[str, ...] = (

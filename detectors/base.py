@@ -121,7 +121,7 @@ class Detector(Protocol):
     seed : int
         Seed of the detector's own `numpy.random.Generator` (created in `reset`).
         A detector without randomness may leave it out, and its constructor take
-        no ``seed`` (`datasets.plugins.construct` calls ``cls(params)`` then).
+        no ``seed`` (`plumbing.plugins.construct` calls ``cls(params)`` then).
     """
 
     Params: type

@@ -13,8 +13,8 @@ overrides checked by name and type.
 
 from __future__ import annotations
 
-from datasets.plugins import Registry
 from detectors.base import validate_detector_class
+from plumbing.plugins import Registry
 
 #: The project's own detector modules, imported on first discovery.
 BUILTIN_MODULES: tuple[str, ...] = (

@@ -35,10 +35,10 @@ import pickle
 from dataclasses import replace
 
 from datasets.model import Frame, Ownship, Sequence
-from datasets.plugins import construct, takes_seed
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.base import Detection, detections_problem, validate_detector_class
 from plumbing.params import params_json
+from plumbing.plugins import construct, takes_seed
 
 
 def conformance_sequences() -> tuple[Sequence, Sequence]:

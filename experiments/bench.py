@@ -20,6 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from experiments.errors import UsageError
+
 #: Modules that register benchmarks (imported when the command runs).
 BENCHMARK_MODULES: tuple[str, ...] = (
     "experiments.benchmarks.detectors",
@@ -131,8 +133,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
-
     known = benchmarks()
     if args.name is None:
         width = max(len(name) for name in known)

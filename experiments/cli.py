@@ -30,17 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.export_cmd",
 )
 
-# The errors live in `experiments.errors` (subcommand modules import them at the
-# top); they are re-exported here for code that imports them from the cli.
-__all__ = [
-    "EXIT_FAILURE",
-    "EXIT_OK",
-    "EXIT_USAGE",
-    "CommandFailed",
-    "UsageError",
-    "build_parser",
-    "main",
-]
+__all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -40,7 +40,7 @@ PROJECT_ROOT = Path(__file__).resolve().parents[1]
 #: nothing (a name mapped to another class shows up as that class's own code), and
 #: every detector and dataset imports them, so adding a plugin would otherwise
 #: invalidate all stored results.
-WIRING_MODULES = frozenset({"detectors.registry", "datasets.registry", "datasets.plugins"})
+WIRING_MODULES = frozenset({"detectors.registry", "datasets.registry", "plumbing.plugins"})
 
 
 def project_packages(root: Path | None = None) -> dict[str, Path]:

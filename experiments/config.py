@@ -270,8 +270,8 @@ def quick_params(config: ExperimentConfig) -> dict[str, Any]:
     ConfigError
         The dataset is unknown, or declares no quick version.
     """
-    from datasets.plugins import PluginError
     from datasets.registry import registry
+    from plumbing.plugins import PluginError
 
     try:
         cls = registry.get(config.dataset)

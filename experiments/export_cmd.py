@@ -51,10 +51,10 @@ def seqinfo(root: Path) -> pd.DataFrame:
         The dataset cannot be created again (unknown name, bad parameters,
         missing footage), naming it.
     """
-    from datasets.plugins import PluginError
     from datasets.registry import registry
     from experiments.store import ResultStore
     from plumbing.params import ParamError, make_params
+    from plumbing.plugins import PluginError
     from reports.export import seqinfo_from_sequences
 
     manifest = ResultStore(root).read_manifest()

@@ -29,10 +29,10 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import DataWarning, Frame, Sequence
-from datasets.plugins import construct
 from datasets.tables import empty_truth
 from detectors.base import detections_problem
 from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
+from plumbing.plugins import construct
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, empty
 
 OK, FAILED, TIMEOUT = "ok", "failed", "timeout"

@@ -6,8 +6,8 @@ import argparse
 import dataclasses
 import sys
 
-from datasets.plugins import PluginError, Registry
 from plumbing.params import field_docs
+from plumbing.plugins import PluginError, Registry
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

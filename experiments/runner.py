@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 from datasets.model import DataWarning, Sequence, validate_sequence_id
-from datasets.plugins import IN_TREE, PluginError, UnknownPluginError
 from experiments.code_keys import class_code_hash
 from experiments.config import ConfigError, ExperimentConfig, check_name
 from experiments.jobs import FAILED, OK, DetectorJob, Job, JobResult
@@ -42,6 +41,7 @@ from experiments.progress import is_terminal
 from experiments.progress import progress as make_progress
 from experiments.store import ResultStore, write_table
 from plumbing.params import ParamError, make_params, params_hash, params_to_dict
+from plumbing.plugins import IN_TREE, PluginError, UnknownPluginError
 
 #: The code that runs a job besides the dataset and the detectors (decoding, the
 #: truth table, crops, result checks); part of the dataset key and so of every key.

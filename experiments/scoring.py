@@ -22,12 +22,8 @@ from experiments.code_keys import code_hash
 from experiments.config import ConfigError
 from experiments.crops import crops_frame
 from experiments.jobs import OK
-from experiments.store import (
-    ResultStore,
-    read_table,
-    stored_key,
-    write_json,
-)
+from experiments.store import ResultStore, read_table, stored_key
+from plumbing.atomic import write_json
 from plumbing.params import ParamError, make_params
 from plumbing.schema import (
     CROP_COLUMNS,

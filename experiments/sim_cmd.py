@@ -31,6 +31,7 @@ import pandas as pd
 from datasets.model import Frame
 from datasets.sim import SimParams, SimSequence
 from datasets.sim.params import ALTITUDES, CLOUDS, ENVIRONMENTS, NONE_SCENARIO, SCENARIOS
+from experiments.errors import CommandFailed, UsageError
 from experiments.progress import track
 from plumbing.params import ParamError, make_params
 
@@ -48,11 +49,9 @@ def load_params(config: Path | None, quick: bool) -> SimParams:
 
     Raises
     ------
-    experiments.cli.UsageError
+    experiments.errors.UsageError
         For an unreadable file or a bad parameter (the message names it).
     """
-    from experiments.cli import UsageError
-
     table: dict[str, Any] = {}
     if config is not None:
         try:
@@ -116,8 +115,6 @@ def draw_truth(image: np.ndarray, rows: pd.DataFrame, scale: float = 1.0) -> np.
 def write_images(path: Path, images: Iterable[tuple[int, np.ndarray]], fps: float) -> int:
     """Write ``(frame index, BGR image)`` pairs to a video file (by suffix) or, for a
     path without suffix, a folder of PNGs; return the number of images written."""
-    from experiments.cli import CommandFailed
-
     suffix = path.suffix.lower()
     writer = None
     count = 0
@@ -222,11 +219,9 @@ def save_png(path: Path, image: np.ndarray, colours: int = 0) -> None:
 
     Raises
     ------
-    experiments.cli.CommandFailed
+    experiments.errors.CommandFailed
         If the file cannot be written.
     """
-    from experiments.cli import CommandFailed
-
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         if colours:
@@ -293,8 +288,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _frame_range(text: str | None, n: int) -> range:
-    from experiments.cli import UsageError
-
     if text is None:
         return range(n)
     try:
@@ -305,8 +298,6 @@ def _frame_range(text: str | None, n: int) -> range:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
-
     if (args.detector is None) != (args.overlay is None):
         raise UsageError("--detector and --overlay go together")
     if args.out is None and args.contact_sheet is None and args.overlay is None:
@@ -319,8 +310,8 @@ def run(args: argparse.Namespace) -> int:
             )
     detector = None
     if args.detector is not None:
-        from datasets.plugins import PluginError
         from detectors.registry import registry
+        from plumbing.plugins import PluginError
 
         try:
             detector = registry.create(args.detector, seed=args.seed)

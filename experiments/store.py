@@ -34,21 +34,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from experiments.manifest import READABLE_VERSIONS, JobEntry, Manifest, ManifestError
-from plumbing.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json, write_text
-from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS
+from plumbing.atomic import TEMPORARY_NAME, atomic_path, write_bytes, write_json
+from plumbing.schema import TIMING_COLUMNS
 
-# The layouts are re-exported for the importers of their old home.
-__all__ = [
-    "DETECTION_COLUMNS",
-    "FRAME_COLUMNS",
-    "TIMING_COLUMNS",
-    "ResultStore",
-    "atomic_path",
-    "write_bytes",
-    "write_json",
-    "write_table",
-    "write_text",
-]
+__all__ = ["ResultStore", "read_table", "stored_key", "write_table"]
 
 KEY_FIELD = b"airprox.key"
 

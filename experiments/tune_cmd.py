@@ -13,8 +13,8 @@ from contextlib import nullcontext
 from functools import partial
 from pathlib import Path
 
-from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, load_config
+from experiments.errors import CommandFailed, UsageError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

@@ -1,5 +1,7 @@
 """Shared plumbing of the five packages: the table layouts every package reads
-and writes (`plumbing.schema`), atomic file writes (`plumbing.atomic`) and the
-field-check loop of parameter dataclasses (`plumbing.checks`). It imports none of
-them, so each may import it.
+and writes (`plumbing.schema`), atomic file writes (`plumbing.atomic`), parameter
+dataclasses' declared constraints and overrides (`plumbing.params`, and the
+retiring `plumbing.checks`) and the generic plugin registry (`plumbing.plugins`;
+`detectors.registry` and `datasets.registry` are its two instances). It imports
+none of the five, so each may import it.
 """

@@ -5,10 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from datasets.plugins import construct, takes_seed
 from detectors.base import Detection
 from detectors.registry import registry
 from detectors.testing import check_detector
+from plumbing.plugins import construct, takes_seed
 
 
 @pytest.mark.parametrize("name", sorted(registry.available()))

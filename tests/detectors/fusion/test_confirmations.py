@@ -6,9 +6,9 @@ import pytest
 from datasets.tables import TRUTH_COLUMNS
 from detectors.fusion.confirmations import encounter_sources
 from detectors.fusion.sources import track_id
-from experiments.store import DETECTION_COLUMNS
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams, match
+from plumbing.schema import DETECTION_COLUMNS
 
 
 def _tables(tracks):

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from datasets.plugins import DuplicatePluginError, PluginLoadError, UnknownPluginError
 from detectors.registry import registry
 from detectors.testing import check_detector, conformance_sequences, run_detector
 from plumbing.params import ParamError
+from plumbing.plugins import DuplicatePluginError, PluginLoadError, UnknownPluginError
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -8,9 +8,10 @@ a third-party plugin; `Registry.get` loads one on use. A plugin that fails to lo
 is reported with its distribution name and does not affect the others; a name
 defined in two places is an error for that name only.
 
-The generic class lives here (in `datasets`) because `detectors` depends on
-`datasets`, so both registries can share it; `detectors.registry` and
-`datasets.registry` hold the two instances.
+This module is the generic machinery only; `detectors.registry` and
+`datasets.registry` hold the two concrete registries (and the plugin protocol
+each checks). It lives in `plumbing` so that both can use it without either
+package depending on the other for it.
 """
 
 from __future__ import annotations
