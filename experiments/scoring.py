@@ -2,8 +2,11 @@
 
 `load_results` reads an experiment directory — its manifest and the Parquet files
 whose cache keys the manifest names — into `reports.results.Results`; files with
-another key (stale results of an older configuration) are ignored. `write_outputs`
-then writes the tables and the PDF. Nothing is run or rendered here, so
+another key (stale results of an older configuration) are ignored. `score` runs
+the metrics engine over it with the config's ``[metrics]`` options (matching,
+encounters and reaction time, ``[metrics.aot]``, ``[metrics.daa]``) into
+`reports.results.Scored`, and `write_outputs` hands both to `reports.build`,
+which only presents them. No detector is run here, so
 ``python -m experiments report DIR`` works from stored results alone.
 """
 
@@ -12,9 +15,11 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
@@ -23,6 +28,19 @@ from experiments.config import ConfigError
 from experiments.crops import crops_frame
 from experiments.jobs import OK
 from experiments.store import ResultStore, read_table, stored_key
+from metrics import aot
+from metrics.classes import class_counts, class_false_alarms, clip_table
+from metrics.counting import count_matches
+from metrics.curves import default_thresholds, pr_curve
+from metrics.daa import DaaTables
+from metrics.daa import evaluate as evaluate_daa
+from metrics.encounters import (
+    detection_probability,
+    encounter_detection_rate,
+    false_alarms_per_hour,
+    first_detections,
+)
+from metrics.matching import match
 from plumbing.atomic import write_json
 from plumbing.params import ParamError, make_params
 from plumbing.schema import (
@@ -32,7 +50,7 @@ from plumbing.schema import (
     TIMING_COLUMNS,
     TRUTH_COLUMNS,
 )
-from reports.results import MetricsOptions, Results
+from reports.results import MetricsOptions, Results, Scored
 
 
 def metrics_options(overrides: Mapping[str, Any] | None, where: str) -> MetricsOptions:
@@ -119,6 +137,105 @@ def load_results(root: str | Path) -> Results:
     )
 
 
+def score(results: Results) -> Scored:
+    """Run the metrics engine over ``results``, one detector at a time, with the
+    options of the config (``results.options``)."""
+    options = results.options
+    names = ("counts", "first", "pd_range", "pd_size", "false_alarms", "pr", "aot", "matched")
+    parts: dict[str, list[pd.DataFrame]] = {k: [] for k in (*names, "targets")}
+    ranged = bool(np.isfinite(results.truth["range_m"].to_numpy(float)).any())
+    for name in results.detector_names:
+        frames = results.scored_frames(name)
+        sequences = set(frames["sequence"])
+        truth = results.truth[results.truth["sequence"].isin(sequences)]
+        dets = results.detections[results.detections["detector"] == name]
+        result = match(truth, dets, frames, options.match, detectors=[name])
+        parts["counts"].append(count_matches(result))
+        parts["matched"].append(result.detections)
+        parts["targets"].append(
+            result.targets[["detector", "sequence", "frame", "target", "counted", "hit"]]
+        )
+        # The encounter (DAA) metrics count every target, also under the paper's
+        # counting convention (min_target_px), which excuses distant ones.
+        daa = result
+        if options.match.min_target_px > 0:
+            every = replace(options.match, min_target_px=0.0)
+            daa = match(truth, dets, frames, every, detectors=[name])
+        parts["first"].append(first_detections(daa, options.encounter))
+        parts["pd_range"].append(detection_probability(daa, "range", params=options.encounter))
+        parts["pd_size"].append(detection_probability(daa, "size", params=options.encounter))
+        parts["false_alarms"].append(false_alarms_per_hour(daa))
+        thresholds = default_thresholds(dets["score"].to_numpy(float), options.pr_points)
+        parts["pr"].append(
+            pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])
+        )
+        if ranged:
+            # The config's [metrics.aot] (default same_track = false: most detectors
+            # report no track ids).
+            parts["aot"].append(aot.scores(truth, dets, frames, options.aot, detectors=[name]))
+    out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
+           for k, v in parts.items()}  # fmt: skip
+    first = out["first"]
+    stable_early = (
+        encounter_detection_rate(first, options.encounter) if len(first) else pd.DataFrame()
+    )
+    clips, clips_by_class = clip_scores(results)
+    return Scored(
+        **out, stable_early=stable_early, clips=clips, clips_by_class=clips_by_class,
+        daa=daa_tables(results),
+    )  # fmt: skip
+
+
+def clip_classes(results: Results) -> dict[str, str] | None:
+    """Sequence id to label class (``meta["label"]``: the Halmstad clips), or None
+    when the footage has no label classes."""
+    meta = results.meta
+    if "label" not in meta.columns or results.is_paper_grid():
+        return None
+    labels = meta.set_index("sequence")["label"].astype(str)
+    if (labels == "").all():
+        return None
+    return labels.to_dict()
+
+
+def clip_scores(results: Results) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Class-aware scores of every detector on footage with label classes: per clip
+    (`metrics.classes.clip_table`) and false alarms per class
+    (`metrics.classes.class_false_alarms`); two empty tables on other footage."""
+    classes = clip_classes(results)
+    if classes is None or not results.detector_names:
+        return pd.DataFrame(), pd.DataFrame()
+    clips, by_class = [], []
+    for name in results.detector_names:
+        frames = results.scored_frames(name)
+        truth = results.truth[results.truth["sequence"].isin(set(frames["sequence"]))]
+        dets = results.detections[results.detections["detector"] == name]
+        counts, _ = class_counts(
+            truth, dets, frames, classes, results.options.match, detectors=[name]
+        )
+        clips.append(clip_table(counts, frames, classes))
+        by_class.append(class_false_alarms(counts, frames, classes))
+    return pd.concat(clips, ignore_index=True), pd.concat(by_class, ignore_index=True)
+
+
+def daa_tables(results: Results) -> DaaTables | None:
+    """The detect-and-avoid tables of ``results`` (`metrics.daa.evaluate`), or None
+    when ``[metrics.daa]`` is off."""
+    options = results.options
+    if not options.daa.enabled:
+        return None
+    return evaluate_daa(
+        results.truth,
+        results.detections,
+        results.frames,
+        results.meta,
+        results.finished,
+        options.match,
+        options.encounter,
+        options.daa,
+    )
+
+
 def read_crops(path: Path) -> pd.DataFrame:
     """A stored crops table (`plumbing.schema.CROP_COLUMNS`)."""
     frame = pq.read_table(path).to_pandas()[list(CROP_COLUMNS)]
@@ -184,7 +301,8 @@ def write_outputs(root: str | Path, pdf: bool = True) -> list[Path]:
 
     root = Path(root)
     key = outputs_key(root, pdf)  # before building: the inputs it is built from
-    outputs = write_report(load_results(root), root, pdf=pdf)
+    results = load_results(root)
+    outputs = write_report(results, score(results), root, pdf=pdf)
     stamp = {"key": key, "outputs": [p.relative_to(root).as_posix() for p in outputs]}
     write_json(root / OUTPUTS_STAMP, stamp)
     return outputs

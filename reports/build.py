@@ -1,6 +1,8 @@
 """Build the report of an experiment: its tables, its figures and the PDF.
 
-From `reports.results.Results` only (stored results; nothing is run):
+From `reports.results.Results` (stored results) and `reports.results.Scored` (their
+metrics, computed by `experiments.scoring.score` with the config's options); no
+detector and no metric is run here:
 
 - ``comparison``: every detector side by side (paper protocol scores, false alarms
   per hour, encounter detection, warning time, speed);
@@ -10,7 +12,7 @@ From `reports.results.Results` only (stored results; nothing is run):
   (``of-foe-dbscan`` against Tables 1-6) and for ``pf-saa`` (against Table 7 and
   A1-A5);
 - encounter tables (first stable detection, its range, the warning time against
-  the 12.5 s pilot reaction time), detection probability against range and
+  the config's pilot reaction time, 12.5 s by default), detection probability against range and
   apparent size, false alarms per hour, AOT challenge metrics where ranges are
   known, precision-recall sweeps, and timing;
 - figures of the same, and example frames with truth and detections drawn;
@@ -27,7 +29,6 @@ Markdown / LaTeX, PNGs, ``report.pdf`` and ``report.html`` (`reports.html`).
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -35,25 +36,14 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from metrics import aot
 from metrics import tables as paper
-from metrics.counting import count_matches
-from metrics.curves import default_thresholds, pr_curve
-from metrics.encounters import (
-    detection_probability,
-    encounter_detection_rate,
-    false_alarms_per_hour,
-    first_detections,
-)
 from metrics.footage import footage_hours
-from metrics.matching import match
 from metrics.protocol import grouped
-from plumbing.atomic import write_text
+from plumbing.atomic import atomic_path, write_text
 from reports import daa_report, figures
 from reports.gallery import (
     ClusterParams,
     cluster_name,
-    false_alarm_clusters,
     false_alarm_gallery,
     gallery_figure,
     miss_gallery,
@@ -61,7 +51,7 @@ from reports.gallery import (
 from reports.html import report_html
 from reports.pdf import table_pages, text_pages, write_pdf
 from reports.real_footage import footage_tables
-from reports.results import Results
+from reports.results import Results, Scored
 from reports.tables import Table, write_tables
 from reports.timeline import timeline_pages
 from reports.verdict import NO_RANGE, verdict_frame, verdict_lines, verdict_page
@@ -76,72 +66,6 @@ LAYOUT_TITLES: dict[str, str] = {
     "5": "by environment and cloud cover",
     "6": "by airprox scenario",
 }
-
-
-@dataclass
-class Scored:
-    """Metrics of every detector, each on the sequences it finished."""
-
-    counts: pd.DataFrame
-    first: pd.DataFrame
-    pd_range: pd.DataFrame
-    pd_size: pd.DataFrame
-    false_alarms: pd.DataFrame
-    pr: pd.DataFrame
-    aot: pd.DataFrame
-    #: Matched detections (``status``: tp, fp, ignored) and targets (``hit``,
-    #: ``counted``) of every detector, for the galleries and timelines.
-    matched: pd.DataFrame
-    targets: pd.DataFrame
-    #: `reports.gallery.false_alarm_clusters` of ``matched``, computed once (`clusters`).
-    cluster_cache: tuple[pd.DataFrame, pd.Series] | None = None
-
-    def clusters(self) -> tuple[pd.DataFrame, pd.Series]:
-        """The repeated false alarms and each matched detection's cluster."""
-        if self.cluster_cache is None:
-            self.cluster_cache = false_alarm_clusters(self.matched)
-        return self.cluster_cache
-
-
-def score(results: Results) -> Scored:
-    """Run the metrics engine over ``results``, one detector at a time."""
-    options = results.options
-    parts: dict[str, list[pd.DataFrame]] = {
-        k: [] for k in Scored.__dataclass_fields__ if k != "cluster_cache"
-    }
-    ranged = has_range(results)
-    for name in results.detector_names:
-        frames = results.scored_frames(name)
-        sequences = set(frames["sequence"])
-        truth = results.truth[results.truth["sequence"].isin(sequences)]
-        dets = results.detections[results.detections["detector"] == name]
-        result = match(truth, dets, frames, options.match, detectors=[name])
-        parts["counts"].append(count_matches(result))
-        parts["matched"].append(result.detections)
-        parts["targets"].append(
-            result.targets[["detector", "sequence", "frame", "target", "counted", "hit"]]
-        )
-        # The encounter (DAA) metrics count every target, also under the paper's
-        # counting convention (min_target_px), which excuses distant ones.
-        daa = result
-        if options.match.min_target_px > 0:
-            every = replace(options.match, min_target_px=0.0)
-            daa = match(truth, dets, frames, every, detectors=[name])
-        parts["first"].append(first_detections(daa, options.encounter))
-        parts["pd_range"].append(detection_probability(daa, "range", params=options.encounter))
-        parts["pd_size"].append(detection_probability(daa, "size", params=options.encounter))
-        parts["false_alarms"].append(false_alarms_per_hour(daa))
-        thresholds = default_thresholds(dets["score"].to_numpy(float), options.pr_points)
-        parts["pr"].append(
-            pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])
-        )
-        if ranged:
-            # The config's [metrics.aot] (default same_track = false: most detectors
-            # report no track ids).
-            parts["aot"].append(aot.scores(truth, dets, frames, options.aot, detectors=[name]))
-    out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
-           for k, v in parts.items()}  # fmt: skip
-    return Scored(**out)
 
 
 def has_ttc(results: Results) -> bool:
@@ -165,7 +89,7 @@ def comparison_table(results: Results, scored: Scored) -> Table:
     fa = scored.false_alarms.set_index("detector")["per_hour"]
     comp["false_alarms_per_hour"] = fa.reindex(comp.index)
     if len(scored.first):
-        edr = encounter_detection_rate(scored.first, results.options.encounter)["edr"]
+        edr = scored.stable_early["edr"]
         comp["edr"] = edr.reindex(comp.index)
         warn = scored.first.groupby("detector")["warning_s"].median()
         comp["median_warning_s"] = warn.reindex(comp.index)
@@ -301,8 +225,7 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
             median_warning_s=("warning_s", "median"),
             median_detect_range_m=("detect_range_m", "median"),
         )
-        edr = encounter_detection_rate(scored.first, options)
-        summary["edr"] = edr["edr"].reindex(summary.index)
+        summary["edr"] = scored.stable_early["edr"].reindex(summary.index)
         tables.append(
             Table(
                 "encounter_summary",
@@ -353,7 +276,7 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
     tables += detector_tables(results, scored)
     tables += published_tables(results, scored)
     tables += encounter_tables(results, scored)
-    tables += footage_tables(results)
+    tables += footage_tables(results, scored)
     tables.append(
         Table(
             "pr_curves",
@@ -603,13 +526,12 @@ def report_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]
     )
 
 
-def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
-    """Write tables (CSV, Markdown, LaTeX) under ``root``, and with ``pdf`` the figure
-    PNGs, ``report.pdf`` and its web version ``report.html``."""
-    scored = score(results)
+def write_report(results: Results, scored: Scored, root: Path, pdf: bool = True) -> list[Path]:
+    """Write the tables (CSV, Markdown, LaTeX) of ``results`` and their metrics
+    ``scored`` under ``root``, and with ``pdf`` the figure PNGs, ``report.pdf`` and
+    its web version ``report.html``."""
     tables = all_tables(results, scored)
-    daa = daa_report.evaluate(results)  # None unless [metrics.daa] enabled
-    tables += daa_report.tables(results, daa)
+    tables += daa_report.tables(results, scored.daa)  # none unless [metrics.daa] enabled
     written = write_tables(tables, root / "tables")
     if pdf:
         frame, lines = verdict(results, scored)
@@ -624,7 +546,7 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
         named = [
             ("verdict", first),
             *report_figures(results, scored),
-            *daa_report.figures(daa, results.options.encounter.reaction_time_s),
+            *daa_report.figures(scored.daa, results.options.encounter.reaction_time_s),
         ]
         pngs = _write_pngs(named, root / "figures")
         written += pngs
@@ -657,8 +579,6 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
 
 
 def _write_pngs(named: Iterable[tuple[str, Figure]], directory: Path) -> list[Path]:
-    from plumbing.atomic import atomic_path
-
     paths = []
     for name, fig in named:
         path = directory / f"{name}.png"

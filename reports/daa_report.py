@@ -1,7 +1,8 @@
 """The detect-and-avoid part of a report: tables and figures of `metrics.daa`.
 
-Hooked into `reports.build.write_report`; it adds nothing unless the
-experiment's ``[metrics.daa]`` table has ``enabled = true``. Every table header
+Hooked into `reports.build.write_report`, from the tables
+`experiments.scoring.score` computed (`reports.results.Scored.daa`); it adds
+nothing unless the experiment's ``[metrics.daa]`` table has ``enabled = true``. Every table header
 states the matched false-alarm rate, what a false track is and how each
 number is defined.
 """
@@ -15,27 +16,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from metrics.daa import DaaTables
-from metrics.daa import evaluate as evaluate_daa
 from reports.figures import PAGE, binned, colours
 from reports.results import Results
 from reports.tables import Table
-
-
-def evaluate(results: Results) -> DaaTables | None:
-    """The DAA tables of ``results``, or None when ``[metrics.daa]`` is off."""
-    options = results.options
-    if not options.daa.enabled:
-        return None
-    return evaluate_daa(
-        results.truth,
-        results.detections,
-        results.frames,
-        results.meta,
-        results.finished,
-        options.match,
-        options.encounter,
-        options.daa,
-    )
 
 
 def _threshold_text(values: pd.Series) -> pd.Series:

@@ -1,10 +1,10 @@
 """The real-footage tables: per clip, per label class, false alarms per hour.
 
 On footage whose sequences carry a label class (``meta["label"]``: the Halmstad
-clips), every detector is scored again class-aware (`metrics.classes`: airplane,
-helicopter and drone labels are targets, a detection on a bird is neither hit nor
-false alarm, every other detection is a false alarm), and three tables are added
-to the report:
+clips), `experiments.scoring.clip_scores` scores every detector again class-aware
+(`metrics.classes`: airplane, helicopter and drone labels are targets, a detection
+on a bird is neither hit nor false alarm, every other detection is a false alarm),
+and three tables are added to the report:
 
 - ``clips``: one row per detector and clip, P/R/F and false alarms per hour with
   its Garwood interval, so that one clip cannot hide behind the others;
@@ -18,37 +18,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from metrics.classes import IGNORED_CLASSES, class_counts, class_false_alarms, clip_table
-from reports.results import Results
+from metrics.classes import IGNORED_CLASSES
+from reports.results import Results, Scored
 from reports.tables import Table
-
-
-def clip_classes(results: Results) -> dict[str, str] | None:
-    """Sequence id to label class, or None when the footage has no label classes."""
-    meta = results.meta
-    if "label" not in meta.columns or results.is_paper_grid():
-        return None
-    labels = meta.set_index("sequence")["label"].astype(str)
-    if (labels == "").all():
-        return None
-    return labels.to_dict()
-
-
-def clip_frames(results: Results) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Class-aware scores of every detector: per clip (`metrics.classes.clip_table`)
-    and false alarms per class (`metrics.classes.class_false_alarms`)."""
-    classes = clip_classes(results) or {}
-    clips, by_class = [], []
-    for name in results.detector_names:
-        frames = results.scored_frames(name)
-        truth = results.truth[results.truth["sequence"].isin(set(frames["sequence"]))]
-        dets = results.detections[results.detections["detector"] == name]
-        counts, _ = class_counts(
-            truth, dets, frames, classes, results.options.match, detectors=[name]
-        )
-        clips.append(clip_table(counts, frames, classes))
-        by_class.append(class_false_alarms(counts, frames, classes))
-    return pd.concat(clips, ignore_index=True), pd.concat(by_class, ignore_index=True)
 
 
 def summary_frame(clips: pd.DataFrame) -> pd.DataFrame:
@@ -66,11 +38,12 @@ def summary_frame(clips: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("detector")
 
 
-def footage_tables(results: Results) -> list[Table]:
-    """The ``clips``, ``clip_summary`` and ``false_alarms_by_class`` tables (or none)."""
-    if clip_classes(results) is None or not results.detector_names:
+def footage_tables(results: Results, scored: Scored) -> list[Table]:
+    """The ``clips``, ``clip_summary`` and ``false_alarms_by_class`` tables (none on
+    footage without label classes)."""
+    if not len(scored.clips):
         return []
-    clips, by_class = clip_frames(results)
+    clips, by_class = scored.clips, scored.clips_by_class
     summary = summary_frame(clips)
     rule = results.options.match.describe()
     convention = (

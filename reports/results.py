@@ -1,9 +1,10 @@
-"""`Results`: everything a report is made from, as plain tables.
+"""`Results` and `Scored`: everything a report is made from, as plain tables.
 
-`experiments.scoring` loads it from an experiment's result store; the report
-functions of `reports.build` read nothing else. Each detector is scored only on
-the sequences it finished: a detector that failed on a sequence is not charged
-misses for it (`scored_frames`).
+`experiments.scoring` loads `Results` from an experiment's result store and runs
+the metrics engine over it (`experiments.scoring.score`) into `Scored`; the report
+functions of `reports.build` present those two and compute no metric. Each
+detector is scored only on the sequences it finished: a detector that failed on a
+sequence is not charged misses for it (`Results.scored_frames`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from metrics.aot import AotParams
-from metrics.daa import DaaParams
+from metrics.daa import DaaParams, DaaTables
 from metrics.encounters import EncounterParams
 from metrics.matching import MatchParams
 
@@ -123,3 +124,64 @@ class Results:
         if "grid" in self.meta.columns and (self.meta["grid"] == "daa").any():
             return False
         return {"environment", "clouds", "scenario", "altitude"} <= set(self.meta.columns)
+
+
+@dataclass
+class Scored:
+    """The metrics of every detector, each on the sequences it finished, as
+    computed by `experiments.scoring.score` with the config's ``[metrics]`` options.
+
+    Attributes
+    ----------
+    counts : DataFrame
+        Per detector and sequence: TP, FP, FN, TN of the paper's protocol
+        (`metrics.counting.count_matches`).
+    first : DataFrame
+        Per detector and target: the first stable detection
+        (`metrics.encounters.first_detections`, every target counted).
+    stable_early : DataFrame
+        Per detector: the stable-first-detection rate
+        (`metrics.encounters.encounter_detection_rate`; column ``stable_early_rate``).
+    pd_range, pd_size : DataFrame
+        Detection probability by range and apparent-size bin.
+    false_alarms : DataFrame
+        Per detector: false positives per hour of processed footage.
+    pr : DataFrame
+        Precision-recall at the score thresholds.
+    aot : DataFrame
+        AOT challenge metrics (``[metrics.aot]``); empty without ranges.
+    matched, targets : DataFrame
+        Matched detections (``status``: tp, fp, ignored) and targets (``hit``,
+        ``counted``) of every detector, for the galleries and timelines.
+    clips, clips_by_class : DataFrame
+        Class-aware per-clip scores and false alarms per clip class (real footage
+        with label classes, `metrics.classes`); empty otherwise.
+    daa : DaaTables or None
+        The detect-and-avoid tables (`metrics.daa.evaluate`), None unless
+        ``[metrics.daa] enabled``.
+    """
+
+    counts: pd.DataFrame
+    first: pd.DataFrame
+    stable_early: pd.DataFrame
+    pd_range: pd.DataFrame
+    pd_size: pd.DataFrame
+    false_alarms: pd.DataFrame
+    pr: pd.DataFrame
+    aot: pd.DataFrame
+    matched: pd.DataFrame
+    targets: pd.DataFrame
+    clips: pd.DataFrame = field(default_factory=pd.DataFrame)
+    clips_by_class: pd.DataFrame = field(default_factory=pd.DataFrame)
+    daa: DaaTables | None = None
+    #: `reports.gallery.false_alarm_clusters` of ``matched``, computed once (`clusters`).
+    cluster_cache: tuple[pd.DataFrame, pd.Series] | None = None
+
+    def clusters(self) -> tuple[pd.DataFrame, pd.Series]:
+        """The repeated false alarms and each matched detection's cluster (the
+        grouping the galleries show; computed on first use)."""
+        if self.cluster_cache is None:
+            from reports.gallery import false_alarm_clusters  # the gallery's plotting stack
+
+            self.cluster_cache = false_alarm_clusters(self.matched)
+        return self.cluster_cache

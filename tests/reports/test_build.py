@@ -5,6 +5,7 @@ frames; detector ``b`` finished nothing)."""
 import numpy as np
 import pytest
 
+from experiments.scoring import score
 from metrics.encounters import EncounterParams
 from reports import build
 from reports.verdict import NO_RANGE
@@ -18,7 +19,7 @@ def test_only_detectors_with_a_finished_sequence_are_reported():
 
 def test_the_comparison_has_the_hand_counted_scores_and_false_alarms_per_hour():
     results = handmade.results()
-    table = build.comparison_table(results, build.score(results))
+    table = build.comparison_table(results, score(results))
     row = table.frame.loc["a"]
     assert list(table.frame.index) == ["a"]
     assert (row["tp"], row["fp"], row["fn"], row["tn"]) == (2, 1, 2, 0)
@@ -78,7 +79,7 @@ def test_the_facts_state_the_run_and_the_configs_reaction_time():
 
 def test_non_grid_data_gets_group_tables_and_no_published_comparison():
     results = handmade.results()
-    names = [t.name for t in build.all_tables(results, build.score(results))]
+    names = [t.name for t in build.all_tables(results, score(results))]
     assert names[:2] == ["comparison", "a/by_motion"]
     assert not any(n.startswith("published/") or "/table" in n for n in names)
     assert "timing" in names and len(names) == len(set(names))
@@ -86,7 +87,7 @@ def test_non_grid_data_gets_group_tables_and_no_published_comparison():
 
 def test_without_ranges_in_time_is_unknown_not_no():
     results = handmade.results()
-    encounters, summary = build.encounter_tables(results, build.score(results))[:2]
+    encounters, summary = build.encounter_tables(results, score(results))[:2]
     assert (encounters.name, summary.name) == ("encounters", "encounter_summary")
     (row,) = encounters.frame.to_dict("records")
     assert not bool(row["detected"])  # 2 hits: fewer than the 3 of a stable detection
@@ -97,7 +98,7 @@ def test_without_ranges_in_time_is_unknown_not_no():
 
 def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_ones():
     results = handmade.approaching()
-    encounters, summary = build.encounter_tables(results, build.score(results))[:2]
+    encounters, summary = build.encounter_tables(results, score(results))[:2]
     (row,) = encounters.frame.to_dict("records")
     assert bool(row["detected"])
     assert row["detect_t"] == pytest.approx(0.2)
@@ -112,7 +113,7 @@ def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_one
 
 def test_the_configs_reaction_time_decides_in_time_and_is_drawn_in_the_figure():
     results = handmade.approaching(encounter=EncounterParams(reaction_time_s=5.0))
-    scored = build.score(results)
+    scored = score(results)
     encounters, summary = build.encounter_tables(results, scored)[:2]
     assert bool(encounters.frame.loc[0, "in_time"]) and summary.frame.loc["a", "in_time"] == 1
     assert "in time if >= 5 s" in encounters.caption

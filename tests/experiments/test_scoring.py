@@ -1,12 +1,13 @@
-"""The paper's counting convention (min_target_px) applies to the paper's
-counts only; the encounter (DAA) metrics of the report count every target."""
+"""`experiments.scoring.score`: the paper's counting convention (min_target_px)
+applies to the paper's counts only; the encounter (DAA) metrics of the report
+count every target."""
 
 from __future__ import annotations
 
 import pandas as pd
 
+from experiments.scoring import score
 from metrics import MatchParams
-from reports.build import score
 from reports.results import MetricsOptions, Results
 from tests.metrics.tables_helpers import detection, detections_table, frames_table, target
 
