@@ -5,6 +5,6 @@ simulator and real-footage adapters.
 """
 
 from datasets.model import Camera, DataWarning, Frame, Ownship, Sequence
-from datasets.tables import TRUTH_COLUMNS, empty_truth
+from datasets.truth import TRUTH_COLUMNS, empty_truth
 
 __all__ = ["TRUTH_COLUMNS", "Camera", "DataWarning", "Frame", "Ownship", "Sequence", "empty_truth"]

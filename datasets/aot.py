@@ -63,7 +63,7 @@ from datasets.model import (
     validate_sequence_id,
 )
 from datasets.registry import register
-from datasets.tables import truth_frame
+from datasets.truth import truth_frame
 
 GROUNDTRUTH = Path("ImageSets") / "groundtruth.json"
 
@@ -337,7 +337,7 @@ def load_groundtruth(root: str | Path) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class AotParams:
+class AotDatasetParams:
     """Parameters of the `aot` dataset.
 
     Attributes
@@ -372,11 +372,11 @@ class AotParams:
 class AotDataset:
     """The flights of one AOT part (module docstring)."""
 
-    Params = AotParams
+    Params = AotDatasetParams
     group_columns = ("part", "flight")
 
-    def __init__(self, params: AotParams | None = None, *, seed: int = 0) -> None:
-        self.params = params if params is not None else AotParams()
+    def __init__(self, params: AotDatasetParams | None = None, *, seed: int = 0) -> None:
+        self.params = params if params is not None else AotDatasetParams()
         self.seed = seed
 
     def sequences(self) -> list[Sequence]:

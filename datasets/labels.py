@@ -28,7 +28,7 @@ A malformed row (wrong number of fields, a field that is not a number, a frame
 that is not a whole number >= 0, a width or height <= 0) is unrecoverable: the
 readers raise `ValueError` naming the file, the line and the column.
 
-`labels_to_truth` turns a labels table into the truth table of `datasets.tables`,
+`labels_to_truth` turns a labels table into the truth table of `datasets.truth`,
 clipping boxes to the image; its recoverable cases (labels for frames the video
 does not have, boxes entirely outside the image) are dropped with a `DataWarning`.
 """
@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import MAX_FRAME, Camera, DataWarning
-from datasets.tables import truth_frame
+from datasets.truth import truth_frame
 
 LABEL_COLUMNS: tuple[str, ...] = ("frame", "target", "x0", "y0", "x1", "y1", "visible", "label")
 
@@ -322,7 +322,7 @@ def labels_to_truth(
     where: str,
     range_m: np.ndarray | None = None,
 ) -> pd.DataFrame:
-    """The truth table (`datasets.tables`) of one sequence from its labels table.
+    """The truth table (`datasets.truth`) of one sequence from its labels table.
 
     Boxes are clipped to the image. Rows for frames ``>= n_frames`` (the video
     does not have them) and rows whose box lies entirely outside the image are

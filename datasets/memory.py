@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import Camera, Frame, Ownship, Sequence, validate_sequence_id
-from datasets.tables import empty_truth, validate_truth
+from datasets.truth import empty_truth, validate_truth
 
 
 class InMemorySequence(Sequence):
@@ -28,7 +28,7 @@ class InMemorySequence(Sequence):
     images : sequence of (H, W, 3) uint8 ndarray
         The frames, in order.
     truth : DataFrame, optional
-        Ground truth in the layout of `datasets.tables`; empty by default.
+        Ground truth in the layout of `datasets.truth`; empty by default.
     meta : mapping of str to str, optional
         Descriptive fields.
     ownship : sequence of Ownship, optional

@@ -124,7 +124,7 @@ class Ownship:
     angular_rate : (3,) tuple of float or None
         Rate-gyro reading, body axes (x forward, y left, z up), rad/s: the mean
         rate over the last frame interval, with the gyro's noise and bias
-        (issue 16). None where no gyro was logged (real footage).
+        (`datasets.sim.jitter`). None where no gyro was logged (real footage).
     """
 
     t: float
@@ -229,7 +229,7 @@ class Sequence(abc.ABC):
 
     @abc.abstractmethod
     def truth(self) -> pd.DataFrame:
-        """The ground-truth table of this sequence (see `datasets.tables`)."""
+        """The ground-truth table of this sequence (see `datasets.truth`)."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(id={self.id!r}, meta={dict(self.meta)!r})"

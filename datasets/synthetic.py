@@ -19,7 +19,7 @@ import pandas as pd
 
 from datasets.model import Camera, Frame, Sequence, validate_sequence_id
 from datasets.registry import register
-from datasets.tables import truth_frame
+from datasets.truth import truth_frame
 
 #: Blob motions, as image velocity directions (unit vectors, x right, y down).
 MOTIONS: dict[str, tuple[float, float]] = {

@@ -39,7 +39,7 @@ from datasets.decoding import list_image_files, probe_video, read_image, read_im
 from datasets.labels import labels_to_truth, read_labels
 from datasets.model import Camera, Frame, Sequence, validate_sequence_id
 from datasets.registry import register
-from datasets.tables import empty_truth
+from datasets.truth import empty_truth
 
 
 def sequence_id_from_name(name: str) -> str:

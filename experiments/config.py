@@ -25,9 +25,9 @@ names the file, the key and the valid choices::
     pr_points = 21
     [metrics.match]              # the matching rule and its parameters (MatchParams)
     rule = "paper"
-    [metrics.encounter]          # stable detection m of n, reaction time (EncounterParams)
+    [metrics.encounter]          # stable detection m of n, reaction time (EncounterMetricsParams)
     m = 3
-    [metrics.aot]                # the AOT encounter scoring (AotParams; same_track = false)
+    [metrics.aot]                # the AOT encounter scoring (AotMetricsParams; same_track = false)
     same_track = false
     [metrics.daa]                # detect-and-avoid at a matched false-alarm rate (DaaParams)
     enabled = true
@@ -142,7 +142,7 @@ class Split:
 class Splits:
     """Validation (what `tune` sees) and test (scored once, after tuning) splits.
 
-    Defaults: simulator seeds 1-3 for validation and seed 0 for test (issue 15).
+    Defaults: simulator seeds 1-3 for validation and seed 0 for test (README, "Tuning").
     """
 
     validation: Split = Split((1, 2, 3))

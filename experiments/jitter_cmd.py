@@ -1,4 +1,4 @@
-"""``python -m experiments jitter``: the jitter study (issue 16).
+"""``python -m experiments jitter``: the jitter study (README, "The jitter study").
 
 The paper: "The effect of jitter was not considered in our tests and would be a
 valuable topic for future work". The study runs one ordinary experiment per

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from datasets.model import DataWarning, Frame, Sequence
-from datasets.tables import empty_truth
+from datasets.truth import empty_truth
 from detectors.base import detections_problem
 from experiments.crops import FalseAlarmCrops, crops_frame, target_crop_frames, target_crops
 from plumbing.plugins import construct

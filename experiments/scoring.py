@@ -36,9 +36,9 @@ from metrics.daa import DaaTables
 from metrics.daa import evaluate as evaluate_daa
 from metrics.encounters import (
     detection_probability,
-    encounter_detection_rate,
     false_alarms_per_hour,
     first_detections,
+    stable_early_rate,
 )
 from metrics.matching import match
 from plumbing.atomic import write_json
@@ -176,9 +176,7 @@ def score(results: Results) -> Scored:
     out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
            for k, v in parts.items()}  # fmt: skip
     first = out["first"]
-    stable_early = (
-        encounter_detection_rate(first, options.encounter) if len(first) else pd.DataFrame()
-    )
+    stable_early = stable_early_rate(first, options.encounter) if len(first) else pd.DataFrame()
     clips, clips_by_class = clip_scores(results)
     return Scored(
         **out, stable_early=stable_early, clips=clips, clips_by_class=clips_by_class,

@@ -238,7 +238,7 @@ def lost_result(job: Job, status: str, reason: str) -> JobResult:
     Nothing of the sequence is stored from it (``decoded`` is False): its truth
     and frames come from the other detectors' jobs, or from a later run.
     """
-    from datasets.tables import empty_truth
+    from datasets.truth import empty_truth
 
     sequence = job.sequence.id
     result = JobResult(sequence, empty_truth(), empty(FRAME_COLUMNS), None, decoded=False)

@@ -31,7 +31,7 @@ Counting, the paper's protocol (`metrics.counting`, `metrics.protocol`)::
     scores(counts) -> dict     # tp fp fn tn frames precision recall accuracy f_score
     grouped(counts, meta, by, average="micro") -> DataFrame
 
-The paper's tables (`metrics.tables`)::
+The paper's tables (`metrics.paper_tables`)::
 
     paper_table(layout, counts, meta, detector, *, with_counts=False) -> DataFrame
     table1 ... table6(counts, meta, detector, *, with_counts=False) -> DataFrame
@@ -50,13 +50,13 @@ The paper's counting convention, from its published scores
 
 Encounters and safety (`metrics.encounters`, `metrics.aot`)::
 
-    EncounterParams(m=3, n=5, reaction_time_s=12.5, edr_range_m=300.0,
+    EncounterMetricsParams(m=3, n=5, reaction_time_s=12.5, edr_range_m=300.0,
                     edr_within_s=3.0, confidence=0.95)
     first_detections(result, params=None) -> DataFrame
     detection_probability(result, by="range" | "size", bins=None, params=None) -> DataFrame
     false_alarms_per_hour(result, by="detector" | "sequence", fps=None) -> DataFrame
-    encounter_detection_rate(first, params=None) -> DataFrame
-    AotParams(...)
+    stable_early_rate(first, params=None) -> DataFrame
+    AotMetricsParams(...)
     aot.encounters(truth, frames, params=None) -> DataFrame
     aot.encounter_detections(truth, detections, frames, params=None,
                              score_threshold=None, detectors=None) -> DataFrame
@@ -92,27 +92,27 @@ Curves (`metrics.curves`)::
 from metrics.counting import count_frames, count_matches
 from metrics.curves import pr_curve
 from metrics.encounters import (
-    EncounterParams,
+    EncounterMetricsParams,
     detection_probability,
-    encounter_detection_rate,
     false_alarms_per_hour,
     first_detections,
+    stable_early_rate,
 )
 from metrics.matching import MatchParams, MatchResult, match
 from metrics.protocol import grouped, scores
 
 __all__ = [
-    "EncounterParams",
+    "EncounterMetricsParams",
     "MatchParams",
     "MatchResult",
     "count_frames",
     "count_matches",
     "detection_probability",
-    "encounter_detection_rate",
     "false_alarms_per_hour",
     "first_detections",
     "grouped",
     "match",
     "pr_curve",
     "scores",
+    "stable_early_rate",
 ]

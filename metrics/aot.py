@@ -63,7 +63,7 @@ from metrics.validation import validate_frames, validate_truth
 
 
 @dataclass(frozen=True)
-class AotParams:
+class AotMetricsParams:
     """Parameters of the AOT metrics; defaults are the challenge scorer's.
 
     Attributes
@@ -110,14 +110,16 @@ class AotParams:
         for name in ("max_range_m", "min_closest_m", "detect_range_m", "fast_s", "min_area_px"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"AotParams.{name} must be a finite number >= 0, got {value}")
+                raise ValueError(
+                    f"AotMetricsParams.{name} must be a finite number >= 0, got {value}"
+                )
         for name in ("max_gap_frames", "min_frames", "window_frames"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
-                raise ValueError(f"AotParams.{name} must be an integer >= 1, got {value!r}")
+                raise ValueError(f"AotMetricsParams.{name} must be an integer >= 1, got {value!r}")
         if not 0 < self.min_window_rate <= 1:
             raise ValueError(
-                f"AotParams.min_window_rate must be in (0, 1], got {self.min_window_rate}"
+                f"AotMetricsParams.min_window_rate must be in (0, 1], got {self.min_window_rate}"
             )
         # MatchParams checks the IoU thresholds.
         self.match_params()
@@ -144,7 +146,9 @@ def _empty_encounters() -> pd.DataFrame:
     return pd.DataFrame({c: pd.Series(dtype=d) for c, d in dtypes.items()})
 
 
-def _encounter_rows(truth: pd.DataFrame, params: AotParams) -> tuple[np.ndarray, pd.DataFrame]:
+def _encounter_rows(
+    truth: pd.DataFrame, params: AotMetricsParams
+) -> tuple[np.ndarray, pd.DataFrame]:
     """Encounter id of each truth row (-1 outside encounters) and the encounter table."""
     rng = truth["range_m"].to_numpy(dtype=float)
     planned = np.flatnonzero(np.isfinite(rng) & (rng <= params.max_range_m))
@@ -184,7 +188,7 @@ def _encounter_rows(truth: pd.DataFrame, params: AotParams) -> tuple[np.ndarray,
 
 
 def encounters(
-    truth: pd.DataFrame, frames: pd.DataFrame, params: AotParams | None = None
+    truth: pd.DataFrame, frames: pd.DataFrame, params: AotMetricsParams | None = None
 ) -> pd.DataFrame:
     """The AOT encounters of a truth table (module docstring).
 
@@ -195,7 +199,7 @@ def encounters(
         last_frame, frames`` (rows), ``length_with_gaps`` (frame span), ``start_t``,
         ``min_range_m, max_range_m, valid``.
     """
-    params = params or AotParams()
+    params = params or AotMetricsParams()
     f, index = validate_frames(frames)
     t, _ = validate_truth(truth, f, index)
     return _encounter_rows(t, params)[1]
@@ -240,7 +244,7 @@ def _score_detector(
     rows: np.ndarray,
     enc: np.ndarray,
     table: pd.DataFrame,
-    params: AotParams,
+    params: AotMetricsParams,
 ) -> _DetectorAot:
     truth = prep.truth
     dets = prep.detections.iloc[rows]
@@ -324,11 +328,11 @@ def _run(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None,
+    params: AotMetricsParams | None,
     score_threshold: float | None,
     detectors: list[str] | tuple[str, ...] | None,
 ) -> tuple[Prepared, dict[str, _DetectorAot]]:
-    params = params or AotParams()
+    params = params or AotMetricsParams()
     prep = prepare(truth, detections, frames, detectors, score_threshold)
     enc, table = _encounter_rows(prep.truth, params)
     names = prep.detections["detector"].to_numpy()
@@ -343,7 +347,7 @@ def encounter_detections(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None = None,
+    params: AotMetricsParams | None = None,
     score_threshold: float | None = None,
     detectors: list[str] | tuple[str, ...] | None = None,
 ) -> pd.DataFrame:
@@ -369,7 +373,7 @@ def scores(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None = None,
+    params: AotMetricsParams | None = None,
     score_threshold: float | None = None,
     detectors: list[str] | tuple[str, ...] | None = None,
     fps: float | None = None,
@@ -380,7 +384,7 @@ def scores(
     ----------
     truth, detections, frames : pandas.DataFrame
         The tables of `metrics.validation`.
-    params : AotParams, optional
+    params : AotMetricsParams, optional
     score_threshold : float, optional
         Keep only detections with ``score >= score_threshold`` (the scorer's
         working point).

@@ -16,7 +16,7 @@ close-in and 36 % crossing: most head-on frames (a distant intruder) were counte
 as empty, which fits "Objects smaller than this size [32 pixels wide] are not
 recognised" (section 4.1). `no_target_share` gives the same share for the
 simulator's clips under a candidate `MatchParams.min_target_px`, so the value can
-be chosen from this evidence (issue 14; README, "What it finds").
+be chosen from this evidence (README, "What it finds").
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def published_tn_share(table: pd.DataFrame | None = None) -> pd.DataFrame:
     Parameters
     ----------
     table : DataFrame, optional
-        The published tables (`metrics.tables.load_published` layout, scores in
+        The published tables (`metrics.paper_tables.load_published` layout, scores in
         percent); default the vendored copy.
 
     Returns
@@ -93,7 +93,7 @@ def published_tn_share(table: pd.DataFrame | None = None) -> pd.DataFrame:
         FP / (TN + TP + FN).
     """
     if table is None:
-        from metrics.tables import load_published
+        from metrics.paper_tables import load_published
 
         table = load_published()
     t1 = table[table["table"].astype(str) == "1"]

@@ -1,6 +1,7 @@
 """Detect-and-avoid scores: every detector at a matched false-alarm rate.
 
-The detect-and-avoid (DAA) evaluation of issue 13, from stored tables only:
+The detect-and-avoid (DAA) evaluation (README, "Detect-and-avoid comparison"),
+from stored tables only:
 
 1. **False alarms** on the intruder-free (``scenario = none``) footage are
    counted in false tracks (`metrics.false_tracks`) per hour, with a Garwood 95 %
@@ -27,9 +28,9 @@ The detect-and-avoid (DAA) evaluation of issue 13, from stored tables only:
    the encounter's start; `metrics.aot`), any detection counting, split by the
    sequence's ``horizon`` (below / above); ``aot_edr_ranked`` is the challenge's
    ranking variant, which needs one track id in 15 of the 30 frames — NaN, with
-   a note, for a detector that reports no track ids. The simple rate of
-   `metrics.encounters.encounter_detection_rate` (first *stable* detection at
-   >= 300 m or within 3 s) is called ``stable_early_rate`` here.
+   a note, for a detector that reports no track ids. The rate of first
+   *stable* detections at >= 300 m or within 3 s is
+   `metrics.encounters.stable_early_rate`, under that name.
 5. **System operating characteristic** (`soc`): the encounter detection rate and
    the median warning time against false tracks per hour, over a sweep of
    thresholds at the steps of the false-track curve.
@@ -45,10 +46,10 @@ import pandas as pd
 
 from metrics import aot
 from metrics.encounters import (
-    EncounterParams,
+    EncounterMetricsParams,
     detection_probability,
-    encounter_detection_rate,
     first_detections,
+    stable_early_rate,
 )
 from metrics.false_tracks import TrackParams, false_tracks
 from metrics.footage import footage_hours
@@ -151,7 +152,7 @@ def max_warning(first: pd.DataFrame, result: MatchResult, meta: pd.DataFrame) ->
 
 
 def warning_table(
-    result: MatchResult, meta: pd.DataFrame, params: EncounterParams | None = None
+    result: MatchResult, meta: pd.DataFrame, params: EncounterMetricsParams | None = None
 ) -> pd.DataFrame:
     """First stable detections with the censoring and possibility flags.
 
@@ -163,7 +164,7 @@ def warning_table(
         least ``reaction_time_s``), ``censored`` (bool, see the module docstring)
         and ``in_time_possible`` (bool: in time and possible).
     """
-    params = params or EncounterParams()
+    params = params or EncounterMetricsParams()
     first = first_detections(result, params)
     first["max_warning_s"] = max_warning(first, result, meta)
     first["possible"] = first["max_warning_s"].to_numpy(float) >= params.reaction_time_s
@@ -186,7 +187,7 @@ def warning_table(
     return first
 
 
-def summarise(first: pd.DataFrame, params: EncounterParams) -> pd.DataFrame:
+def summarise(first: pd.DataFrame, params: EncounterMetricsParams) -> pd.DataFrame:
     """Per detector: encounters, 12.5 s possible, detected, in time (of the
     possible ones), censored, median warning and first-detection range, and the
     stable-early rate."""
@@ -201,8 +202,8 @@ def summarise(first: pd.DataFrame, params: EncounterParams) -> pd.DataFrame:
         median_warning_s=("warning_s", "median"),
         median_detect_range_m=("detect_range_m", "median"),
     )
-    early = encounter_detection_rate(first, params)
-    out["stable_early_rate"] = early["edr"].reindex(out.index)
+    early = stable_early_rate(first, params)
+    out["stable_early_rate"] = early["stable_early_rate"].reindex(out.index)
     return out
 
 
@@ -230,13 +231,13 @@ def aot_edr(
     if "horizon" in meta.columns:
         horizon = dict(zip(meta["sequence"].astype(str), meta["horizon"].astype(str), strict=True))
     any_det = aot.encounter_detections(
-        truth, detections, frames, aot.AotParams(same_track=False), detectors=[detector]
+        truth, detections, frames, aot.AotMetricsParams(same_track=False), detectors=[detector]
     )
     if has_tracks is None:
         has_tracks = bool(detections["track"].notna().any())
     ranked = (
         aot.encounter_detections(
-            truth, detections, frames, aot.AotParams(same_track=True), detectors=[detector]
+            truth, detections, frames, aot.AotMetricsParams(same_track=True), detectors=[detector]
         )
         if has_tracks
         else None
@@ -289,7 +290,7 @@ def evaluate(
     meta: pd.DataFrame,
     finished: dict[str, list[str]],
     match_params: MatchParams,
-    encounter_params: EncounterParams,
+    encounter_params: EncounterMetricsParams,
     params: DaaParams,
 ) -> DaaTables:
     """All DAA tables (module docstring).

@@ -12,11 +12,12 @@ intruder was found early enough to avoid it. Per detector, sequence and target:
   [21]);
 - **detection probability** against range and against apparent size (bins);
 - **false alarms per hour** of footage;
-- the AOT challenge's **encounter detection rate** in its simple form: a target
-  with a known range counts as detected when it is first stably detected at a
-  range of at least 300 m or less than 3 s after it appeared (the challenge's full
-  definition, with its encounter segmentation and 30-frame window, is in
-  `metrics.aot`).
+- the **stable-early rate** (`stable_early_rate`): the share of targets with a
+  known range that are first *stably* detected at a range of at least 300 m or
+  less than 3 s after they appeared. Its two constants are the AOT challenge's,
+  but it is not the AOT encounter detection rate (EDR), which segments
+  encounters and hits half of a 30-frame window with any detection
+  (`metrics.aot`); the two have different names in every table.
 
 A "hit" is the matching's (`metrics.matching`): a counted target matched one-to-one,
 or a don't-care target (too small, mostly hidden) that some unmatched detection
@@ -45,7 +46,7 @@ SIZE_BINS_PX: tuple[float, ...] = (0, 2, 4, 8, 16, 32, 64, 128, math.inf)
 
 
 @dataclass(frozen=True)
-class EncounterParams:
+class EncounterMetricsParams:
     """Parameters of the encounter metrics.
 
     Attributes
@@ -59,9 +60,13 @@ class EncounterParams:
         Warning time a pilot needs (s). Default 12.5, the figure the reference
         paper cites (FAA AC 90-48: 12.5 s to see, recognise, decide and manoeuvre).
     edr_range_m : float
-        Simple EDR: detected at this range or farther counts. Default 300 (AOT).
+        Stable-early rate (`stable_early_rate`; the field keeps its old name so
+        that stored manifests and configs stay readable): a first stable
+        detection at this range or farther counts. Default 300 (the AOT scorer's
+        range).
     edr_within_s : float
-        Simple EDR: detected less than this long after the target appeared counts.
+        Stable-early rate: a first stable detection less than this long after the
+        target appeared counts.
         Default 3 (AOT: 30 frames at its 10 fps).
     confidence : float
         Level of the Wilson intervals of detection probabilities. Default 0.95.
@@ -76,29 +81,33 @@ class EncounterParams:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n, int) and self.n >= 1):
-            raise ValueError(f"EncounterParams.n must be an integer >= 1, got {self.n!r}")
+            raise ValueError(f"EncounterMetricsParams.n must be an integer >= 1, got {self.n!r}")
         if not (isinstance(self.m, int) and 1 <= self.m <= self.n):
             raise ValueError(
-                f"EncounterParams.m must be an integer in [1, n={self.n}], got {self.m!r}"
+                f"EncounterMetricsParams.m must be an integer in [1, n={self.n}], got {self.m!r}"
             )
         for name in ("reaction_time_s", "edr_range_m", "edr_within_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(
-                    f"EncounterParams.{name} must be a finite number >= 0, got {value}"
+                    f"EncounterMetricsParams.{name} must be a finite number >= 0, got {value}"
                 )
         if not 0 < self.confidence < 1:
-            raise ValueError(f"EncounterParams.confidence must be in (0, 1), got {self.confidence}")
+            raise ValueError(
+                f"EncounterMetricsParams.confidence must be in (0, 1), got {self.confidence}"
+            )
 
 
-def first_detections(result: MatchResult, params: EncounterParams | None = None) -> pd.DataFrame:
+def first_detections(
+    result: MatchResult, params: EncounterMetricsParams | None = None
+) -> pd.DataFrame:
     """First stable detection of every target, per detector.
 
     Parameters
     ----------
     result : MatchResult
         From `metrics.matching.match`.
-    params : EncounterParams, optional
+    params : EncounterMetricsParams, optional
 
     Returns
     -------
@@ -111,7 +120,7 @@ def first_detections(result: MatchResult, params: EncounterParams | None = None)
         detected but the time to closest approach is unknown; False when never
         detected).
     """
-    params = params or EncounterParams()
+    params = params or EncounterMetricsParams()
     frames = result.frames
     seq_frames = {s: g["frame"].to_numpy() for s, g in frames.groupby("sequence", sort=True)}
     rows = []
@@ -182,7 +191,7 @@ def detection_probability(
     result: MatchResult,
     by: Literal["range", "size"] = "range",
     bins: tuple[float, ...] | list[float] | None = None,
-    params: EncounterParams | None = None,
+    params: EncounterMetricsParams | None = None,
 ) -> pd.DataFrame:
     """Fraction of target-frames hit, per detector and bin of range or apparent size.
 
@@ -199,7 +208,7 @@ def detection_probability(
     bins : sequence of float, optional
         Increasing bin edges, left-closed ``[lo, hi)``; default `RANGE_BINS_M` or
         `SIZE_BINS_PX`.
-    params : EncounterParams, optional
+    params : EncounterMetricsParams, optional
         For the confidence level.
 
     Returns
@@ -208,7 +217,7 @@ def detection_probability(
         ``detector, bin`` (label ``"[lo, hi)"``), ``lo, hi, targets`` (target-frames),
         ``hits, pd`` (NaN for an empty bin), ``ci_low, ci_high`` (Wilson interval).
     """
-    params = params or EncounterParams()
+    params = params or EncounterMetricsParams()
     if by not in ("range", "size"):
         raise ValueError(f"by must be 'range' or 'size', got {by!r}")
     column = "range_m" if by == "range" else "size_px"
@@ -298,22 +307,24 @@ def false_alarms_per_hour(
     return pd.DataFrame(rows, columns=columns)
 
 
-def encounter_detection_rate(
-    first: pd.DataFrame, params: EncounterParams | None = None
+def stable_early_rate(
+    first: pd.DataFrame, params: EncounterMetricsParams | None = None
 ) -> pd.DataFrame:
-    """The AOT encounter detection rate in its simple form, from `first_detections`.
+    """The stable-early rate, from `first_detections`: the share of encounters first
+    stably detected early enough.
 
-    An encounter is a target with a known range; it counts as detected when its first
-    stable detection came at ``detect_range_m >= edr_range_m`` or with
-    ``latency_s < edr_within_s`` (the challenge's scorer: "latency < 30 frames").
+    An encounter is a target with a known range; it counts as detected early when
+    its first stable detection came at ``detect_range_m >= edr_range_m`` or with
+    ``latency_s < edr_within_s`` (the constants of the AOT challenge's scorer,
+    "latency < 30 frames"; not the AOT EDR itself, `metrics.aot.scores`).
 
     Returns
     -------
     pandas.DataFrame
-        Indexed by ``detector``: ``encounters, detected, edr`` (NaN without
-        encounters).
+        Indexed by ``detector``: ``encounters, detected, stable_early_rate`` (NaN
+        without encounters).
     """
-    params = params or EncounterParams()
+    params = params or EncounterMetricsParams()
     known = first[first["min_range_m"].notna()]
     early = known["detected"] & (
         (known["detect_range_m"] >= params.edr_range_m) | (known["latency_s"] < params.edr_within_s)
@@ -324,5 +335,5 @@ def encounter_detection_rate(
         .agg(encounters=("early", "size"), detected=("early", "sum"))
         .reindex(sorted(first["detector"].unique()), fill_value=0)
     )
-    out["edr"] = ratio(out["detected"].to_numpy(), out["encounters"].to_numpy())
+    out["stable_early_rate"] = ratio(out["detected"].to_numpy(), out["encounters"].to_numpy())
     return out

@@ -102,8 +102,9 @@ class MatchParams:
         simulator's head-on clips (3 km to closest approach) 8 px gives 70 %,
         32 px 94 %; no value changes close-in (its clips start at 28 px) or
         crossing (59 % without a target in view already) below 24 px. So
-        ``experiments/configs/paper.toml`` sets 8 (README, "What it finds";
-        issue 14). The encounter (DAA) metrics of the report count every target.
+        ``experiments/configs/paper.toml`` sets 8 (README, "What it
+        finds": the paper's Table 1 implies it). The encounter (DAA) metrics of
+        the report count every target.
     iou_match : float
         ``aot`` only: extended IoU at or above which a pair matches. Default 0.2
         (the challenge's ``is_match`` threshold).

@@ -36,7 +36,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from metrics import tables as paper
+from metrics import paper_tables as paper
+from metrics.aot import AotMetricsParams
 from metrics.footage import footage_hours
 from metrics.protocol import grouped
 from plumbing.atomic import atomic_path, write_text
@@ -52,7 +53,7 @@ from reports.html import report_html
 from reports.pdf import table_pages, text_pages, write_pdf
 from reports.real_footage import footage_tables
 from reports.results import Results, Scored
-from reports.tables import Table, write_tables
+from reports.table_files import Table, write_tables
 from reports.timeline import timeline_pages
 from reports.verdict import NO_RANGE, verdict_frame, verdict_lines, verdict_page
 
@@ -89,16 +90,26 @@ def comparison_table(results: Results, scored: Scored) -> Table:
     fa = scored.false_alarms.set_index("detector")["per_hour"]
     comp["false_alarms_per_hour"] = fa.reindex(comp.index)
     if len(scored.first):
-        edr = scored.stable_early["edr"]
-        comp["edr"] = edr.reindex(comp.index)
+        rate = scored.stable_early["stable_early_rate"]
+        comp["stable_early_rate"] = rate.reindex(comp.index)
         warn = scored.first.groupby("detector")["warning_s"].median()
         comp["median_warning_s"] = warn.reindex(comp.index)
     return Table(
         "comparison",
         "All detectors side by side: the paper's protocol (Eqs. 5-8, counts pooled over "
-        "every finished sequence), false alarms per hour, encounter detection rate (EDR) "
-        f"and median warning time (speed: see the timing table). Matching: {_rule(results)}.",
+        "every finished sequence), false alarms per hour, "
+        f"{_stable_early_definition(results)} and median warning time (speed: see the timing "
+        f"table). Matching: {_rule(results)}.",
         comp,
+    )
+
+
+def _stable_early_definition(results: Results) -> str:
+    enc = results.options.encounter
+    return (
+        "stable_early_rate (share of targets with a known range whose first stable detection, "
+        f"{enc.m} hits in {enc.n} frames, came at >= {enc.edr_range_m:g} m or within "
+        f"{enc.edr_within_s:g} s of the target appearing; not the AOT EDR of aot_scores)"
     )
 
 
@@ -225,14 +236,15 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
             median_warning_s=("warning_s", "median"),
             median_detect_range_m=("detect_range_m", "median"),
         )
-        summary["edr"] = scored.stable_early["edr"].reindex(summary.index)
+        summary["stable_early_rate"] = scored.stable_early["stable_early_rate"].reindex(
+            summary.index
+        )
         tables.append(
             Table(
                 "encounter_summary",
                 f"Per detector: encounters, stably detected, detected with at least "
                 f"{options.reaction_time_s:g} s warning, median warning time and first-detection "
-                "range, and the AOT-style encounter detection rate (detected at >= "
-                f"{options.edr_range_m:g} m or within {options.edr_within_s:g} s).",
+                f"range, and the {_stable_early_definition(results)}.",
                 summary,
             )
         )
@@ -261,13 +273,29 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
         tables.append(
             Table(
                 "aot_scores",
-                "Airborne Object Tracking challenge metrics (encounters within 700 m, EDR, HFAR, "
-                "FPPI, AFDR); an encounter counts as detected by any detections, not one track.",
+                _aot_caption(results.options.aot),
                 scored.aot,
                 fraction_columns=frozenset({"edr", "afdr"}),
             )
         )
     return tables
+
+
+def _aot_caption(aot: AotMetricsParams) -> str:
+    """The ``aot_scores`` header: the AOT EDR's definition with the config's
+    ``[metrics.aot]`` constants."""
+    counted = (
+        "only the rows of the window's most frequent track count (the challenge's ranking)"
+        if aot.same_track
+        else "any detections count, not one track"
+    )
+    return (
+        f"Airborne Object Tracking challenge metrics: EDR = share of encounters (targets within "
+        f"{aot.max_range_m:g} m, valid when at least {aot.min_frames} frames long and closer "
+        f"than {aot.min_closest_m:g} m) detected in {aot.min_window_rate:.0%} of a "
+        f"{aot.window_frames}-frame window at >= {aot.detect_range_m:g} m or within "
+        f"{aot.fast_s:g} s of the encounter's start ({counted}); HFAR, FPPI, AFDR."
+    )
 
 
 def all_tables(results: Results, scored: Scored) -> list[Table]:

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from metrics.daa import DaaTables
 from reports.figures import PAGE, binned, colours
 from reports.results import Results
-from reports.tables import Table
+from reports.table_files import Table
 
 
 def _threshold_text(values: pd.Series) -> pd.Series:

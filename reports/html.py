@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from reports.tables import Table, _flat, formatted
+from reports.table_files import Table, _flat, formatted
 from reports.typeset import header, highlighted
 
 STYLE = """

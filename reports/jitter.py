@@ -1,4 +1,4 @@
-"""The jitter study's tables and figures (issue 16), self-contained.
+"""The jitter study's tables and figures (README, "The jitter study"), self-contained.
 
 Each jitter level of ``python -m experiments jitter`` is an ordinary stored
 experiment; this module scores each with the metrics engine (the same calls as
@@ -19,7 +19,7 @@ import pandas as pd
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from metrics import tables as paper
+from metrics import paper_tables as paper
 from metrics.counting import count_matches
 from metrics.encounters import detection_probability, first_detections
 from metrics.matching import match

@@ -20,7 +20,7 @@ import pandas as pd
 
 from metrics.classes import IGNORED_CLASSES
 from reports.results import Results, Scored
-from reports.tables import Table
+from reports.table_files import Table
 
 
 def summary_frame(clips: pd.DataFrame) -> pd.DataFrame:

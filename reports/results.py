@@ -15,9 +15,9 @@ from typing import Any
 
 import pandas as pd
 
-from metrics.aot import AotParams
+from metrics.aot import AotMetricsParams
 from metrics.daa import DaaParams, DaaTables
-from metrics.encounters import EncounterParams
+from metrics.encounters import EncounterMetricsParams
 from metrics.matching import MatchParams
 
 
@@ -29,14 +29,14 @@ class MetricsOptions:
     ----------
     match : MatchParams
         Matching rule and its parameters (``[metrics.match]``).
-    encounter : EncounterParams
+    encounter : EncounterMetricsParams
         Stable-detection and warning-time parameters (``[metrics.encounter]``).
     pr_points : int
         Score thresholds per precision-recall curve.
     daa : DaaParams
         The detect-and-avoid evaluation at a matched false-alarm rate
         (``[metrics.daa]``, off unless ``enabled = true``).
-    aot : AotParams
+    aot : AotMetricsParams
         The AOT challenge's encounter scoring of the ``aot_scores`` table
         (``[metrics.aot]``). Default: the scorer's settings but ``same_track =
         false``, since most detectors report no track ids: an encounter counts
@@ -44,10 +44,10 @@ class MetricsOptions:
     """
 
     match: MatchParams = field(default_factory=MatchParams)
-    encounter: EncounterParams = field(default_factory=EncounterParams)
+    encounter: EncounterMetricsParams = field(default_factory=EncounterMetricsParams)
     pr_points: int = 21
     daa: DaaParams = field(default_factory=DaaParams)
-    aot: AotParams = field(default_factory=lambda: AotParams(same_track=False))
+    aot: AotMetricsParams = field(default_factory=lambda: AotMetricsParams(same_track=False))
 
     def __post_init__(self) -> None:
         if self.pr_points < 2:
@@ -141,7 +141,7 @@ class Scored:
         (`metrics.encounters.first_detections`, every target counted).
     stable_early : DataFrame
         Per detector: the stable-first-detection rate
-        (`metrics.encounters.encounter_detection_rate`; column ``stable_early_rate``).
+        (`metrics.encounters.stable_early_rate`; column ``stable_early_rate``).
     pd_range, pd_size : DataFrame
         Detection probability by range and apparent-size bin.
     false_alarms : DataFrame

@@ -30,7 +30,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from reports.figures import PAGE, PDF_RC
-from reports.tables import Table, _flat, _is_fraction, formatted
+from reports.table_files import Table, _flat, _is_fraction, formatted
 
 #: A published-vs-reproduced difference at least this large (percentage points) is
 #: highlighted.

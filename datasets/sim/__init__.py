@@ -1,4 +1,4 @@
-"""`sim`: airprox's flight simulator (issue 4).
+"""`sim`: airprox's flight simulator (README in this folder).
 
 A deterministic numpy/OpenCV renderer of the forward camera of a light aircraft
 with an intruder on an airprox course, reproducing the set-up of the paper's
@@ -15,7 +15,7 @@ from datasets.sim.dataset import SimDataset
 from datasets.sim.params import (
     CameraParams,
     CloudParams,
-    EncounterParams,
+    EncounterGeometryParams,
     IntruderParams,
     OwnshipParams,
     QuickParams,
@@ -32,7 +32,7 @@ __all__ = [
     "FRAME_TRUTH_COLUMNS",
     "CameraParams",
     "CloudParams",
-    "EncounterParams",
+    "EncounterGeometryParams",
     "IntruderParams",
     "OwnshipParams",
     "QuickParams",

@@ -5,7 +5,8 @@ sensor and pipeline model (`datasets.sim.exposure`); it is opt-in
 (``camera_profile = "realistic"`` in ``[dataset.params]``): without one the
 simulator renders exactly as before.
 
-Where the values come from (issue 16). ``realistic`` is a typical small
+Where the values come from (sim README, "Camera profiles, ownship jitter and the
+realism check"). ``realistic`` is a typical small
 machine-vision or action camera (1/2.8"-1/2.3" CMOS, 2-3 um pixels) recording
 H.264/JPEG at daylight exposure:
 

@@ -30,7 +30,7 @@ class SimDataset:
     order (36 by default), then, with ``include_none``, one ``none`` sequence (no
     intruder) per environment and clouds.
 
-    With ``encounters = "daa"`` (the detect-and-avoid grid, issue 13):
+    With ``encounters = "daa"`` (the detect-and-avoid grid, sim README):
     ``environments x clouds x ownship speeds x scenarios x altitudes``, leaving out
     the kinds a forward camera cannot see at a speed (`daa_visible`), then
     ``none_flights`` intruder-free flights per environment and clouds.

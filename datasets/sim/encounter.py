@@ -267,7 +267,7 @@ def _sampled_approach(ownship: Track, intruder: Track, t_max: float) -> tuple[fl
 
 
 def make_encounter(scenario: str, altitude: str, params: SimParams) -> Encounter:
-    """Build the encounter of ``scenario`` at ``altitude`` (see `EncounterParams`).
+    """Build the encounter of ``scenario`` at ``altitude`` (see `EncounterGeometryParams`).
 
     Raises
     ------
@@ -358,7 +358,7 @@ def frame_count(duration_s: float, fps: float) -> int:
     return math.floor(duration_s * fps + 1e-6) + 1
 
 
-# -- the detect-and-avoid grid (issue 13) ----------------------------------------------
+# -- the detect-and-avoid grid (sim README, "The detect-and-avoid grid") ---------------
 
 #: Track angle (degrees between the intruder's and the ownship's headings, the
 #: intruder coming from the right) and vertical direction of each DAA kind.

@@ -1,6 +1,6 @@
 """Rotations, camera poses and the pinhole projection of the simulator.
 
-Frames (see ``DESIGN.md``): world right-handed with ``z`` up; the aircraft body
+Frames: world right-handed with ``z`` up; the aircraft body
 ``x`` forward, ``y`` left, ``z`` up; the camera ``x`` right, ``y`` down, ``z``
 forward. Pixel coordinates have their origin at the top-left corner of the image
 (the centre of pixel ``(0, 0)`` is ``(0.5, 0.5)``), so with ``cx = width / 2`` the

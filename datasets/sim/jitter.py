@@ -1,7 +1,7 @@
 """The ownship's attitude disturbance: airframe turbulence plus engine vibration.
 
 The camera is hard-mounted on the airframe, so the aircraft's small attitude
-disturbances are the camera's jitter (issue 16, after Lai et al. 2011, the
+disturbances are the camera's jitter (after Lai et al. 2011, the
 paper's ref. [55], whose camera shook with the aircraft). Per axis (roll,
 pitch, yaw of the body) the disturbance is the sum of two independent
 stationary processes with a stated one-sided power spectral density:

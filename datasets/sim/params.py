@@ -94,8 +94,8 @@ class CameraParams:
     Attributes
     ----------
     width, height : int
-        Image size in pixels, default 640 x 480 (issue 4; the paper does not state
-        its resolution). The ``quick`` profile replaces them by
+        Image size in pixels, default 640 x 480 (the paper does not state its
+        resolution). The ``quick`` profile replaces them by
         `QuickParams.width` / `QuickParams.height`.
     hfov_deg : float
         Horizontal field of view in degrees, open interval (0, 180); default 50.
@@ -182,7 +182,7 @@ NONE_MANOEUVRE_MIX: tuple[str, ...] = (
 @dataclass(frozen=True)
 class OwnshipParams:
     """The camera-carrying aircraft: straight and level along world ``+x`` by
-    default, optionally turning, climbing or descending (issues 13 and 16;
+    default, optionally turning, climbing or descending (sim README, "Ownship manoeuvres";
     `datasets.sim.encounter.Track` has the closed forms).
 
     Attributes
@@ -298,7 +298,7 @@ class IntruderParams:
 
 
 @dataclass(frozen=True)
-class EncounterParams:
+class EncounterGeometryParams:
     """Geometry and timing of the three airprox scenarios (paper, section 4.1).
 
     Every scenario starts with the ownship at the world origin flying along
@@ -314,7 +314,7 @@ class EncounterParams:
     crossing_ahead_m : float
         ``crossing``: the intruder, flying at 90 deg from the right, crosses the
         ownship's track this far ahead of the ownship; default 250 m, so they pass
-        177 m apart (a "few hundred metres ahead", issue 4). 0 is a collision
+        177 m apart (the paper's "few hundred metres ahead"). 0 is a collision
         course.
     crossing_at_s : float
         Time at which the intruder crosses the track, default 9.0 s: it enters the
@@ -353,21 +353,37 @@ class EncounterParams:
     collision_distance_m: float = 11.0
 
     def __post_init__(self) -> None:
-        _in_range("EncounterParams", "head_on_range_m", self.head_on_range_m, 50.0, 50000.0)
-        _in_range("EncounterParams", "crossing_ahead_m", self.crossing_ahead_m, -5000.0, 5000.0)
-        _in_range("EncounterParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)
-        _in_range("EncounterParams", "crossing_duration_s", self.crossing_duration_s, 0.1, 600.0)
-        _in_range("EncounterParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0)
+        _in_range("EncounterGeometryParams", "head_on_range_m", self.head_on_range_m, 50.0, 50000.0)
         _in_range(
-            "EncounterParams", "overtaking_lateral_m", self.overtaking_lateral_m, -5000.0, 5000.0
+            "EncounterGeometryParams", "crossing_ahead_m", self.crossing_ahead_m, -5000.0, 5000.0
         )
-        _in_range("EncounterParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
-        _in_range("EncounterParams", "collision_distance_m", self.collision_distance_m, 0.0, 1000.0)
+        _in_range("EncounterGeometryParams", "crossing_at_s", self.crossing_at_s, 0.0, 600.0)
+        _in_range(
+            "EncounterGeometryParams", "crossing_duration_s", self.crossing_duration_s, 0.1, 600.0
+        )
+        _in_range(
+            "EncounterGeometryParams", "close_in_range_m", self.close_in_range_m, 20.0, 50000.0
+        )
+        _in_range(
+            "EncounterGeometryParams",
+            "overtaking_lateral_m",
+            self.overtaking_lateral_m,
+            -5000.0,
+            5000.0,
+        )
+        _in_range("EncounterGeometryParams", "none_duration_s", self.none_duration_s, 0.1, 600.0)
+        _in_range(
+            "EncounterGeometryParams",
+            "collision_distance_m",
+            self.collision_distance_m,
+            0.0,
+            1000.0,
+        )
 
 
 @dataclass(frozen=True)
 class DaaGridParams:
-    """The detect-and-avoid encounter grid (``SimParams.encounters = "daa"``, issue 13).
+    """The detect-and-avoid encounter grid (``SimParams.encounters = "daa"``; sim README).
 
     Every DAA encounter is a collision course at constant bearing, offset only by
     the altitude (``higher`` / ``lower``: the intruder passes
@@ -545,7 +561,7 @@ class SeaParams:
         Which pixel footprint picks the wave texture's mip level: ``larger``
         (default), the footprint along the view, ``t / (fx cos(incidence))``,
         as a GPU's trilinear filter (and so Unity) does; ``mean``, the geometric
-        mean of the two axes (before issue 14), which under-filters the waves
+        mean of the two axes (the old default), which under-filters the waves
         along the view: they alias, and their optical flow in the lower half of
         the image points away from the scene's.
     """
@@ -624,7 +640,7 @@ class TerrainParams:
         ``larger``, the larger of that and the footprint along the view (the
         ground distance between neighbouring rows' hits, long where the ground
         is seen at a grazing angle: hill crests, ridges, the far valley floor),
-        a GPU's trilinear rule. Measured on seed 1 (issue 14), ``larger``
+        a GPU's trilinear rule. Measured on seed 1 (README, "What it finds"), ``larger``
         over-blurs the grazing ground, and the paper detector's false
         positives over the mountains rose from 16 to 43 (6 sequences): the
         texture it removes is what the flow needed there.
@@ -762,7 +778,7 @@ class WorldParams:
 class SensorParams:
     """The camera's sensor and electronics, applied after the scene.
 
-    The defaults are the paper's renders, Unity-like (issue 14): noise-free, not
+    The defaults are the paper's renders, Unity-like (README, "What it finds"): noise-free, not
     compressed, no jitter; only the blur of a good lens, which also
     anti-aliases edges as a game engine's multisampling does. Sensor noise is
     not neutral for the paper's detector: after its 11 px close-minus-open
@@ -810,7 +826,8 @@ class SensorParams:
 
 
 #: Sensor noise of a small CMOS machine-vision camera (the simulator's default
-#: before issue 14), as ``[dataset.params.sensor]`` overrides: read noise 1.5
+#: before it was matched to the paper's noise-free renders), as
+#: ``[dataset.params.sensor]`` overrides: read noise 1.5
 #: and shot-noise gain 0.03 gray levels, about 2.9 levels RMS on the sky.
 REALISTIC_NOISE: dict[str, float] = {"read_noise": 1.5, "shot_noise": 0.03}
 
@@ -868,7 +885,7 @@ class SimParams:
         mountains they would leave the valley, under clouds meet the scattered
         cumulus); elsewhere the flight flies ``weave-left+climb`` /
         ``weave-right+descent`` instead. ``["level"]``: level flights only
-        (before issue 16).
+        (the footage before manoeuvres existed).
     none_spacing_m : float
         ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 20 km`` along the
         track (the scattered clouds span the first 45 km: a 300 s flight at 70 m/s
@@ -903,7 +920,7 @@ class SimParams:
     camera: CameraParams = CameraParams()
     ownship: OwnshipParams = OwnshipParams()
     intruder: IntruderParams = IntruderParams()
-    encounter: EncounterParams = EncounterParams()
+    encounter: EncounterGeometryParams = EncounterGeometryParams()
     quick: QuickParams = QuickParams()
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()

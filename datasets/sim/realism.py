@@ -1,4 +1,4 @@
-"""Image statistics that tell a rendered frame from camera footage (issue 16).
+"""Image statistics that tell a rendered frame from camera footage (`bench realism`).
 
 The same four measurements run on simulator frames and on real clips
 (`experiments.benchmarks.realism` prints them side by side):

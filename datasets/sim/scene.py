@@ -174,7 +174,7 @@ class IntruderState:
 
 @dataclass(frozen=True)
 class IntruderTruth:
-    """Truth of the intruder in one frame (see `datasets.tables`)."""
+    """Truth of the intruder in one frame (see `datasets.truth`)."""
 
     box: tuple[float, float, float, float]
     range_m: float

@@ -155,7 +155,7 @@ def sea_geometry(
     # longer axis (the GPU's trilinear rule, as Unity renders): the waves do not
     # alias along the view, where the geometric mean of the two axes ("mean")
     # leaves them under-filtered by up to 2^(log2(1 / cos) / 2) and their
-    # flow in the lower half of the image points away from the scene's (issue 14).
+    # flow in the lower half of the image points away from the scene's (measured on seed 1).
     stretch = 1.0 / cos_in if texture_footprint == "larger" else 1.0 / np.sqrt(cos_in)
     footprint = tt / view.fx * stretch
     level = texture.level_of(np.where(hit, footprint, np.inf))

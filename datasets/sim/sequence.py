@@ -63,7 +63,7 @@ from datasets.sim.scene import (
     sim_camera,
 )
 from datasets.sim.sensor import expose, jitter_series
-from datasets.tables import truth_frame
+from datasets.truth import truth_frame
 
 #: Poses per frame between which a rolling shutter's row poses are interpolated.
 RS_KNOTS = 17

@@ -23,13 +23,15 @@ from dataclasses import replace
 import pandas as pd
 
 from detectors.fusion.sources import confirmed_by
-from metrics.encounters import EncounterParams, first_detections
+from metrics.encounters import EncounterMetricsParams, first_detections
 from metrics.matching import MatchParams, MatchResult, match
 
 SOURCES = ("tbd", "diff", "both")
 
 
-def encounter_sources(result: MatchResult, params: EncounterParams | None = None) -> pd.DataFrame:
+def encounter_sources(
+    result: MatchResult, params: EncounterMetricsParams | None = None
+) -> pd.DataFrame:
     """Per target of ``result`` (one `fusion`-like detector): its first stable
     detection and the confirming source of that detection's track.
 

@@ -1,4 +1,4 @@
-"""The shared horizon stage (issue 17, item 3): the horizon line of a frame from
+"""The shared horizon stage: the horizon line of a frame from
 the ownship attitude where known and from the image otherwise, and masks relative
 to it. Used by `pf-saa` (features below the horizon) and, opt-in, by
 `of-foe-ownship` (ground clutter below a margin). See ``README.md`` beside this

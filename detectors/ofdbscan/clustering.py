@@ -61,7 +61,7 @@ class ClusterParams:
         At most this many detections per frame, the highest scores first.
         Default 1: the paper evaluates a single obstacle per frame (its scenes
         hold one intruder, and Figure 3c shows one detection), so the strongest
-        cluster is the detection (issue 14's ablation on seed 1: precision up
+        cluster is the detection (an ablation on seed 1, README: precision up
         by 7-13 points at the same recall).
     """
 

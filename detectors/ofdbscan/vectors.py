@@ -46,8 +46,8 @@ class VectorParams:
         noise-free frames a flat sky has no flow (its cells fail
         ``min_magnitude``) except around the intruder, into which Farnebäck
         spreads its motion: those cells make its cluster 32 px wide long before
-        the aircraft is (seed 1 subset, issue 14: crossing recall 41 % with 1.0,
-        81 % with 0). 1.0 (the default before issue 14, with sensor noise) drops
+        the aircraft is (seed 1 subset, README: crossing recall 41 % with 1.0,
+        81 % with 0). 1.0 (the old default, with sensor noise) drops
         the flat cells.
     max_deviation_deg : float
         A vector whose direction deviates from the radial direction away from the
@@ -55,7 +55,7 @@ class VectorParams:
         candidate). The paper gives no value; 20 degrees.
     min_candidate_magnitude : float
         Only vectors at least this long (px/frame) can be candidates ("long enough
-        to trust" their direction). Default 1.5 px (issue 14's ablation on seed
+        to trust" their direction). Default 1.5 px (an ablation on seed
         1: precision 64 % against 46 % at 1.0 px at the same F-score; the
         background's direction noise falls with its length, an intruder crossing
         the view moves several pixels per frame).

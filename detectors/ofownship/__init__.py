@@ -1,5 +1,5 @@
 """`of-foe-ownship`: the paper's optical-flow detector with the FOE predicted from the
-ownship's navigation data and the flow de-rotated by its gyro (issue 17, item 1).
+ownship's navigation data and the flow de-rotated by its gyro (README in this folder).
 
 Modules: `egomotion` (predicted FOE, rotational flow of the gyro rate) and
 `detector` (the plugin; the stages are `detectors.ofdbscan`'s). ``README.md``

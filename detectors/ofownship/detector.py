@@ -4,7 +4,7 @@ The stages of `detectors.ofdbscan` (CMO, Farnebäck flow, grid vectors, directio
 test, DBSCAN), with two changes where the frame carries `datasets.model.Ownship`
 data — the paper's suggested improvement, "using the motion vectors to estimate
 the speed of the aircraft" turned around: the aircraft's own navigation gives the
-motion the vectors should have (issue 17, item 1):
+motion the vectors should have (README in this folder):
 
 1. the FOE is predicted from the ownship's velocity and attitude and the camera
    intrinsics (`egomotion.predicted_foe`) instead of estimated from the flow;

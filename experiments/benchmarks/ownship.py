@@ -1,4 +1,5 @@
-"""``bench ownship-foe`` and ``bench horizon-error``: the accuracy studies of issue 17.
+"""``bench ownship-foe`` and ``bench horizon-error``: the accuracy studies of
+`of-foe-ownship` and the horizon stage (their READMEs).
 
 ``bench ownship-foe``: the FOE error (pixels) against the simulator's exact FOE
 (`SimSequence.frame_truth`) of the paper's estimate (`of-foe-dbscan`'s analysis)

@@ -1,4 +1,4 @@
-"""``bench realism``: the simulator's frames against real footage (issue 16).
+"""``bench realism``: the simulator's frames against real footage.
 
 The statistics of `datasets.sim.realism` (flat-patch noise per brightness,
 10-90 % edge width, 8x8 blockiness, temporal noise correlation) measured on

@@ -13,9 +13,9 @@ frames, measured in the same run: the machine's speed cancels out of it, which
 matters on shared machines whose speed varies by a factor of two.
 
 At 640x480 each environment is also rendered with the ``realistic`` camera
-profile (issue 16: motion blur, vignetting, chroma noise, JPEG 85,
+profile (motion blur, vignetting, chroma noise, JPEG 85,
 auto-exposure), column ``camera`` (``-`` is the default `SensorParams`
-rendering); ``realistic-rs`` adds its 25 ms rolling shutter (issue 16).
+rendering); ``realistic-rs`` adds its 25 ms rolling shutter.
 
 Column ``ownship``: ``level`` is the paper's straight and level flight; at
 640x480 without a profile each environment is also rendered with the ownship

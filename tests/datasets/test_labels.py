@@ -10,7 +10,7 @@ from datasets.labels import (
     sniff_format,
 )
 from datasets.model import Camera, DataWarning
-from datasets.tables import TRUTH_COLUMNS
+from datasets.truth import TRUTH_COLUMNS
 
 
 def _write(tmp_path, text, name="labels.csv"):

@@ -1,4 +1,4 @@
-"""``bench realism`` (issue 16): real clips and every camera profile, side by side."""
+"""``bench realism``: real clips and every camera profile, side by side."""
 
 import math
 

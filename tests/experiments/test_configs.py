@@ -85,7 +85,7 @@ def test_halmstad_clip_runs_end_to_end_grouped_by_label_and_clip(tmp_path):
 
 def test_paper_config_is_what_run_all_runs_without_a_config():
     """paper.toml writes out the defaults, the paper's counting convention
-    (min_target_px, issue 14) included."""
+    (min_target_px; README "What it finds") included."""
     from experiments.config import ExperimentConfig
     from experiments.scoring import metrics_options
 

@@ -1,4 +1,4 @@
-"""Plugin faults that only a worker process can contain (issue 19, items 5 and 6):
+"""Plugin faults that only a worker process can contain (README, "Reliability"):
 boxes corrupted after construction, hangs in ``reset()``, plugins that swallow the
 interrupt, and a process that dies in ``process()``."""
 

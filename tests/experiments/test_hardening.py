@@ -1,5 +1,5 @@
 """Bad input and collisions, end to end through ``python -m experiments run``
-(issue 19, items 1-4, 8 and 9; items 5-7 are in test_containment and test_dask).
+(README, "Reliability"; the rest is in test_containment and test_dask).
 
 Each test reproduces what a deliberately broken input did on main and checks
 the named error, the exit code and that nothing is written where it must not be.

@@ -1,4 +1,4 @@
-"""The jitter study command (issue 16): config checks, the level's jitter in
+"""The jitter study command: config checks, the level's jitter in
 pixels, an end-to-end run on a tiny grid."""
 
 import math

@@ -15,7 +15,7 @@ from pypdf import PdfReader
 from experiments.cli import main
 from experiments.scoring import load_results
 from metrics import count_frames
-from metrics.tables import comparison
+from metrics.paper_tables import comparison
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from metrics import aot
-from metrics.aot import AotParams
+from metrics.aot import AotMetricsParams
 from tests.metrics.tables_helpers import (
     FPS,
     detection,
@@ -55,9 +55,9 @@ def one_encounter(n_rows=40, start_m=640.0, step_m=10.0):
 
 
 def scores_for(truth, dets, frames, **kw):
-    return aot.scores(truth, detections_table(dets), frames, AotParams(**kw), detectors=["d"]).loc[
-        "d"
-    ]
+    return aot.scores(
+        truth, detections_table(dets), frames, AotMetricsParams(**kw), detectors=["d"]
+    ).loc["d"]
 
 
 def test_edr_fast_detection():
@@ -176,4 +176,4 @@ def test_score_threshold_is_the_working_point():
 )
 def test_aot_params_are_checked(kw, message):
     with pytest.raises(ValueError, match=message):
-        AotParams(**kw)
+        AotMetricsParams(**kw)

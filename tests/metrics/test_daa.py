@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from metrics.daa import RANKED_NOTE, DaaParams, evaluate, warning_table
-from metrics.encounters import EncounterParams
+from metrics.encounters import EncounterMetricsParams
 from metrics.matching import MatchParams, match
 
 FPS = 15.0
@@ -85,7 +85,7 @@ def run(track_ids=True, target=10.0):
         meta,
         {"a": ["enc", "free"]},
         MatchParams(),
-        EncounterParams(),
+        EncounterMetricsParams(),
         DaaParams(enabled=True, target_false_alarms_per_hour=target),
     )
 
@@ -164,7 +164,7 @@ def test_no_intruder_free_footage_is_an_error():
             meta,
             {"a": ["enc"]},
             MatchParams(),
-            EncounterParams(),
+            EncounterMetricsParams(),
             DaaParams(enabled=True),
         )
 

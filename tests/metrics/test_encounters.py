@@ -9,12 +9,12 @@ import pandas as pd
 import pytest
 
 from metrics import (
-    EncounterParams,
+    EncounterMetricsParams,
     detection_probability,
-    encounter_detection_rate,
     false_alarms_per_hour,
     first_detections,
     match,
+    stable_early_rate,
 )
 from tests.metrics.tables_helpers import (
     detection,
@@ -65,16 +65,16 @@ def test_first_stable_detection_by_hand(scene):
 
 def test_reaction_time_and_window_are_parameters(scene):
     # Demanding 15 s of warning: 14.6 s is too late.
-    late = first_detections(scene, EncounterParams(reaction_time_s=15.0)).set_index("target")
+    late = first_detections(scene, EncounterMetricsParams(reaction_time_s=15.0)).set_index("target")
     assert not late.loc[1, "in_time"]
     # 2 of 5: target 1 is stable at frame 3 (hits 1, 3); target 2 at frame 9 (hits 5, 9),
     # whose time to closest approach is unknown: in_time is NA, not False.
-    loose = first_detections(scene, EncounterParams(m=2, n=5)).set_index("target")
+    loose = first_detections(scene, EncounterMetricsParams(m=2, n=5)).set_index("target")
     assert loose.loc[1, "detect_frame"] == 3
     assert loose.loc[2, "detect_frame"] == 9 and pd.isna(loose.loc[2, "in_time"])
     # 1 of 1: the first hit.
     assert (
-        first_detections(scene, EncounterParams(m=1, n=1))
+        first_detections(scene, EncounterMetricsParams(m=1, n=1))
         .set_index("target")
         .loc[1, "detect_frame"]
         == 1
@@ -89,7 +89,7 @@ def test_absent_frames_count_as_misses():
     result = match(truth_table(truth), detections_table(dets), frames_table(a=9))
     assert not first_detections(result)["detected"].iloc[0]
     # 3 of 7 reaches back to frame 0: stable at frame 6.
-    assert first_detections(result, EncounterParams(m=3, n=7))["detect_frame"].iloc[0] == 6
+    assert first_detections(result, EncounterMetricsParams(m=3, n=7))["detect_frame"].iloc[0] == 6
 
 
 def test_dont_care_hits_count_for_first_detection():
@@ -150,7 +150,7 @@ def test_false_alarms_per_hour(scene):
         false_alarms_per_hour(scene, by="frame")
 
 
-def test_simple_encounter_detection_rate():
+def test_stable_early_rate():
     # Encounters are targets with a known range. a/1: stable at 800 m -> detected.
     # a/2: stable at 200 m but 2.5 s after it appeared -> detected (fast).
     # a/3: stable at 200 m, 4 s after appearing -> missed. a/4: never stable -> missed.
@@ -165,20 +165,20 @@ def test_simple_encounter_detection_rate():
             "latency_s": [9.0, 2.5, 4.0, np.nan, 0.1, 0.1],
         }
     )
-    edr = encounter_detection_rate(first)
-    assert edr.loc["d"].tolist() == [4, 2, 0.5]
-    assert edr.loc["e", "encounters"] == 0 and math.isnan(edr.loc["e", "edr"])
+    rate = stable_early_rate(first)
+    assert rate.loc["d"].tolist() == [4, 2, 0.5]
+    assert rate.loc["e", "encounters"] == 0 and math.isnan(rate.loc["e", "stable_early_rate"])
 
 
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"m": 6}, "EncounterParams.m"),
-        ({"n": 0}, "EncounterParams.n"),
+        ({"m": 6}, "EncounterMetricsParams.m"),
+        ({"n": 0}, "EncounterMetricsParams.n"),
         ({"reaction_time_s": -1.0}, "reaction_time_s"),
         ({"confidence": 1.0}, "confidence"),
     ],
 )
 def test_encounter_params_are_checked(kw, message):
     with pytest.raises(ValueError, match=message):
-        EncounterParams(**kw)
+        EncounterMetricsParams(**kw)

@@ -11,8 +11,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_metrics_imports_no_other_airprox_package():
     code = (
-        "import sys, metrics, metrics.aot, metrics.tables, metrics.curves, metrics.encounters\n"
-        "import metrics.daa, metrics.false_tracks, metrics.operating_point, metrics.rates\n"
+        "import sys, metrics, metrics.aot, metrics.paper_tables, metrics.curves\n"
+        "import metrics.encounters, metrics.daa, metrics.false_tracks\n"
+        "import metrics.operating_point, metrics.rates\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
         "('datasets', 'detectors', 'experiments', 'reports', 'cv2'))\n"
         "print(','.join(bad))\n"

@@ -6,8 +6,8 @@ published percentages can answer:
 1. Are the F-scores consistent with the precision and recall printed beside them?
 2. Were the aggregate tables (2-6, 7, A2-A5) computed by *pooling* the counts of
    their cells (micro average) or by *averaging* the cells' percentages? The
-   paper says "after calculating the averages for each block"; DESIGN.md says
-   pooling. The counts are not published, so:
+   paper says "after calculating the averages for each block"; `metrics.protocol`
+   pools. The counts are not published, so:
 
    A cell i with precision P_i, recall R_i and accuracy A_i is fixed, up to its size,
    by its number of true positives t_i >= 0:
@@ -39,7 +39,7 @@ import pandas as pd
 import pytest
 from scipy.optimize import linprog
 
-from metrics.tables import (
+from metrics.paper_tables import (
     PUBLISHED_IDS,
     REFERENCE_CSV,
     TABLE_LAYOUT,

@@ -6,7 +6,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from datasets.tables import empty_truth
+from datasets.truth import empty_truth
 from experiments.crops import crops_frame
 from experiments.store import ResultStore, read_table, write_table
 from metrics.validation import validate_detections, validate_frames

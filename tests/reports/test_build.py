@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from experiments.scoring import score
-from metrics.encounters import EncounterParams
+from metrics.encounters import EncounterMetricsParams
 from reports import build
 from reports.verdict import NO_RANGE
 from tests.reports import handmade
@@ -112,7 +112,7 @@ def test_the_first_stable_detection_and_its_warning_time_are_the_hand_worked_one
 
 
 def test_the_configs_reaction_time_decides_in_time_and_is_drawn_in_the_figure():
-    results = handmade.approaching(encounter=EncounterParams(reaction_time_s=5.0))
+    results = handmade.approaching(encounter=EncounterMetricsParams(reaction_time_s=5.0))
     scored = score(results)
     encounters, summary = build.encounter_tables(results, scored)[:2]
     assert bool(encounters.frame.loc[0, "in_time"]) and summary.frame.loc["a", "in_time"] == 1

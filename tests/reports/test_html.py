@@ -8,7 +8,7 @@ from pypdf import PdfReader
 
 from experiments.scoring import load_results
 from reports.html import table_html
-from reports.tables import Table
+from reports.table_files import Table
 
 
 class Collector(HTMLParser):

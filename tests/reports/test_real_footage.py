@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 
 from reports.real_footage import summary_frame
-from reports.tables import Table, formatted
+from reports.table_files import Table, formatted
 
 
 def _clips() -> pd.DataFrame:

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 from matplotlib.patches import Rectangle
 
-from reports.tables import Table
+from reports.table_files import Table
 from reports.typeset import (
     HIGHLIGHT,
     MAX_ROWS_PER_PAGE,

@@ -1,4 +1,4 @@
-"""Camera profiles (issue 16): opt-in, motion blur along the true image motion,
+"""Camera profiles: opt-in, motion blur along the true image motion,
 noise and vignetting with known answers, bad input."""
 
 import dataclasses
@@ -116,7 +116,7 @@ def test_sequence_blur_follows_the_analytic_motion_field():
 
 def test_without_a_profile_the_frame_is_the_sensor_rendering():
     """Opt-in: no profile renders exactly `expose(scene.render(...))` (the
-    rendering before issue 16)."""
+    rendering before camera profiles existed)."""
     seq = SimSequence(QUICK, "mountains", "yes", "crossing", "higher")
     for k in (0, 30):
         pose = seq.pose(k)

@@ -7,7 +7,7 @@ from datasets.model import Sequence
 from datasets.registry import create, get
 from datasets.sim import SimDataset, SimParams, SimSequence
 from datasets.sim.clouds import CloudSprite
-from datasets.tables import TRUTH_COLUMNS, validate_truth
+from datasets.truth import TRUTH_COLUMNS, validate_truth
 from plumbing.params import make_params
 
 from .conftest import QUICK

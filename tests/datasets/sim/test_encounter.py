@@ -102,7 +102,7 @@ def test_paper_and_quick_grids_frame_counts():
 
 
 def test_overtaking_reading_of_close_in_starts_alongside_and_ends_300_m_ahead():
-    """``close-in-overtaking`` (issue 14): the faster intruder passes the
+    """``close-in-overtaking``: the faster intruder passes the
     ownship; closure 156 - 108 = 48 kt, the same as ``close-in``'s. Hand-worked:
     300 m at 48 kt = 24.69 m/s takes 12.15 s, 183 frames at 15 fps; the closest
     approach, at t = 0, is hypot(15 m, 65 ft)."""

@@ -1,4 +1,4 @@
-"""Ownship manoeuvres (issues 13 and 16): closed-form paths, the per-frame pose
+"""Ownship manoeuvres: closed-form paths, the per-frame pose
 in the renderer, exact truth under a moving camera, the gyro, and the level
 (paper) rendering pinned to its bytes."""
 

@@ -1,4 +1,4 @@
-"""Ownship attitude jitter and its gyro (issue 16): spectrum, logged attitude
+"""Ownship attitude jitter and its gyro: spectrum, logged attitude
 against the rendered view, gyro integration, bad input."""
 
 import math

@@ -109,7 +109,7 @@ def farneback_error(seq: SimSequence, k: int, step: int) -> tuple[float, float]:
 @pytest.mark.parametrize("environment", ["ocean", "mountains"])
 def test_farneback_flow_agrees_with_the_analytic_motion_field(environment):
     """Three frames apart, Farneback on the gray frames gets the motion within
-    half its size. (Since issue 14 the sea's mip level follows the larger
+    half its size. (The sea's mip level follows the larger
     footprint axis, as a GPU's trilinear filter does: the waves are smoother
     across the view and the 3-frame endpoint error on the sea rose from 0.22 to
     0.56 px of 1.45 px, while between consecutive frames it fell from 0.23 to
@@ -253,7 +253,7 @@ def cmo_flow_cross_error(params: SimParams, environment: str, k: int = 40) -> fl
 def test_noise_free_background_flow_follows_the_analytic_field_within_a_quarter_pixel(
     environment,
 ):
-    """The paper profile (issue 14): consecutive noise-free frames at 640x480;
+    """The paper profile: consecutive noise-free frames at 640x480;
     the detector's flow deviates from the true motion direction by less than
     0.25 px in 90 % of the moving sea and terrain. (Measured: 0.08 px on the
     sea, 0.22 px on the mountains; with the sensor noise of REALISTIC_NOISE and
@@ -264,7 +264,7 @@ def test_noise_free_background_flow_follows_the_analytic_field_within_a_quarter_
 
 def test_sea_mip_level_from_the_mean_footprint_aliases_into_spurious_flow():
     """The regression the test above guards: the sea's waves read from the
-    mip level of the geometric-mean footprint (the simulator before issue 14)
+    mip level of the geometric-mean footprint (the simulator's old default)
     alias, and the flow leaves the true direction by far more than 0.25 px."""
     old = make_params(SimParams, {"world": {"sea": {"mip_footprint": "mean"}}}, "test")
     assert cmo_flow_cross_error(old, "ocean") > 0.3

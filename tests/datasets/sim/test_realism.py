@@ -1,4 +1,4 @@
-"""The realism statistics (issue 16) on images with known answers."""
+"""The realism statistics (`datasets.sim.realism`) on images with known answers."""
 
 import math
 

@@ -3,10 +3,10 @@
 import pandas as pd
 import pytest
 
-from datasets.tables import TRUTH_COLUMNS
+from datasets.truth import TRUTH_COLUMNS
 from detectors.fusion.confirmations import encounter_sources
 from detectors.fusion.sources import track_id
-from metrics.encounters import EncounterParams
+from metrics.encounters import EncounterMetricsParams
 from metrics.matching import MatchParams, match
 from plumbing.schema import DETECTION_COLUMNS
 
@@ -45,7 +45,7 @@ def test_the_source_at_the_first_stable_detection():
     tbd, diff = track_id(0, "tbd"), track_id(1, "diff")
     truth, dets, frames = _tables([tbd, tbd, None, diff, diff, diff])
     result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
-    table = encounter_sources(result, EncounterParams(m=3, n=5))
+    table = encounter_sources(result, EncounterMetricsParams(m=3, n=5))
     row = table.iloc[0]
     assert bool(row["detected"]) and int(row["detect_frame"]) == 3
     assert row["source"] == "diff"
@@ -56,7 +56,7 @@ def test_the_source_at_the_first_stable_detection():
 def test_an_undetected_target_has_no_source():
     truth, dets, frames = _tables([track_id(0, "both"), None, None, None])
     result = match(truth, dets, frames, MatchParams(), detectors=["fusion"])
-    row = encounter_sources(result, EncounterParams(m=3, n=5)).iloc[0]
+    row = encounter_sources(result, EncounterMetricsParams(m=3, n=5)).iloc[0]
     assert not row["detected"] and row["source"] == "" and row["hits_both"] == 1
 
 

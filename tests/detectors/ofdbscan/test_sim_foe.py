@@ -1,11 +1,11 @@
-"""The FOE estimate against the simulator's exact focus of expansion (issue 5).
+"""The FOE estimate against the simulator's exact focus of expansion.
 
 `SimSequence.frame_truth` gives, for every frame, the projection of the ownship
 velocity (``foe_x``, ``foe_y``): the FOE of a static scene. The sea is still by
 default (``SeaParams.drift_mps = 0``), so over the ocean too the background flow
 radiates from it. Quick profile (320 x 240, 50 frames at 15 fps), seed 1, clear
 sky, no intruder; errors over the frames after the first second. The frames are
-those of the simulator before issue 14 (sensor noise, whitecaps, the old mip
+those of the simulator's old defaults (sensor noise, whitecaps, the old mip
 rules: still options): on the calm, noise-free sea of the paper profile at
 320 x 240 only a few cells move 0.1 px/frame, too few for an FOE (at 640 x 480
 the per-frame FOE is found in every frame, median error 7.6 px).

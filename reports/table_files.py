@@ -17,7 +17,9 @@ import pandas as pd
 from plumbing.atomic import write_text
 
 #: Columns shown as percentages in Markdown and LaTeX unless a table says otherwise.
-RATE_COLUMNS = frozenset({"precision", "recall", "accuracy", "f_score", "edr", "afdr", "pd"})
+RATE_COLUMNS = frozenset(
+    {"precision", "recall", "accuracy", "f_score", "stable_early_rate", "edr", "afdr", "pd"}
+)
 
 
 @dataclass(frozen=True)

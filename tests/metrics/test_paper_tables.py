@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from metrics import scores
-from metrics.tables import (
+from metrics.paper_tables import (
     ALTITUDES,
     ENVIRONMENTS,
     SCENARIOS,

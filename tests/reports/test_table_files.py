@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from reports.tables import Table, formatted, to_csv, to_latex, to_markdown, write_tables
+from reports.table_files import Table, formatted, to_csv, to_latex, to_markdown, write_tables
 
 
 def _scores() -> Table:
