@@ -41,6 +41,7 @@ import numpy as np
 
 from datasets.model import Frame, Sequence
 from detectors.base import Detection
+from plumbing.pixels import project_to_opencv
 
 Box = tuple[float, float, float, float]
 
@@ -311,7 +312,7 @@ def _arrows(
 ) -> None:
     if len(vectors) == 0:
         return
-    starts = vectors[:, :2] - 0.5  # corner origin to pixel-centre origin
+    starts = project_to_opencv(vectors[:, :2])
     ends = starts + scale * vectors[:, 2:]
     lines = np.round(np.stack([starts, ends], axis=1)).astype(np.int32)
     cv2.polylines(panel, list(lines), False, colour, thickness, cv2.LINE_AA)

@@ -26,6 +26,7 @@ import numpy as np
 from datasets.sim.params import CloudParams
 from datasets.sim.sky import Sky, transmittance
 from datasets.sim.textures import RowPlan, TiledTexture, spectral_noise, spectrum_levels
+from datasets.sim.textures import smoothstep as _smoothstep
 from datasets.sim.view import LevelView
 
 #: Texels across a sprite texture.
@@ -43,11 +44,6 @@ _SPRITE_CORNERS = np.array(
 )
 #: Clouds nearer than this (metres, along the optical axis) are not drawn.
 NEAR_M = 20.0
-
-
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def layer_distance(rays: np.ndarray, height: float, layer: float, earth_radius: float):

@@ -5,7 +5,7 @@ Frames: world right-handed with ``z`` up; the aircraft body
 forward. Pixel coordinates have their origin at the top-left corner of the image
 (the centre of pixel ``(0, 0)`` is ``(0.5, 0.5)``), so with ``cx = width / 2`` the
 optical axis meets the middle of the image. OpenCV's drawing and warping functions
-put pixel centres at integers: `to_opencv` converts.
+put pixel centres at integers: `plumbing.pixels` converts.
 """
 
 from __future__ import annotations
@@ -115,13 +115,6 @@ def focus_of_expansion(velocity: np.ndarray, r_wc: np.ndarray, k: np.ndarray) ->
     if abs(p[2]) < 1e-12:
         return np.array([np.nan, np.nan])
     return p[:2] / p[2]
-
-
-def to_opencv(matrix: np.ndarray) -> np.ndarray:
-    """A 3x3 pixel-to-pixel homography converted to OpenCV's pixel-centre convention."""
-    shift = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
-    unshift = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]])
-    return shift @ matrix @ unshift
 
 
 def intrinsics(fx: float, fy: float, cx: float, cy: float) -> np.ndarray:

@@ -44,12 +44,13 @@ from datasets.sim.aircraft import (
     rasterise,
 )
 from datasets.sim.clouds import Clouds, cloud_textures, scatter_clouds
-from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, rot_z, to_opencv
+from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, rot_z
 from datasets.sim.params import FT, SimParams
 from datasets.sim.sea import Sea, wave_texture
 from datasets.sim.sky import Sky, transmittance
 from datasets.sim.terrain import Terrain, terrain_textures
 from datasets.sim.view import LevelView
+from plumbing.pixels import homography_to_opencv
 
 
 def derive_seed(seed: int, *key: str) -> np.random.SeedSequence:
@@ -618,7 +619,7 @@ class Scene:
         h = self.k_final @ r_rel @ np.linalg.inv(vs.view.k)
         return cv2.warpPerspective(
             canvas,
-            to_opencv(h),
+            homography_to_opencv(h),
             self.camera.size,
             flags=flags,
             borderMode=cv2.BORDER_REPLICATE,

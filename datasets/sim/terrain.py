@@ -36,6 +36,7 @@ from datasets.sim.textures import (
     spectral_noise,
     spectrum_levels,
 )
+from datasets.sim.textures import smoothstep as _smoothstep
 from datasets.sim.view import LevelView
 
 _BIG = np.int32(1 << 30)
@@ -44,11 +45,6 @@ _BIG = np.int32(1 << 30)
 COLOUR_STEP = 1.5 / 255.0
 #: Finest levels of the detail texture that are read (footprints up to 16 texels).
 DETAIL_LEVELS = 4
-
-
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def height_field(params: TerrainParams, rng: np.random.Generator) -> np.ndarray:

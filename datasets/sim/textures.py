@@ -395,3 +395,11 @@ class RowPlan:
             f = frac[..., None] if texture.channels else frac
             out[a:b] = v0 + f * (v1 - v0)
         return out
+
+
+def smoothstep(x: np.ndarray) -> np.ndarray:
+    """The cubic Hermite ramp ``3x^2 - 2x^3`` of ``x`` clipped to [0, 1]: 0 below 0, 1
+    above 1, with zero slope at both ends (blends of the terrain's materials and the
+    clouds' edges)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)

@@ -34,11 +34,10 @@ import cv2
 import numpy as np
 
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
+from detectors.noise import robust_sigma
 from detectors.registration import warp_previous
 from plumbing.checks import check_fields
-
-#: 1 / Phi^-1(3/4): turns a median absolute deviation into a Gaussian sigma.
-MAD_TO_SIGMA = 1.4826
+from plumbing.pixels import opencv_to_project
 
 
 @dataclass(frozen=True)
@@ -157,8 +156,9 @@ def robust_threshold(signed: np.ndarray, params: CandidateParams) -> float:
     """``max(min_threshold, threshold_sigma * 1.4826 * MAD)`` of ``signed``, on a grid."""
     s = params.noise_stride
     sample = signed[::s, ::s].ravel()
-    mad = float(np.median(np.abs(sample - np.median(sample))))
-    return max(params.min_threshold, params.threshold_sigma * MAD_TO_SIGMA * mad)
+    return max(
+        params.min_threshold, params.threshold_sigma * robust_sigma(sample - np.median(sample))
+    )
 
 
 def find_candidates(
@@ -222,5 +222,5 @@ def find_candidates(
     x, y, w, h = (stats[ids, k].astype(np.float64) for k in range(4))
     boxes = np.column_stack([x, y, x + w, y + h])
     # OpenCV's centroids are in pixel indices; the project's pixel centres are at +0.5.
-    centres = centroids[ids] + 0.5
+    centres = opencv_to_project(centroids[ids])
     return Candidates(boxes, centres, peak / threshold, threshold), warped.astype(np.float32)

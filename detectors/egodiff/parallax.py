@@ -43,6 +43,7 @@ import numpy as np
 from detectors.egodiff.background import BackgroundMotion
 from detectors.egodiff.candidates import Candidates
 from plumbing.checks import check_fields
+from plumbing.pixels import opencv_to_project, project_to_opencv
 
 
 @dataclass(frozen=True)
@@ -145,7 +146,7 @@ def probe_residuals(
         top, y0, np.where(right, y0 + (s - w), np.where(bottom, y1, y1 - (s - 2 * w - h)))
     )
     height, width = current_gray.shape
-    start = np.column_stack([px.ravel(), py.ravel()]) - 0.5  # project -> OpenCV pixels
+    start = project_to_opencv(np.column_stack([px.ravel(), py.ravel()]))
     inside = (
         (start[:, 0] >= 0)
         & (start[:, 0] <= width - 1)
@@ -171,7 +172,7 @@ def probe_residuals(
         & (fb <= params.probe_fb_px)
     )
     moved = fwd.reshape(-1, 2)[good].astype(np.float64)
-    return moved + 0.5, moved - start.reshape(-1, 2)[good]
+    return opencv_to_project(moved), moved - start.reshape(-1, 2)[good]
 
 
 def local_residuals(

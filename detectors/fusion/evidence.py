@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 
 from detectors.changes import changed_components
+from detectors.noise import robust_sigma
 from detectors.registration import RegistrationParams, estimate_homography, warp_previous
 
 
@@ -194,7 +195,7 @@ class DifferenceEvidence:
         p = self.params
         self.difference = diff
         # The median of |d| of a zero-mean difference is 0.6745 sigma.
-        noise = 1.4826 * float(np.median(diff))
+        noise = robust_sigma(diff)
         level = max(p.threshold, p.noise_sigmas * noise)
         stats, mean = changed_components(diff, level, p.open_px, p.merge_px)
         if len(stats) <= 1:

@@ -35,8 +35,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datasets.model import Camera, Ownship
-from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, camera_rotation, to_opencv
+from datasets.sim.geometry import BODY_FROM_CAMERA, body_rotation, camera_rotation
 from detectors.ofdbscan.foe import FocusOfExpansion
+from plumbing.pixels import homography_to_opencv
 
 Derotation = Literal["warp", "flow"]
 
@@ -241,7 +242,7 @@ def warp_previous(
     scaled = scale @ homography @ np.linalg.inv(scale)
     return cv2.warpPerspective(
         image,
-        to_opencv(scaled),
+        homography_to_opencv(scaled),
         (width, height),
         flags=cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_CONSTANT,

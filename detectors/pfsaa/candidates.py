@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from detectors.noise import MAD_TO_SIGMA
 from detectors.registration import warp_previous
 from plumbing.checks import check_fields
 from plumbing.params import search
@@ -169,7 +170,7 @@ def robust_threshold(diff: np.ndarray, params: CandidateParams) -> float:
     """
     histogram = cv2.calcHist([diff], [0], None, [256], [0, 256]).ravel()
     median = int(np.searchsorted(np.cumsum(histogram), (diff.size + 1) / 2.0))
-    return max(params.min_threshold, params.threshold_sigma * 1.4826 * median)
+    return max(params.min_threshold, params.threshold_sigma * MAD_TO_SIGMA * median)
 
 
 def covered_mask(shape: tuple[int, int], homography: np.ndarray, inset_px: int) -> np.ndarray:

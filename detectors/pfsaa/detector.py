@@ -50,16 +50,7 @@ from detectors.pfsaa.particles import (
 from detectors.pfsaa.tracks import TrackManager, TrackParams, consolidate_labels, dominant_labels
 from detectors.registration import RegistrationParams, estimate_homography, warp_previous
 from detectors.registry import register
-
-#: OpenCV puts pixel centres at integer coordinates, the project at half-integers:
-#: ``p_project = SHIFT @ p_opencv``.
-SHIFT = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]])
-UNSHIFT = np.linalg.inv(SHIFT)
-
-
-def opencv_to_project(homography: np.ndarray) -> np.ndarray:
-    """A homography between OpenCV pixel coordinates, in project coordinates."""
-    return SHIFT @ homography @ UNSHIFT
+from plumbing.pixels import homography_from_opencv
 
 
 @dataclass(frozen=True)
@@ -211,7 +202,7 @@ class PfSaaDetector:
             homography = None
         else:
             candidates, rejected, parallax = self._candidates(previous, filtered, homography_cv)
-            homography = opencv_to_project(homography_cv)
+            homography = homography_from_opencv(homography_cv)
         detections = self._filter_step(candidates, homography)
         self.diagnostics = FrameDiagnostics(
             horizon_source,

@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
+from detectors.noise import robust_sigma
 from detectors.pfsaa.candidates import Candidates
 from plumbing.checks import check_fields
 
@@ -159,7 +160,7 @@ def silhouette_box(
         ring = np.concatenate(
             [(sides - background).ravel(), patch[0] - background[0], patch[-1] - background[-1]]
         )
-        spread = 1.4826 * float(np.median(np.abs(ring)))
+        spread = robust_sigma(ring)
         if spread > params.max_spread:
             return None
         limit = max(params.extent_sigma * spread, params.min_contrast)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from detectors.noise import robust_sigma
+
 #: Candidates examined per requested peak (bounds the work on flat maps).
 _CANDIDATES_PER_PEAK = 64
 
@@ -147,7 +149,7 @@ def silhouette_box(
     # the whole window, which a close aircraft may fill more than half of.
     frame = np.concatenate([window[0], window[-1], window[1:-1, 0], window[1:-1, -1]])
     background = float(np.median(frame))
-    noise = 1.4826 * float(np.median(np.abs(frame - background)))
+    noise = robust_sigma(frame - background)
     departure = window - np.float32(background)
     sr0, sc0 = max(row - 1, r0) - r0, max(col - 1, c0) - c0
     seed_area = departure[sr0 : row + 2 - r0, sc0 : col + 2 - c0]

@@ -7,7 +7,6 @@ from filterpy.kalman import KalmanFilter
 
 from detectors.egodiff.background import BackgroundMotion, background_motion
 from detectors.egodiff.candidates import (
-    MAD_TO_SIGMA,
     CandidateParams,
     Candidates,
     cmo_response,
@@ -21,6 +20,7 @@ from detectors.egodiff.parallax import (
     probe_residuals,
 )
 from detectors.egodiff.tracks import Tracker, TrackParams, transfer
+from detectors.noise import MAD_TO_SIGMA
 from detectors.registration import RegistrationParams
 from tests.detectors.egodiff.scenes import texture
 

@@ -16,7 +16,6 @@ from datasets.sim.geometry import (
     camera_rotation,
     focus_of_expansion,
     project,
-    to_opencv,
 )
 from datasets.sim.imu import true_rates
 from detectors.ofdbscan.vectors import deviation_angles
@@ -30,6 +29,7 @@ from detectors.ofownship.egomotion import (
     world_from_camera,
 )
 from plumbing.params import make_params
+from plumbing.pixels import homography_to_opencv
 
 CAMERA = Camera.from_fov(640, 480, hfov_deg=50.0, fps=15.0)
 
@@ -220,7 +220,9 @@ def test_yaw_rate_warp_then_flow_is_near_zero_on_a_rotating_texture():
     texture = cv2.GaussianBlur(rng.uniform(0, 255, (480, 640)).astype(np.float32), (0, 0), 3)
     texture = cv2.normalize(texture, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     h = rotation_homography(CAMERA, (0.02, -0.15, 0.3), 1.0 / CAMERA.fps)
-    current = cv2.warpPerspective(texture, to_opencv(h), (640, 480), flags=cv2.INTER_LINEAR)
+    current = cv2.warpPerspective(
+        texture, homography_to_opencv(h), (640, 480), flags=cv2.INTER_LINEAR
+    )
     warped = warp_previous(texture, h, (640, 480))
     inner = (slice(40, 440), slice(40, 600))
     assert rotation_extent(h, 640, 480) > 5.0

@@ -7,10 +7,11 @@ from datasets.model import Camera, Frame, Ownship
 from datasets.synthetic import SyntheticSequence, SyntheticSequenceParams
 from detectors.horizon import HorizonParams
 from detectors.pfsaa.candidates import CandidateParams
-from detectors.pfsaa.detector import PfSaaDetector, PfSaaParams, opencv_to_project
+from detectors.pfsaa.detector import PfSaaDetector, PfSaaParams
 from detectors.registry import create
 from detectors.testing import check_detector, run_detector
 from plumbing.params import ParamError
+from plumbing.pixels import homography_from_opencv
 from tests.detectors.pfsaa.scenes import Scene, sequence, target_box
 
 #: Frames before the first report: candidates start at frame 1 (a difference needs
@@ -297,7 +298,7 @@ def test_opencv_homography_in_project_coordinates():
     p_cv = np.array([37.0, 81.0, 1.0])
     mapped_cv = h_cv @ p_cv
     mapped_cv = mapped_cv[:2] / mapped_cv[2]
-    mapped = opencv_to_project(h_cv) @ np.r_[p_cv[:2] + 0.5, 1.0]
+    mapped = homography_from_opencv(h_cv) @ np.r_[p_cv[:2] + 0.5, 1.0]
     np.testing.assert_allclose(mapped[:2] / mapped[2], mapped_cv + 0.5)
 
 
