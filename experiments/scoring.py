@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -134,7 +134,20 @@ def load_results(root: str | Path) -> Results:
         options=options,
         info={"code_version": dataset.code, "seed": manifest.experiment.seed},
         crops=pd.concat(crops, ignore_index=True) if crops else crops_frame([]),
+        colour_order=colour_order(manifest.detectors),
     )
+
+
+def colour_order(experiment_detectors: Iterable[str]) -> tuple[str, ...]:
+    """The order that fixes each detector's colour in the figures
+    (`reports.results.Results.colour_order`): the registry's names (registered
+    and installed plugins), sorted, then the experiment's other names, sorted; so
+    a detector has the same colour in every figure and every report."""
+    from detectors.registry import registry  # the builtin detectors: imported on first use
+
+    registered = sorted(registry.available())
+    others = sorted(set(experiment_detectors) - set(registered))
+    return (*registered, *others)
 
 
 def score(results: Results) -> Scored:

@@ -326,9 +326,16 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
     return tables
 
 
+def palette(results: Results) -> dict[str, tuple]:
+    """The report's detector colours, the same in every figure (`reports.figures.colours`
+    in the order of `Results.colour_order`)."""
+    return figures.colours(results.detector_names, results.colour_order)
+
+
 def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
     """Every figure of the report, named (the names are the PNG file stems)."""
     out: list[tuple[str, Figure]] = []
+    colours = palette(results)
     if len(scored.counts):
         if results.is_paper_grid():
             for layout, column, title in (
@@ -349,6 +356,7 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                             "f_score",
                             f"F-score by {title}",
                             "F-score (%)",
+                            colours,
                         ),
                     )
                 )
@@ -359,7 +367,7 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                     (
                         f"f_score_by_{column}",
                         figures.grouped_bars(
-                            frame, column, "f_score", f"F-score by {column}", "F-score (%)"
+                            frame, column, "f_score", f"F-score by {column}", "F-score (%)", colours
                         ),
                     )
                 )
@@ -378,19 +386,18 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                         f"Detection probability by {by}",
                         label,
                         "detection probability (%)",
+                        colours,
                     ),
                 )
             )
     if len(scored.first) and np.isfinite(scored.first["warning_s"].to_numpy(float)).any():
         reaction = results.options.encounter.reaction_time_s
-        out.append(("warning_times", figures.warning_times(scored.first, reaction)))
+        out.append(("warning_times", figures.warning_times(scored.first, reaction, colours)))
     if len(scored.pr):
-        out.append(("precision_recall", figures.precision_recall(scored.pr)))
+        out.append(("precision_recall", figures.precision_recall(scored.pr, colours)))
     examples = example_panels(results)
     if examples:
-        out.append(
-            ("examples", figures.example_frames(examples, figures.colours(results.detector_names)))
-        )
+        out.append(("examples", figures.example_frames(examples, colours)))
     return out
 
 
@@ -568,13 +575,15 @@ def write_report(results: Results, scored: Scored, root: Path, pdf: bool = True)
             facts(results),
             frame,
             lines,
-            figures.colours(results.detector_names),
+            palette(results),
         )
         details = text_pages("Run details", details_lines(results))
         named = [
             ("verdict", first),
             *report_figures(results, scored),
-            *daa_report.figures(scored.daa, results.options.encounter.reaction_time_s),
+            *daa_report.figures(
+                scored.daa, results.options.encounter.reaction_time_s, palette=palette(results)
+            ),
         ]
         pngs = _write_pngs(named, root / "figures")
         written += pngs

@@ -16,7 +16,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from metrics.daa import DaaTables
-from reports.figures import PAGE, binned, colours
+from reports.figures import PAGE, Palette, binned, colours
 from reports.results import Results
 from reports.table_files import Table
 
@@ -152,7 +152,11 @@ def tables(results: Results, daa: DaaTables | None) -> list[Table]:
 
 
 def soc_figure(
-    soc: pd.DataFrame, hours: dict[str, float], target: float, reaction_time_s: float
+    soc: pd.DataFrame,
+    hours: dict[str, float],
+    target: float,
+    reaction_time_s: float,
+    palette: Palette | None = None,
 ) -> Figure:
     """Encounter detection rate and median warning against false tracks per hour.
 
@@ -164,7 +168,7 @@ def soc_figure(
     """
     fig = Figure(figsize=PAGE)
     ax_edr, ax_warn = fig.subplots(1, 2)
-    palette = colours(soc["detector"].unique())
+    palette = palette or colours(soc["detector"].unique())
     for name, g in soc.groupby("detector", sort=True):
         g = g.sort_values("false_tracks_per_hour")
         floor = 0.5 / hours[name]
@@ -196,17 +200,21 @@ def soc_figure(
 
 
 def figures(
-    daa: DaaTables | None, reaction_time_s: float, target: float | None = None
+    daa: DaaTables | None,
+    reaction_time_s: float,
+    target: float | None = None,
+    palette: Palette | None = None,
 ) -> list[tuple[str, Figure]]:
     """The DAA figures, named: the SOC, and detection probability by range at the
     operating point. ``reaction_time_s``: the config's ``[metrics.encounter]``
-    reaction time, drawn on the warning-time panel."""
+    reaction time, drawn on the warning-time panel; ``palette``: the report's
+    detector colours (`reports.figures.colours`)."""
     if daa is None or not len(daa.soc):
         return []
     hours = daa.false_alarms.set_index("detector")["hours"].to_dict()
     if target is None:
         target = float(daa.points["target_per_hour"].iloc[0])
-    out = [("daa_soc", soc_figure(daa.soc, hours, target, reaction_time_s))]
+    out = [("daa_soc", soc_figure(daa.soc, hours, target, reaction_time_s, palette))]
     if len(daa.pd_range) and daa.pd_range["targets"].sum() > 0:
         title = f"Detection probability by range at the operating point ({target:g} false tracks/h)"
         out.append(
@@ -219,6 +227,7 @@ def figures(
                     title,
                     "range to the target (m)",
                     "detection probability (%)",
+                    palette,
                 ),
             )
         )

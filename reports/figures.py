@@ -7,7 +7,7 @@ computes metrics. Detectors keep the same colour in every figure.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import cv2
 import matplotlib
@@ -24,13 +24,39 @@ PAGE = (11.69, 8.27)  # A4 landscape, inches
 PDF_RC = {"pdf.use14corefonts": True}
 
 
-def colours(detectors: Sequence[str]) -> dict[str, tuple]:
-    """A fixed colour per detector (sorted names -> tab10)."""
-    cmap = matplotlib.colormaps["tab10"]
-    return {name: cmap(i % 10) for i, name in enumerate(sorted(detectors))}
+#: Detector colours in order: tab10, then tab20's lighter shades (20 before a repeat).
+PALETTE: tuple[tuple, ...] = tuple(matplotlib.colormaps["tab10"](i) for i in range(10)) + tuple(
+    matplotlib.colormaps["tab20"](2 * i + 1) for i in range(10)
+)
+
+#: A figure's detector colours: detector name -> RGBA.
+Palette = Mapping[str, tuple]
 
 
-def grouped_bars(frame: pd.DataFrame, group: str, value: str, title: str, ylabel: str) -> Figure:
+def colours(detectors: Sequence[str], order: Sequence[str] = ()) -> dict[str, tuple]:
+    """A fixed colour per detector, the same in every figure whichever detectors it
+    draws: the ``PALETTE`` entry at the detector's position in ``order`` (the
+    report passes `reports.results.Results.colour_order`: the registry's names,
+    sorted, then the experiment's other names, such as variants), names missing
+    from ``order`` after it, sorted.
+
+    >>> everyone = colours(["a", "b", "c"], order=["a", "b", "c"])
+    >>> colours(["c"], order=["a", "b", "c"])["c"] == everyone["c"]
+    True
+    """
+    ranked = list(dict.fromkeys([*order, *sorted(set(detectors) - set(order))]))
+    position = {name: i for i, name in enumerate(ranked)}
+    return {name: PALETTE[position[name] % len(PALETTE)] for name in sorted(set(detectors))}
+
+
+def grouped_bars(
+    frame: pd.DataFrame,
+    group: str,
+    value: str,
+    title: str,
+    ylabel: str,
+    palette: Palette | None = None,
+) -> Figure:
     """Bars of ``value`` per ``group`` (x) and detector (colour).
 
     Parameters
@@ -42,7 +68,7 @@ def grouped_bars(frame: pd.DataFrame, group: str, value: str, title: str, ylabel
     ax = fig.subplots()
     detectors = sorted(frame["detector"].unique())
     groups = list(dict.fromkeys(frame[group]))
-    palette = colours(detectors)
+    palette = palette or colours(detectors)
     width = 0.8 / max(len(detectors), 1)
     x = np.arange(len(groups))
     for i, det in enumerate(detectors):
@@ -74,13 +100,14 @@ def curves(
     ylabel: str,
     percent: tuple[bool, bool] = (False, True),
     marker: str = "o",
+    palette: Palette | None = None,
 ) -> Figure:
     """One line per detector of ``y`` against ``x`` (e.g. detection probability vs
     range, precision vs recall); ``percent`` says which axes hold fractions to show
     as percentages."""
     fig = Figure(figsize=PAGE)
     ax = fig.subplots()
-    palette = colours(frame["detector"].unique())
+    palette = palette or colours(frame["detector"].unique())
     sx, sy = (100 if p else 1 for p in percent)
     for det, rows in frame.groupby("detector", sort=True):
         ax.plot(sx * rows[x], sy * rows[y], marker=marker, ms=3, label=det, color=palette[det])
@@ -98,12 +125,20 @@ def curves(
     return fig
 
 
-def binned(frame: pd.DataFrame, label: str, y: str, title: str, xlabel: str, ylabel: str) -> Figure:
+def binned(
+    frame: pd.DataFrame,
+    label: str,
+    y: str,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+    palette: Palette | None = None,
+) -> Figure:
     """One line per detector of the fraction ``y`` over ordered bins labelled ``label``
     (e.g. detection probability per range bin); empty bins (NaN) leave gaps."""
     fig = Figure(figsize=PAGE)
     ax = fig.subplots()
-    palette = colours(frame["detector"].unique())
+    palette = palette or colours(frame["detector"].unique())
     labels = list(dict.fromkeys(frame[label]))
     for det, rows in frame.groupby("detector", sort=True):
         values = rows.set_index(label)[y].reindex(labels).to_numpy(float)
@@ -119,7 +154,7 @@ def binned(frame: pd.DataFrame, label: str, y: str, title: str, xlabel: str, yla
     return fig
 
 
-def precision_recall(frame: pd.DataFrame) -> Figure:
+def precision_recall(frame: pd.DataFrame, palette: Palette | None = None) -> Figure:
     """Precision-recall curves from score-threshold sweeps.
 
     Parameters
@@ -136,10 +171,13 @@ def precision_recall(frame: pd.DataFrame) -> Figure:
         "precision (%)",
         percent=(True, True),
         marker=".",
+        palette=palette,
     )
 
 
-def warning_times(frame: pd.DataFrame, reaction_time_s: float) -> Figure:
+def warning_times(
+    frame: pd.DataFrame, reaction_time_s: float, palette: Palette | None = None
+) -> Figure:
     """Warning time of each encounter per detector, against the pilot's reaction time.
 
     Parameters
@@ -153,7 +191,7 @@ def warning_times(frame: pd.DataFrame, reaction_time_s: float) -> Figure:
     fig = Figure(figsize=PAGE)
     ax = fig.subplots()
     detectors = sorted(frame["detector"].unique())
-    palette = colours(detectors)
+    palette = palette or colours(detectors)
     rng = np.random.default_rng(0)  # horizontal jitter of the dots only
     for i, det in enumerate(detectors):
         values = frame.loc[frame["detector"] == det, "warning_s"].to_numpy(float)

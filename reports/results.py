@@ -85,6 +85,11 @@ class Results:
     options : MetricsOptions
     info : dict
         Free-form facts for the summary page (code version, seeds, ...).
+    colour_order : tuple of str
+        Detector names in the order that gives each its colour in every figure
+        (`reports.figures.colours`): the detector registry's names, sorted, then
+        the experiment's other detectors (variants), sorted. Empty: the reported
+        detectors, sorted.
     crops : DataFrame
         Image crops stored at job time (`experiments.crops.CROP_COLUMNS`): the
         best false alarms of every finished (detector, sequence) and one crop of
@@ -107,6 +112,7 @@ class Results:
     options: MetricsOptions
     info: dict[str, Any]
     crops: pd.DataFrame = field(default_factory=pd.DataFrame)
+    colour_order: tuple[str, ...] = ()
 
     @property
     def detector_names(self) -> list[str]:

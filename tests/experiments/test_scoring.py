@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from experiments.scoring import score
+from experiments.scoring import colour_order, score
 from metrics import MatchParams
 from reports.results import MetricsOptions, Results
 from tests.metrics.tables_helpers import detection, detections_table, frames_table, target
@@ -51,3 +51,14 @@ def test_min_target_px_excuses_small_targets_in_the_counts_not_in_the_encounters
     assert every.first["warning_s"].tolist() == [6.0]
     # Without the second matching, the excused hits would not count at all.
     pd.testing.assert_frame_equal(every.false_alarms, paper.false_alarms)
+
+
+def test_the_colour_order_is_the_registrys_names_then_the_experiments_others():
+    from detectors.registry import registry
+
+    registered = sorted(registry.available())
+    assert {"cmo-hmm", "frame-diff", "of-foe-dbscan"} <= set(registered)
+    order = colour_order(["fusion", "zz-variant", "a-variant"])
+    assert order == (*registered, "a-variant", "zz-variant")
+    # The same order whichever detectors an experiment ran: each keeps its colour.
+    assert colour_order(["cmo-hmm"]) == tuple(registered)

@@ -5,6 +5,7 @@ import pandas as pd
 from matplotlib.collections import LineCollection, PathCollection
 
 from reports.figures import (
+    PALETTE,
     binned,
     colours,
     curves,
@@ -18,6 +19,27 @@ from reports.figures import (
 def test_colours_follow_sorted_names_whatever_the_order_given():
     assert colours(["b", "a"]) == colours(["a", "b"])
     assert colours(["a", "b"])["a"] != colours(["a", "b"])["b"]
+
+
+def test_a_detectors_colour_is_its_place_in_the_order_whichever_others_are_drawn():
+    order = ["a", "b", "c"]
+    assert colours(["a", "b", "c"], order) == {"a": PALETTE[0], "b": PALETTE[1], "c": PALETTE[2]}
+    # A figure without "a" (it finished no sequence with ranges, say) keeps b's and c's.
+    assert colours(["b", "c"], order) == {"b": PALETTE[1], "c": PALETTE[2]}
+    assert colours(["c"], order) == {"c": PALETTE[2]}
+    # Names outside the order (a variant) come after it, sorted.
+    assert colours(["z-variant", "b"], order) == {"b": PALETTE[1], "z-variant": PALETTE[3]}
+    # Twenty distinct colours before one repeats.
+    assert len(set(PALETTE)) == 20
+    assert colours(["x"], [f"d{i:02d}" for i in range(20)] + ["x"])["x"] == PALETTE[0]
+
+
+def test_a_figure_lacking_a_detector_draws_the_others_in_their_report_colours():
+    order = ["a", "b"]
+    frame = pd.DataFrame({"detector": ["b"], "env": ["ocean"], "recall": [0.5]})
+    ax = grouped_bars(frame, "env", "recall", "Recall", "recall (%)", colours(["b"], order)).axes[0]
+    (bars,) = ax.containers
+    assert bars.patches[0].get_facecolor() == PALETTE[1]  # b's colour, not a's first one
 
 
 def test_grouped_bars_are_percentages_per_group_in_first_seen_order_with_gaps_as_nan():
