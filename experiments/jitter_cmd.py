@@ -146,7 +146,7 @@ def level_label(level_px: float) -> str:
 def jitter_command(args: argparse.Namespace) -> int:
     from experiments import runner
     from experiments.executors import run_local
-    from experiments.scoring import load_results
+    from experiments.scoring import jitter_scores, load_results
     from reports.jitter import write_study
 
     if args.jobs < 1:
@@ -177,6 +177,6 @@ def jitter_command(args: argparse.Namespace) -> int:
         if not summary.ok:
             raise CommandFailed(f"jitter {label}: some jobs failed; see {root / label}")
         done.append((level, load_results(root / label)))
-    outputs = write_study(done, root, pdf=not args.no_report)
+    outputs = write_study(*jitter_scores(done), root, pdf=not args.no_report)
     print(f"done in {time.perf_counter() - start:.1f} s: " + ", ".join(map(str, outputs)))
     return 0

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,7 @@ from experiments.crops import crops_frame
 from experiments.jobs import OK
 from experiments.store import ResultStore, read_table, stored_key
 from metrics import aot
+from metrics import paper_tables as paper
 from metrics.classes import class_counts, class_false_alarms, clip_table
 from metrics.counting import count_matches
 from metrics.curves import default_thresholds, pr_curve
@@ -195,6 +196,58 @@ def score(results: Results) -> Scored:
         **out, stable_early=stable_early, clips=clips, clips_by_class=clips_by_class,
         daa=daa_tables(results),
     )  # fmt: skip
+
+
+def jitter_level_scores(results: Results, level_px: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Scores of one level of the jitter study (`reports.jitter`).
+
+    Returns
+    -------
+    summary : DataFrame
+        One row per detector: ``level_px, detector, precision, recall,
+        f_score, encounters, detected, warning_s`` (median over detected
+        encounters, NaN when none).
+    pd_range : DataFrame
+        ``level_px, detector, bin, lo, hi, targets, hits, pd``.
+    """
+    options = results.options
+    rows, pd_parts = [], []
+    for name in results.detector_names:
+        frames = results.scored_frames(name)
+        truth = results.truth[results.truth["sequence"].isin(set(frames["sequence"]))]
+        dets = results.detections[results.detections["detector"] == name]
+        result = match(truth, dets, frames, options.match, detectors=[name])
+        comp = paper.comparison(count_matches(result), [name]).loc[name]
+        first = first_detections(result, options.encounter)
+        detected = first[first["detected"]]
+        rows.append(
+            {
+                "level_px": level_px,
+                "detector": name,
+                "precision": float(comp["precision"]),
+                "recall": float(comp["recall"]),
+                "f_score": float(comp["f_score"]),
+                "encounters": len(first),
+                "detected": len(detected),
+                "warning_s": float(detected["warning_s"].median()) if len(detected) else np.nan,
+            }
+        )
+        by_range = detection_probability(result, "range", params=options.encounter)
+        by_range = by_range[["detector", "bin", "lo", "hi", "targets", "hits", "pd"]]
+        pd_parts.append(by_range.assign(level_px=level_px))
+    summary = pd.DataFrame(rows)
+    pd_range = pd.concat(pd_parts, ignore_index=True) if pd_parts else pd.DataFrame()
+    return summary, pd_range
+
+
+def jitter_scores(
+    levels: Sequence[tuple[float, Results]],
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """`jitter_level_scores` of every ``(level_px, results)``, concatenated."""
+    parts = [jitter_level_scores(results, level) for level, results in levels]
+    summary = pd.concat([p[0] for p in parts], ignore_index=True)
+    pd_range = pd.concat([p[1] for p in parts], ignore_index=True)
+    return summary, pd_range
 
 
 def clip_classes(results: Results) -> dict[str, str] | None:

@@ -1,17 +1,15 @@
 """The jitter study's tables and figures (README, "The jitter study"), self-contained.
 
 Each jitter level of ``python -m experiments jitter`` is an ordinary stored
-experiment; this module scores each with the metrics engine (the same calls as
-the main report: `metrics.matching.match`, the paper's counting, detection
-probability by range, first stable detections) and puts the levels side by
-side: F score, detection probability per range bin and the median warning time
-(time to closest approach at the first stable detection) against the jitter's
-RMS in pixels.
+experiment; `experiments.scoring.jitter_scores` scores each with the metrics
+engine (the same calls as the main report) and this module puts the levels side
+by side: F score, detection probability per range bin and the median warning
+time (time to closest approach at the first stable detection) against the
+jitter's RMS in pixels.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,54 +17,7 @@ import pandas as pd
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from metrics import paper_tables as paper
-from metrics.counting import count_matches
-from metrics.encounters import detection_probability, first_detections
-from metrics.matching import match
 from plumbing.atomic import atomic_path, write_text
-from reports.results import Results
-
-
-def level_scores(results: Results, level_px: float) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Scores of one jitter level.
-
-    Returns
-    -------
-    summary : DataFrame
-        One row per detector: ``level_px, detector, precision, recall,
-        f_score, encounters, detected, warning_s`` (median over detected
-        encounters, NaN when none).
-    pd_range : DataFrame
-        ``level_px, detector, bin, lo, hi, targets, hits, pd``.
-    """
-    options = results.options
-    rows, pd_parts = [], []
-    for name in results.detector_names:
-        frames = results.scored_frames(name)
-        truth = results.truth[results.truth["sequence"].isin(set(frames["sequence"]))]
-        dets = results.detections[results.detections["detector"] == name]
-        result = match(truth, dets, frames, options.match, detectors=[name])
-        comp = paper.comparison(count_matches(result), [name]).loc[name]
-        first = first_detections(result, options.encounter)
-        detected = first[first["detected"]]
-        rows.append(
-            {
-                "level_px": level_px,
-                "detector": name,
-                "precision": float(comp["precision"]),
-                "recall": float(comp["recall"]),
-                "f_score": float(comp["f_score"]),
-                "encounters": len(first),
-                "detected": len(detected),
-                "warning_s": float(detected["warning_s"].median()) if len(detected) else np.nan,
-            }
-        )
-        by_range = detection_probability(result, "range", params=options.encounter)
-        by_range = by_range[["detector", "bin", "lo", "hi", "targets", "hits", "pd"]]
-        pd_parts.append(by_range.assign(level_px=level_px))
-    summary = pd.DataFrame(rows)
-    pd_range = pd.concat(pd_parts, ignore_index=True) if pd_parts else pd.DataFrame()
-    return summary, pd_range
 
 
 def figures(summary: pd.DataFrame, pd_range: pd.DataFrame) -> list[tuple[str, Figure]]:
@@ -110,13 +61,11 @@ def figures(summary: pd.DataFrame, pd_range: pd.DataFrame) -> list[tuple[str, Fi
 
 
 def write_study(
-    levels: Sequence[tuple[float, Results]], root: Path, pdf: bool = True
+    summary: pd.DataFrame, pd_range: pd.DataFrame, root: Path, pdf: bool = True
 ) -> list[Path]:
-    """Score every level and write ``jitter_summary.csv``, ``jitter_pd_range.csv``
-    and (with ``pdf``) ``jitter-report.pdf`` under ``root``."""
-    parts = [level_scores(results, level) for level, results in levels]
-    summary = pd.concat([p[0] for p in parts], ignore_index=True)
-    pd_range = pd.concat([p[1] for p in parts], ignore_index=True)
+    """Write the scores of every level (`experiments.scoring.jitter_scores`) as
+    ``jitter_summary.csv``, ``jitter_pd_range.csv`` and (with ``pdf``)
+    ``jitter-report.pdf`` under ``root``."""
     written = [root / "jitter_summary.csv", root / "jitter_pd_range.csv"]
     write_text(written[0], summary.to_csv(index=False, float_format="%.6g"))
     write_text(written[1], pd_range.to_csv(index=False, float_format="%.6g"))

@@ -4,12 +4,15 @@ count every target."""
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
+import pytest
 
-from experiments.scoring import colour_order, score
+from experiments.scoring import colour_order, jitter_level_scores, score
 from metrics import MatchParams
 from reports.results import MetricsOptions, Results
 from tests.metrics.tables_helpers import detection, detections_table, frames_table, target
+from tests.reports import handmade
 
 
 def _results(min_target_px: float) -> Results:
@@ -62,3 +65,23 @@ def test_the_colour_order_is_the_registrys_names_then_the_experiments_others():
     assert order == (*registered, "a-variant", "zz-variant")
     # The same order whichever detectors an experiment ran: each keeps its colour.
     assert colour_order(["cmo-hmm"]) == tuple(registered)
+
+
+def test_a_levels_scores_are_the_hand_counted_ones():
+    summary, pd_range = jitter_level_scores(handmade.results(), 0.5)
+    (row,) = summary.to_dict("records")
+    assert (row["level_px"], row["detector"]) == (0.5, "a")
+    assert row["precision"] == pytest.approx(2 / 3) and row["recall"] == pytest.approx(1 / 2)
+    assert row["f_score"] == pytest.approx(4 / 7)
+    assert (row["encounters"], row["detected"]) == (1, 0)
+    assert np.isnan(row["warning_s"])  # never stably detected
+    assert set(pd_range["level_px"]) == {0.5}
+
+
+def test_the_median_warning_time_of_a_level_is_its_detected_encounters():
+    summary, pd_range = jitter_level_scores(handmade.approaching(), 2.0)
+    assert summary.loc[0, "detected"] == 1
+    assert summary.loc[0, "warning_s"] == pytest.approx(9.8)
+    # Every frame hit: detection probability 1 in every range bin that has targets.
+    assert (pd_range.loc[pd_range["targets"] > 0, "pd"] == 1.0).all()
+    assert pd_range.loc[pd_range["targets"] > 0, "hits"].sum() == 4

@@ -1,31 +1,11 @@
-"""The jitter study's scores and figures, on the hand-made results of `handmade`."""
+"""The jitter study's tables and figures, on the hand-made results of `handmade`."""
 
 import numpy as np
 import pandas as pd
-import pytest
 
-from reports.jitter import figures, level_scores, write_study
+from experiments.scoring import jitter_scores
+from reports.jitter import figures, write_study
 from tests.reports import handmade
-
-
-def test_a_levels_scores_are_the_hand_counted_ones():
-    summary, pd_range = level_scores(handmade.results(), 0.5)
-    (row,) = summary.to_dict("records")
-    assert (row["level_px"], row["detector"]) == (0.5, "a")
-    assert row["precision"] == pytest.approx(2 / 3) and row["recall"] == pytest.approx(1 / 2)
-    assert row["f_score"] == pytest.approx(4 / 7)
-    assert (row["encounters"], row["detected"]) == (1, 0)
-    assert np.isnan(row["warning_s"])  # never stably detected
-    assert set(pd_range["level_px"]) == {0.5}
-
-
-def test_the_median_warning_time_of_a_level_is_its_detected_encounters():
-    summary, pd_range = level_scores(handmade.approaching(), 2.0)
-    assert summary.loc[0, "detected"] == 1
-    assert summary.loc[0, "warning_s"] == pytest.approx(9.8)
-    # Every frame hit: detection probability 1 in every range bin that has targets.
-    assert (pd_range.loc[pd_range["targets"] > 0, "pd"] == 1.0).all()
-    assert pd_range.loc[pd_range["targets"] > 0, "hits"].sum() == 4
 
 
 def _summary() -> pd.DataFrame:
@@ -69,7 +49,7 @@ def test_the_range_figure_draws_an_open_last_bin_at_a_quarter_past_its_start():
 
 def test_the_study_writes_one_summary_row_per_level_and_detector(tmp_path):
     levels = [(0.0, handmade.approaching()), (1.5, handmade.results())]
-    written = write_study(levels, tmp_path, pdf=False)
+    written = write_study(*jitter_scores(levels), tmp_path, pdf=False)
     assert [p.name for p in written] == ["jitter_summary.csv", "jitter_pd_range.csv"]
     summary = pd.read_csv(written[0])
     assert summary[["level_px", "detector", "detected"]].values.tolist() == [
