@@ -63,7 +63,7 @@ from datasets.model import (
     validate_sequence_id,
 )
 from datasets.registry import register
-from datasets.tables import truth_frame
+from datasets.truth import truth_frame
 from plumbing.params import param, validate
 
 GROUNDTRUTH = Path("ImageSets") / "groundtruth.json"
@@ -338,7 +338,7 @@ def load_groundtruth(root: str | Path) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class AotParams:
+class AotDatasetParams:
     """Parameters of the `aot` dataset.
 
     Attributes
@@ -370,13 +370,13 @@ class AotParams:
 class AotDataset:
     """The flights of one AOT part (module docstring)."""
 
-    Params = AotParams
+    Params = AotDatasetParams
     group_columns = ("part", "flight")
 
     # No ``seed``: recorded footage is the same whatever the seed, and saying so
     # lets `tune` refuse validation and test splits that would share clips.
-    def __init__(self, params: AotParams | None = None) -> None:
-        self.params = params if params is not None else AotParams()
+    def __init__(self, params: AotDatasetParams | None = None) -> None:
+        self.params = params if params is not None else AotDatasetParams()
 
     def sequences(self) -> list[Sequence]:
         """One sequence per flight with images, in flight-id order.

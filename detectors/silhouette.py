@@ -45,6 +45,7 @@ from typing import Literal
 import cv2
 import numpy as np
 
+from detectors.noise import robust_sigma
 from plumbing.params import param, validate
 
 
@@ -122,7 +123,7 @@ def _background(
     if rule.background == "border":
         frame = np.concatenate([patch[0], patch[-1], patch[1:-1, 0], patch[1:-1, -1]])
         level = np.float32(np.median(frame))
-        return level, 1.4826 * float(np.median(np.abs(frame - level)))
+        return level, robust_sigma(frame - level)
     # A side cut by the image edge may lie on the object itself: the other one alone
     # is the background then.
     left_side, right_side = patch[:, : rule.side_px], patch[:, -rule.side_px :]
@@ -136,7 +137,7 @@ def _background(
     # The spread about that model over the whole window border, the top and bottom
     # rows included: they test the model rather than fit it.
     ring = np.concatenate([(sides - rows).ravel(), patch[0] - rows[0], patch[-1] - rows[-1]])
-    return rows, 1.4826 * float(np.median(np.abs(ring)))
+    return rows, robust_sigma(ring)
 
 
 def hysteresis_components(

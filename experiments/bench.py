@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from plumbing.params import param, validate
+from experiments.errors import UsageError
 
 #: Modules that register benchmarks (imported when the command runs).
 BENCHMARK_MODULES: tuple[str, ...] = (
@@ -150,8 +151,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
-
     known = benchmarks()
     if args.name is None:
         width = max(len(name) for name in known)

@@ -14,8 +14,8 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from experiments.cli import CommandFailed, UsageError
 from experiments.config import ConfigError, ExperimentConfig, load_config
+from experiments.errors import CommandFailed, UsageError
 
 if TYPE_CHECKING:
     from experiments.tune import TuneSpec

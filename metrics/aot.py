@@ -63,7 +63,7 @@ from plumbing.params import param, validate
 
 
 @dataclass(frozen=True)
-class AotParams:
+class AotMetricsParams:
     """Parameters of the AOT metrics; defaults are the challenge scorer's.
 
     Attributes
@@ -141,7 +141,9 @@ def _empty_encounters() -> pd.DataFrame:
     return pd.DataFrame({c: pd.Series(dtype=d) for c, d in dtypes.items()})
 
 
-def _encounter_rows(truth: pd.DataFrame, params: AotParams) -> tuple[np.ndarray, pd.DataFrame]:
+def _encounter_rows(
+    truth: pd.DataFrame, params: AotMetricsParams
+) -> tuple[np.ndarray, pd.DataFrame]:
     """Encounter id of each truth row (-1 outside encounters) and the encounter table."""
     rng = truth["range_m"].to_numpy(dtype=float)
     planned = np.flatnonzero(np.isfinite(rng) & (rng <= params.max_range_m))
@@ -181,7 +183,7 @@ def _encounter_rows(truth: pd.DataFrame, params: AotParams) -> tuple[np.ndarray,
 
 
 def encounters(
-    truth: pd.DataFrame, frames: pd.DataFrame, params: AotParams | None = None
+    truth: pd.DataFrame, frames: pd.DataFrame, params: AotMetricsParams | None = None
 ) -> pd.DataFrame:
     """The AOT encounters of a truth table (module docstring).
 
@@ -192,7 +194,7 @@ def encounters(
         last_frame, frames`` (rows), ``length_with_gaps`` (frame span), ``start_t``,
         ``min_range_m, max_range_m, valid``.
     """
-    params = params or AotParams()
+    params = params or AotMetricsParams()
     f, index = validate_frames(frames)
     t, _ = validate_truth(truth, f, index)
     return _encounter_rows(t, params)[1]
@@ -237,7 +239,7 @@ def _score_detector(
     rows: np.ndarray,
     enc: np.ndarray,
     table: pd.DataFrame,
-    params: AotParams,
+    params: AotMetricsParams,
 ) -> _DetectorAot:
     truth = prep.truth
     dets = prep.detections.iloc[rows]
@@ -321,11 +323,11 @@ def _run(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None,
+    params: AotMetricsParams | None,
     score_threshold: float | None,
     detectors: list[str] | tuple[str, ...] | None,
 ) -> tuple[Prepared, dict[str, _DetectorAot]]:
-    params = params or AotParams()
+    params = params or AotMetricsParams()
     prep = prepare(truth, detections, frames, detectors, score_threshold)
     enc, table = _encounter_rows(prep.truth, params)
     names = prep.detections["detector"].to_numpy()
@@ -340,7 +342,7 @@ def encounter_detections(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None = None,
+    params: AotMetricsParams | None = None,
     score_threshold: float | None = None,
     detectors: list[str] | tuple[str, ...] | None = None,
 ) -> pd.DataFrame:
@@ -366,7 +368,7 @@ def scores(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
     frames: pd.DataFrame,
-    params: AotParams | None = None,
+    params: AotMetricsParams | None = None,
     score_threshold: float | None = None,
     detectors: list[str] | tuple[str, ...] | None = None,
     fps: float | None = None,
@@ -377,7 +379,7 @@ def scores(
     ----------
     truth, detections, frames : pandas.DataFrame
         The tables of `metrics.validation`.
-    params : AotParams, optional
+    params : AotMetricsParams, optional
     score_threshold : float, optional
         Keep only detections with ``score >= score_threshold`` (the scorer's
         working point).

@@ -1,6 +1,8 @@
 """Build the report of an experiment: its tables, its figures and the PDF.
 
-From `reports.results.Results` only (stored results; nothing is run):
+From `reports.results.Results` (stored results) and `reports.results.Scored` (their
+metrics, computed by `experiments.scoring.score` with the config's options); no
+detector and no metric is run here:
 
 - ``comparison``: every detector side by side (paper protocol scores, false alarms
   per hour, encounter detection, warning time, speed);
@@ -10,7 +12,7 @@ From `reports.results.Results` only (stored results; nothing is run):
   (``of-foe-dbscan`` against Tables 1-6) and for ``pf-saa`` (against Table 7 and
   A1-A5);
 - encounter tables (first stable detection, its range, the warning time against
-  the 12.5 s pilot reaction time), detection probability against range and
+  the config's pilot reaction time, 12.5 s by default), detection probability against range and
   apparent size, false alarms per hour, AOT challenge metrics where ranges are
   known, precision-recall sweeps, and timing;
 - figures of the same, and example frames with truth and detections drawn;
@@ -27,7 +29,6 @@ Markdown / LaTeX, PNGs, ``report.pdf`` and ``report.html`` (`reports.html`).
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -35,25 +36,15 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from metrics import aot
-from metrics import tables as paper
-from metrics.counting import count_matches
-from metrics.curves import default_thresholds, pr_curve
-from metrics.encounters import (
-    detection_probability,
-    encounter_detection_rate,
-    false_alarms_per_hour,
-    first_detections,
-)
+from metrics import paper_tables as paper
+from metrics.aot import AotMetricsParams
 from metrics.footage import footage_hours
-from metrics.matching import match
 from metrics.protocol import grouped
-from plumbing.atomic import write_text
+from plumbing.atomic import atomic_path, write_text
 from reports import daa_report, figures
 from reports.gallery import (
     ClusterParams,
     cluster_name,
-    false_alarm_clusters,
     false_alarm_gallery,
     gallery_figure,
     miss_gallery,
@@ -61,8 +52,8 @@ from reports.gallery import (
 from reports.html import report_html
 from reports.pdf import table_pages, text_pages, write_pdf
 from reports.real_footage import footage_tables
-from reports.results import Results
-from reports.tables import Table, write_tables
+from reports.results import Results, Scored
+from reports.table_files import Table, write_tables
 from reports.timeline import timeline_pages
 from reports.verdict import NO_RANGE, verdict_frame, verdict_lines, verdict_page
 
@@ -76,72 +67,6 @@ LAYOUT_TITLES: dict[str, str] = {
     "5": "by environment and cloud cover",
     "6": "by airprox scenario",
 }
-
-
-@dataclass
-class Scored:
-    """Metrics of every detector, each on the sequences it finished."""
-
-    counts: pd.DataFrame
-    first: pd.DataFrame
-    pd_range: pd.DataFrame
-    pd_size: pd.DataFrame
-    false_alarms: pd.DataFrame
-    pr: pd.DataFrame
-    aot: pd.DataFrame
-    #: Matched detections (``status``: tp, fp, ignored) and targets (``hit``,
-    #: ``counted``) of every detector, for the galleries and timelines.
-    matched: pd.DataFrame
-    targets: pd.DataFrame
-    #: `reports.gallery.false_alarm_clusters` of ``matched``, computed once (`clusters`).
-    cluster_cache: tuple[pd.DataFrame, pd.Series] | None = None
-
-    def clusters(self) -> tuple[pd.DataFrame, pd.Series]:
-        """The repeated false alarms and each matched detection's cluster."""
-        if self.cluster_cache is None:
-            self.cluster_cache = false_alarm_clusters(self.matched)
-        return self.cluster_cache
-
-
-def score(results: Results) -> Scored:
-    """Run the metrics engine over ``results``, one detector at a time."""
-    options = results.options
-    parts: dict[str, list[pd.DataFrame]] = {
-        k: [] for k in Scored.__dataclass_fields__ if k != "cluster_cache"
-    }
-    ranged = has_range(results)
-    for name in results.detector_names:
-        frames = results.scored_frames(name)
-        sequences = set(frames["sequence"])
-        truth = results.truth[results.truth["sequence"].isin(sequences)]
-        dets = results.detections[results.detections["detector"] == name]
-        result = match(truth, dets, frames, options.match, detectors=[name])
-        parts["counts"].append(count_matches(result))
-        parts["matched"].append(result.detections)
-        parts["targets"].append(
-            result.targets[["detector", "sequence", "frame", "target", "counted", "hit"]]
-        )
-        # The encounter (DAA) metrics count every target, also under the paper's
-        # counting convention (min_target_px), which excuses distant ones.
-        daa = result
-        if options.match.min_target_px > 0:
-            every = replace(options.match, min_target_px=0.0)
-            daa = match(truth, dets, frames, every, detectors=[name])
-        parts["first"].append(first_detections(daa, options.encounter))
-        parts["pd_range"].append(detection_probability(daa, "range", params=options.encounter))
-        parts["pd_size"].append(detection_probability(daa, "size", params=options.encounter))
-        parts["false_alarms"].append(false_alarms_per_hour(daa))
-        thresholds = default_thresholds(dets["score"].to_numpy(float), options.pr_points)
-        parts["pr"].append(
-            pr_curve(truth, dets, frames, options.match, thresholds=thresholds, detectors=[name])
-        )
-        if ranged:
-            # The config's [metrics.aot] (default same_track = false: most detectors
-            # report no track ids).
-            parts["aot"].append(aot.scores(truth, dets, frames, options.aot, detectors=[name]))
-    out = {k: pd.concat(v, ignore_index=k in ("matched", "targets")) if v else pd.DataFrame()
-           for k, v in parts.items()}  # fmt: skip
-    return Scored(**out)
 
 
 def has_ttc(results: Results) -> bool:
@@ -165,16 +90,26 @@ def comparison_table(results: Results, scored: Scored) -> Table:
     fa = scored.false_alarms.set_index("detector")["per_hour"]
     comp["false_alarms_per_hour"] = fa.reindex(comp.index)
     if len(scored.first):
-        edr = encounter_detection_rate(scored.first, results.options.encounter)["edr"]
-        comp["edr"] = edr.reindex(comp.index)
+        rate = scored.stable_early["stable_early_rate"]
+        comp["stable_early_rate"] = rate.reindex(comp.index)
         warn = scored.first.groupby("detector")["warning_s"].median()
         comp["median_warning_s"] = warn.reindex(comp.index)
     return Table(
         "comparison",
         "All detectors side by side: the paper's protocol (Eqs. 5-8, counts pooled over "
-        "every finished sequence), false alarms per hour, encounter detection rate (EDR) "
-        f"and median warning time (speed: see the timing table). Matching: {_rule(results)}.",
+        "every finished sequence), false alarms per hour, "
+        f"{_stable_early_definition(results)} and median warning time (speed: see the timing "
+        f"table). Matching: {_rule(results)}.",
         comp,
+    )
+
+
+def _stable_early_definition(results: Results) -> str:
+    enc = results.options.encounter
+    return (
+        "stable_early_rate (share of targets with a known range whose first stable detection, "
+        f"{enc.m} hits in {enc.n} frames, came at >= {enc.edr_range_m:g} m or within "
+        f"{enc.edr_within_s:g} s of the target appearing; not the AOT EDR of aot_scores)"
     )
 
 
@@ -301,15 +236,15 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
             median_warning_s=("warning_s", "median"),
             median_detect_range_m=("detect_range_m", "median"),
         )
-        edr = encounter_detection_rate(scored.first, options)
-        summary["edr"] = edr["edr"].reindex(summary.index)
+        summary["stable_early_rate"] = scored.stable_early["stable_early_rate"].reindex(
+            summary.index
+        )
         tables.append(
             Table(
                 "encounter_summary",
                 f"Per detector: encounters, stably detected, detected with at least "
                 f"{options.reaction_time_s:g} s warning, median warning time and first-detection "
-                "range, and the AOT-style encounter detection rate (detected at >= "
-                f"{options.edr_range_m:g} m or within {options.edr_within_s:g} s).",
+                f"range, and the {_stable_early_definition(results)}.",
                 summary,
             )
         )
@@ -338,13 +273,29 @@ def encounter_tables(results: Results, scored: Scored) -> list[Table]:
         tables.append(
             Table(
                 "aot_scores",
-                "Airborne Object Tracking challenge metrics (encounters within 700 m, EDR, HFAR, "
-                "FPPI, AFDR); an encounter counts as detected by any detections, not one track.",
+                _aot_caption(results.options.aot),
                 scored.aot,
                 fraction_columns=frozenset({"edr", "afdr"}),
             )
         )
     return tables
+
+
+def _aot_caption(aot: AotMetricsParams) -> str:
+    """The ``aot_scores`` header: the AOT EDR's definition with the config's
+    ``[metrics.aot]`` constants."""
+    counted = (
+        "only the rows of the window's most frequent track count (the challenge's ranking)"
+        if aot.same_track
+        else "any detections count, not one track"
+    )
+    return (
+        f"Airborne Object Tracking challenge metrics: EDR = share of encounters (targets within "
+        f"{aot.max_range_m:g} m, valid when at least {aot.min_frames} frames long and closer "
+        f"than {aot.min_closest_m:g} m) detected in {aot.min_window_rate:.0%} of a "
+        f"{aot.window_frames}-frame window at >= {aot.detect_range_m:g} m or within "
+        f"{aot.fast_s:g} s of the encounter's start ({counted}); HFAR, FPPI, AFDR."
+    )
 
 
 def all_tables(results: Results, scored: Scored) -> list[Table]:
@@ -353,7 +304,7 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
     tables += detector_tables(results, scored)
     tables += published_tables(results, scored)
     tables += encounter_tables(results, scored)
-    tables += footage_tables(results)
+    tables += footage_tables(results, scored)
     tables.append(
         Table(
             "pr_curves",
@@ -375,9 +326,16 @@ def all_tables(results: Results, scored: Scored) -> list[Table]:
     return tables
 
 
+def palette(results: Results) -> dict[str, tuple]:
+    """The report's detector colours, the same in every figure (`reports.figures.colours`
+    in the order of `Results.colour_order`)."""
+    return figures.colours(results.detector_names, results.colour_order)
+
+
 def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
     """Every figure of the report, named (the names are the PNG file stems)."""
     out: list[tuple[str, Figure]] = []
+    colours = palette(results)
     if len(scored.counts):
         if results.is_paper_grid():
             for layout, column, title in (
@@ -398,6 +356,7 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                             "f_score",
                             f"F-score by {title}",
                             "F-score (%)",
+                            colours,
                         ),
                     )
                 )
@@ -408,7 +367,7 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                     (
                         f"f_score_by_{column}",
                         figures.grouped_bars(
-                            frame, column, "f_score", f"F-score by {column}", "F-score (%)"
+                            frame, column, "f_score", f"F-score by {column}", "F-score (%)", colours
                         ),
                     )
                 )
@@ -427,19 +386,18 @@ def all_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]:
                         f"Detection probability by {by}",
                         label,
                         "detection probability (%)",
+                        colours,
                     ),
                 )
             )
     if len(scored.first) and np.isfinite(scored.first["warning_s"].to_numpy(float)).any():
         reaction = results.options.encounter.reaction_time_s
-        out.append(("warning_times", figures.warning_times(scored.first, reaction)))
+        out.append(("warning_times", figures.warning_times(scored.first, reaction, colours)))
     if len(scored.pr):
-        out.append(("precision_recall", figures.precision_recall(scored.pr)))
+        out.append(("precision_recall", figures.precision_recall(scored.pr, colours)))
     examples = example_panels(results)
     if examples:
-        out.append(
-            ("examples", figures.example_frames(examples, figures.colours(results.detector_names)))
-        )
+        out.append(("examples", figures.example_frames(examples, colours)))
     return out
 
 
@@ -603,13 +561,12 @@ def report_figures(results: Results, scored: Scored) -> list[tuple[str, Figure]]
     )
 
 
-def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
-    """Write tables (CSV, Markdown, LaTeX) under ``root``, and with ``pdf`` the figure
-    PNGs, ``report.pdf`` and its web version ``report.html``."""
-    scored = score(results)
+def write_report(results: Results, scored: Scored, root: Path, pdf: bool = True) -> list[Path]:
+    """Write the tables (CSV, Markdown, LaTeX) of ``results`` and their metrics
+    ``scored`` under ``root``, and with ``pdf`` the figure PNGs, ``report.pdf`` and
+    its web version ``report.html``."""
     tables = all_tables(results, scored)
-    daa = daa_report.evaluate(results)  # None unless [metrics.daa] enabled
-    tables += daa_report.tables(results, daa)
+    tables += daa_report.tables(results, scored.daa)  # none unless [metrics.daa] enabled
     written = write_tables(tables, root / "tables")
     if pdf:
         frame, lines = verdict(results, scored)
@@ -618,13 +575,15 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
             facts(results),
             frame,
             lines,
-            figures.colours(results.detector_names),
+            palette(results),
         )
         details = text_pages("Run details", details_lines(results))
         named = [
             ("verdict", first),
             *report_figures(results, scored),
-            *daa_report.figures(daa, results.options.encounter.reaction_time_s),
+            *daa_report.figures(
+                scored.daa, results.options.encounter.reaction_time_s, palette=palette(results)
+            ),
         ]
         pngs = _write_pngs(named, root / "figures")
         written += pngs
@@ -657,8 +616,6 @@ def write_report(results: Results, root: Path, pdf: bool = True) -> list[Path]:
 
 
 def _write_pngs(named: Iterable[tuple[str, Figure]], directory: Path) -> list[Path]:
-    from plumbing.atomic import atomic_path
-
     paths = []
     for name, fig in named:
         path = directory / f"{name}.png"

@@ -80,8 +80,8 @@ class CameraParams:
     Attributes
     ----------
     width, height : int
-        Image size in pixels, default 640 x 480 (issue 4; the paper does not state
-        its resolution). The ``quick`` profile replaces them by
+        Image size in pixels, default 640 x 480 (the paper does not state its
+        resolution). The ``quick`` profile replaces them by
         `QuickParams.width` / `QuickParams.height`.
     hfov_deg : float
         Horizontal field of view in degrees, open interval (0, 180); default 50.
@@ -152,7 +152,7 @@ NONE_MANOEUVRE_MIX: tuple[str, ...] = (
 @dataclass(frozen=True)
 class OwnshipParams:
     """The camera-carrying aircraft: straight and level along world ``+x`` by
-    default, optionally turning, climbing or descending (issues 13 and 16;
+    default, optionally turning, climbing or descending (sim README, "Ownship manoeuvres";
     `datasets.sim.encounter.Track` has the closed forms).
 
     Attributes
@@ -255,7 +255,7 @@ class IntruderParams:
 
 
 @dataclass(frozen=True)
-class EncounterParams:
+class EncounterGeometryParams:
     """Geometry and timing of the three airprox scenarios (paper, section 4.1).
 
     Every scenario starts with the ownship at the world origin flying along
@@ -271,7 +271,7 @@ class EncounterParams:
     crossing_ahead_m : float
         ``crossing``: the intruder, flying at 90 deg from the right, crosses the
         ownship's track this far ahead of the ownship; default 250 m, so they pass
-        177 m apart (a "few hundred metres ahead", issue 4). 0 is a collision
+        177 m apart (the paper's "few hundred metres ahead"). 0 is a collision
         course.
     crossing_at_s : float
         Time at which the intruder crosses the track, default 9.0 s: it enters the
@@ -325,7 +325,7 @@ class EncounterParams:
 
 @dataclass(frozen=True)
 class DaaGridParams:
-    """The detect-and-avoid encounter grid (``SimParams.encounters = "daa"``, issue 13).
+    """The detect-and-avoid encounter grid (``SimParams.encounters = "daa"``; sim README).
 
     Every DAA encounter is a collision course at constant bearing, offset only by
     the altitude (``higher`` / ``lower``: the intruder passes
@@ -490,7 +490,7 @@ class SeaParams:
         Which pixel footprint picks the wave texture's mip level: ``larger``
         (default), the footprint along the view, ``t / (fx cos(incidence))``,
         as a GPU's trilinear filter (and so Unity) does; ``mean``, the geometric
-        mean of the two axes (before issue 14), which under-filters the waves
+        mean of the two axes (the old default), which under-filters the waves
         along the view: they alias, and their optical flow in the lower half of
         the image points away from the scene's.
     """
@@ -553,7 +553,7 @@ class TerrainParams:
         ``larger``, the larger of that and the footprint along the view (the
         ground distance between neighbouring rows' hits, long where the ground
         is seen at a grazing angle: hill crests, ridges, the far valley floor),
-        a GPU's trilinear rule. Measured on seed 1 (issue 14), ``larger``
+        a GPU's trilinear rule. Measured on seed 1 (README, "What it finds"), ``larger``
         over-blurs the grazing ground, and the paper detector's false
         positives over the mountains rose from 16 to 43 (6 sequences): the
         texture it removes is what the flow needed there.
@@ -660,7 +660,7 @@ class WorldParams:
 class SensorParams:
     """The camera's sensor and electronics, applied after the scene.
 
-    The defaults are the paper's renders, Unity-like (issue 14): noise-free, not
+    The defaults are the paper's renders, Unity-like (README, "What it finds"): noise-free, not
     compressed, no jitter; only the blur of a good lens, which also
     anti-aliases edges as a game engine's multisampling does. Sensor noise is
     not neutral for the paper's detector: after its 11 px close-minus-open
@@ -699,7 +699,8 @@ class SensorParams:
 
 
 #: Sensor noise of a small CMOS machine-vision camera (the simulator's default
-#: before issue 14), as ``[dataset.params.sensor]`` overrides: read noise 1.5
+#: before it was matched to the paper's noise-free renders), as
+#: ``[dataset.params.sensor]`` overrides: read noise 1.5
 #: and shot-noise gain 0.03 gray levels, about 2.9 levels RMS on the sky.
 REALISTIC_NOISE: dict[str, float] = {"read_noise": 1.5, "shot_noise": 0.03}
 
@@ -757,7 +758,7 @@ class SimParams:
         mountains they would leave the valley, under clouds meet the scattered
         cumulus); elsewhere the flight flies ``weave-left+climb`` /
         ``weave-right+descent`` instead. ``["level"]``: level flights only
-        (before issue 16).
+        (the footage before manoeuvres existed).
     none_spacing_m : float
         ``daa``: flight ``i`` starts ``(i x none_spacing_m) mod 20 km`` along the
         track (the scattered clouds span the first 45 km: a 300 s flight at 70 m/s
@@ -796,7 +797,7 @@ class SimParams:
     camera: CameraParams = CameraParams()
     ownship: OwnshipParams = OwnshipParams()
     intruder: IntruderParams = IntruderParams()
-    encounter: EncounterParams = EncounterParams()
+    encounter: EncounterGeometryParams = EncounterGeometryParams()
     quick: QuickParams = QuickParams()
     world: WorldParams = WorldParams()
     sensor: SensorParams = SensorParams()
