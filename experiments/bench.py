@@ -21,8 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from plumbing.params import param, validate
 from experiments.errors import UsageError
+from plumbing.params import param, validate
 
 #: Modules that register benchmarks (imported when the command runs).
 BENCHMARK_MODULES: tuple[str, ...] = (

@@ -60,7 +60,6 @@ from optuna.distributions import (
 )
 from optuna.trial import TrialState
 
-from datasets.plugins import takes_seed
 from experiments.config import ConfigError, ExperimentConfig, Split
 from experiments.jobs import OK, DetectorJob, Job, JobResult, derived_seed
 from plumbing.params import (
@@ -76,6 +75,7 @@ from plumbing.params import (
     parse_space,
     search_space,
 )
+from plumbing.plugins import takes_seed
 
 Executor = Callable[[Iterable[Job]], Iterator[JobResult]]
 #: Called after each finished trial with the study and the trial (Optuna's callback).

@@ -64,6 +64,7 @@ from datasets.sim.scene import (
 )
 from datasets.sim.sensor import expose, jitter_series
 from datasets.truth import truth_frame
+from plumbing.pixels import project_to_opencv
 
 #: Poses per frame between which a rolling shutter's row poses are interpolated.
 RS_KNOTS = 17
@@ -572,7 +573,7 @@ class SimSequence(Sequence):
             proj = self.scene.project(state, pose.r_wc, pose.position, k_mat)
             state_box = proj.clipped_bounds(float(self.camera.width), float(self.camera.height))
             if state_box is not None and readout > 0:
-                centre = 0.5 * (state_box[1] + state_box[3]) - 0.5
+                centre = _centre_row(state_box)
                 tau_intruder = float(row_offsets(readout, np.array([centre]), height)[0])
 
         def intruder_d(s: float) -> np.ndarray | None:
@@ -653,7 +654,7 @@ class SimSequence(Sequence):
             # rows: the box of the pose and intruder at its centre row's instant
             # (twice: the row moves with the box; a box spans a few rows, whose
             # times differ by readout / height each).
-            centre = 0.5 * (found.box[1] + found.box[3]) - 0.5
+            centre = _centre_row(found.box)
             tau = float(row_offsets(readout, np.array([centre]), self.camera.height)[0])
             at = self.pose_at(pose.t + tau, k)
             state = scene.intruder_state(enc.intruder.position(at.t), enc.intruder.velocity)
@@ -718,3 +719,10 @@ class SimSequence(Sequence):
             )
         df = pd.DataFrame(rows, columns=list(FRAME_TRUTH_COLUMNS))
         return df.astype({"sequence": "object", "frame": "int64"})
+
+
+def _centre_row(box: tuple[float, float, float, float]) -> float:
+    """The row of the centre of ``box`` (project pixel coordinates, pixel centres at
+    half-integers) as an image row index (pixel centres at integers, as the
+    rolling shutter's row times count them; `plumbing.pixels`)."""
+    return float(project_to_opencv(np.array([0.0, 0.5 * (box[1] + box[3])]))[1])

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from detectors.noise import robust_sigma
 from detectors.pfsaa.candidates import Candidates
 from detectors.silhouette import SilhouetteRule
 from detectors.silhouette import silhouette_box as shared_silhouette_box

@@ -40,6 +40,7 @@ from detectors.tbd.measurement import cmo_response, likelihood, log_likelihood
 from detectors.tbd.params import CmoHmmParams, CmoViterbiParams, TbdParams
 from detectors.tbd.transitions import filter_bank_patches, velocity_filters
 from detectors.tbd.viterbi import Method
+from plumbing.pixels import opencv_to_project
 
 
 class _TbdDetector:
@@ -154,7 +155,10 @@ class _TbdDetector:
                 )
             boxes.append(box)
             scores.append(self.statistic + self.bank.log_relative(winner, row, col))
-        ids = self.tracks.assign([(c + 0.5, r + 0.5) for r, c in peaks], frame.index)
+        # The peaks are (row, col) array indices; the tracks live in project pixel
+        # coordinates (x, y), pixel centres at half-integers.
+        centres = opencv_to_project(np.array(peaks, float).reshape(-1, 2)[:, ::-1])
+        ids = self.tracks.assign([(x, y) for x, y in centres.tolist()], frame.index)
         return [
             Detection(*box, score=score, track=track)
             for box, score, track in zip(boxes, scores, ids)
@@ -196,7 +200,7 @@ class _TbdDetector:
 
 def _inside(rc: tuple[int, int], boxes: np.ndarray) -> bool:
     """Whether pixel (row, col) lies in one of ``boxes`` (x0, y0, x1, y1)."""
-    row, col = rc[0] + 0.5, rc[1] + 0.5
+    col, row = opencv_to_project(np.array([rc[1], rc[0]], float)).tolist()
     return bool(
         (
             (boxes[:, 0] <= col)

@@ -26,8 +26,6 @@ from scipy.optimize import linear_sum_assignment
 from detectors.silhouette import SilhouetteRule, grow_box
 from detectors.tbd.params import BoxParams
 
-from detectors.noise import robust_sigma
-
 #: Candidates examined per requested peak (bounds the work on flat maps).
 _CANDIDATES_PER_PEAK = 64
 

@@ -167,18 +167,30 @@ def test_score_threshold_is_the_working_point():
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"max_gap_frames": 0}, r"^AotParams\.max_gap_frames: must be an integer >= 1, got 0$"),
-        ({"window_frames": 2.5}, r"^AotParams\.window_frames: must be an integer >= 1, got 2\.5$"),
-        ({"min_window_rate": 0.0}, r"^AotParams\.min_window_rate: must be in \(0, 1\], got 0\.0$"),
+        (
+            {"max_gap_frames": 0},
+            r"^AotMetricsParams\.max_gap_frames: must be an integer >= 1, got 0$",
+        ),
+        (
+            {"window_frames": 2.5},
+            r"^AotMetricsParams\.window_frames: must be an integer >= 1, got 2\.5$",
+        ),
+        (
+            {"min_window_rate": 0.0},
+            r"^AotMetricsParams\.min_window_rate: must be in \(0, 1\], got 0\.0$",
+        ),
         (
             {"max_range_m": np.nan},
-            r"^AotParams\.max_range_m: must be a finite number >= 0, got nan",
+            r"^AotMetricsParams\.max_range_m: must be a finite number >= 0, got nan",
         ),
         (
             {"iou_no_match": 0.5},
-            r"^AotParams\.iou_no_match: must be <= iou_match \(0\.2\), got 0\.5",
+            r"^AotMetricsParams\.iou_no_match: must be <= iou_match \(0\.2\), got 0\.5",
         ),
-        ({"min_area_px": 0.0}, r"^AotParams\.min_area_px: must be a finite number > 0, got 0\.0$"),
+        (
+            {"min_area_px": 0.0},
+            r"^AotMetricsParams\.min_area_px: must be a finite number > 0, got 0\.0$",
+        ),
     ],
 )
 def test_aot_params_are_checked(kw, message):

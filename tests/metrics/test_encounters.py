@@ -180,7 +180,10 @@ def test_stable_early_rate():
             {"reaction_time_s": -1.0},
             r"^EncounterMetricsParams\.reaction_time_s: must be a finite number >= 0, got -1\.0$",
         ),
-        ({"confidence": 1.0}, r"^EncounterMetricsParams\.confidence: must be in \(0, 1\), got 1\.0$"),
+        (
+            {"confidence": 1.0},
+            r"^EncounterMetricsParams\.confidence: must be in \(0, 1\), got 1\.0$",
+        ),
     ],
 )
 def test_encounter_params_are_checked(kw, message):

@@ -194,7 +194,7 @@ def test_defaults_construct(obj):
         f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
         for f in dataclasses.fields(cls)
     ):
-        cls()  # (an outer default may differ: MetricsOptions' AotParams(same_track=False))
+        cls()  # (an outer default may differ: MetricsOptions' AotMetricsParams(same_track=False))
     assert dataclasses.replace(obj) == obj  # __post_init__ accepts its own values
 
 
