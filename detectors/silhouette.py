@@ -113,7 +113,7 @@ class SilhouetteRule:
     inclusive: bool = True
 
     def __post_init__(self) -> None:
-        validate(self, [("inclusive", isinstance(self.inclusive, bool), "true or false")])
+        validate(self)
 
 
 def _background(

@@ -100,7 +100,7 @@ class DaaParams:
     tracks: TrackParams = field(default_factory=TrackParams)
 
     def __post_init__(self) -> None:
-        validate(self, [("enabled", isinstance(self.enabled, bool), "true or false")])
+        validate(self)
 
 
 @dataclass

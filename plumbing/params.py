@@ -25,6 +25,7 @@ plumbing.params.ParamError: example: unknown parameter 'treshold'; valid names: 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -402,6 +403,23 @@ def fail(params: object, name: str, rule: str) -> typing.NoReturn:
     raise ParamError(f"{type(params).__name__}.{name}: must be {rule}, got {value!r}")
 
 
+@functools.cache
+def _typed_fields(cls: type) -> dict[str, type]:
+    """The fields of ``cls`` whose type `validate` checks without being told: those
+    annotated ``bool`` (``1`` is no bool) and those holding nested Params (a frozen
+    dataclass). Read once per class; empty if the annotations cannot be resolved."""
+    try:
+        hints = get_type_hints(cls)
+    except (NameError, TypeError):
+        return {}
+    return {
+        f.name: hint
+        for f in dataclasses.fields(cls)
+        if (hint := hints.get(f.name)) is bool
+        or (isinstance(hint, type) and dataclasses.is_dataclass(hint))
+    }
+
+
 def validate(
     params: object, checks: typing.Iterable[tuple[str, bool | typing.Callable[[], bool], str]] = ()
 ) -> None:
@@ -417,6 +435,9 @@ def validate(
         per-field constraints hold (or a generator of the triples, when a rule's
         words are computed from the fields). ``field`` may be a dotted path into
         nested Params (``"intruder.speed_kt"``).
+
+    Besides the declared constraints, a field annotated ``bool`` must hold a bool
+    and a field annotated with a Params dataclass an instance of it.
 
     Raises
     ------
@@ -437,9 +458,14 @@ def validate(
     ...
     plumbing.params.ParamError: Band.high: must be > low, got 2.0
     """
+    typed = _typed_fields(type(params))
     for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        value = getattr(params, f.name)
+        kind = typed.get(f.name)
+        if kind is not None and not isinstance(value, kind):
+            fail(params, f.name, "true or false" if kind is bool else f"a {kind.__name__}")
         constraint = f.metadata.get(CONSTRAINT_KEY)
-        if constraint is not None and not constraint.accepts(getattr(params, f.name)):
+        if constraint is not None and not constraint.accepts(value):
             fail(params, f.name, constraint.rule())
     for name, valid, rule in checks:
         if not (valid() if callable(valid) else valid):

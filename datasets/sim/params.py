@@ -69,10 +69,6 @@ def _non_empty(params: object, *names: str) -> list[tuple[str, bool, str]]:
     return [(n, len(getattr(params, n)) > 0, "non-empty") for n in names]
 
 
-def _boolean(params: object, *names: str) -> list[tuple[str, bool, str]]:
-    return [(n, isinstance(getattr(params, n), bool), "true or false") for n in names]
-
-
 @dataclass(frozen=True)
 class CameraParams:
     """The forward camera of the ownship.
@@ -379,7 +375,7 @@ class DaaGridParams:
     )
 
     def __post_init__(self) -> None:
-        validate(self, _boolean(self, "aim_camera"))
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -507,7 +503,7 @@ class SeaParams:
     mip_footprint: Literal["larger", "mean"] = param("larger", choices=("larger", "mean"))
 
     def __post_init__(self) -> None:
-        validate(self, [*_colour_checks(self, "water_colour"), *_boolean(self, "whitecaps")])
+        validate(self, _colour_checks(self, "water_colour"))
 
 
 @dataclass(frozen=True)
@@ -815,7 +811,6 @@ class SimParams:
         yield from _non_empty(self, "none_manoeuvres")
         yield from _distinct(self, "environments", "clouds", "scenarios", "altitudes")
         yield from _distinct(self, "ownship_speeds_kt", "none_heights_ft")
-        yield from _boolean(self, "include_none")
         daa = self.encounters == "daa"
         yield (
             "scenarios",

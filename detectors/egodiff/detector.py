@@ -92,19 +92,7 @@ class EgoDiffParams:
     max_detections: int = param(5, integer=True, ge=1)
 
     def __post_init__(self) -> None:
-        validate(
-            self,
-            [
-                (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
-                for name, cls in (
-                    ("registration", RegistrationParams),
-                    ("candidates", CandidateParams),
-                    ("parallax", ParallaxParams),
-                    ("tracks", TrackParams),
-                    ("silhouette", SilhouetteParams),
-                )
-            ],
-        )
+        validate(self)
 
 
 @register("egomotion-diff")

@@ -123,16 +123,6 @@ class FusionParams:
         validate(
             self,
             [
-                *(
-                    (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
-                    for name, cls in (
-                        ("tbd", CmoHmmParams),
-                        ("difference", DifferenceParams),
-                        ("kalman", KalmanParams),
-                        ("tracking", TrackParams),
-                        ("horizon", HorizonPriorParams),
-                    )
-                ),
                 (
                     "use_difference",
                     self.use_tbd or self.use_difference,

@@ -90,16 +90,7 @@ class DifferenceParams:
     registration: RegistrationParams = field(default_factory=RegistrationParams)
 
     def __post_init__(self) -> None:
-        validate(
-            self,
-            [
-                (
-                    "registration",
-                    isinstance(self.registration, RegistrationParams),
-                    "a RegistrationParams",
-                )
-            ],
-        )
+        validate(self)
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ from detectors.ofdbscan.vectors import (
     textured_cells,
 )
 from detectors.registry import register
+from plumbing.params import validate
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,9 @@ class OFDBSCANParams:
     vectors: VectorParams = field(default_factory=VectorParams)
     foe: FOEParams = field(default_factory=FOEParams)
     cluster: ClusterParams = field(default_factory=ClusterParams)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def _fast_flow() -> FlowParams:

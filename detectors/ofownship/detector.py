@@ -120,6 +120,9 @@ class OFOwnshipParams:
     ownship: OwnshipParams = field(default_factory=OwnshipParams)
     horizon: HorizonMaskParams = field(default_factory=HorizonMaskParams)
 
+    def __post_init__(self) -> None:
+        validate(self)
+
 
 @dataclass(frozen=True)
 class EgoMotion:

@@ -50,6 +50,7 @@ from detectors.pfsaa.particles import (
 from detectors.pfsaa.tracks import TrackManager, TrackParams, consolidate_labels, dominant_labels
 from detectors.registration import RegistrationParams, estimate_homography, warp_previous
 from detectors.registry import register
+from plumbing.params import validate
 from plumbing.pixels import homography_from_opencv
 
 
@@ -91,6 +92,9 @@ class PfSaaParams:
     extent: ExtentParams = field(default_factory=ExtentParams)
     filter: FilterParams = field(default_factory=FilterParams)
     tracks: TrackParams = field(default_factory=TrackParams)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)

@@ -361,17 +361,7 @@ class TbdRegistrationParams:
     )
 
     def __post_init__(self) -> None:
-        validate(
-            self,
-            [
-                ("enabled", isinstance(self.enabled, bool), "true or false"),
-                (
-                    "homography",
-                    isinstance(self.homography, RegistrationParams),
-                    "a RegistrationParams",
-                ),
-            ],
-        )
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -398,13 +388,7 @@ class TbdStationaryParams:
     test: StationaryParams = field(default_factory=StationaryParams)
 
     def __post_init__(self) -> None:
-        validate(
-            self,
-            [
-                ("enabled", isinstance(self.enabled, bool), "true or false"),
-                ("test", isinstance(self.test, StationaryParams), "a StationaryParams"),
-            ],
-        )
+        validate(self)
 
 
 #: The flat parameter names of the detectors before they were nested by stage,
@@ -453,19 +437,6 @@ RENAMED: MappingProxyType[str, str] = MappingProxyType(
 #: `CmoViterbiParams` had ``method`` as well.
 RENAMED_VITERBI: MappingProxyType[str, str] = MappingProxyType({**RENAMED, "method": "bank.method"})
 
-#: The stage fields and the class each must hold (checked in ``__post_init__``).
-_STAGES = {
-    "cmo": CmoParams,
-    "measurement": MeasurementParams,
-    "bank": BankParams,
-    "decision": DecisionParams,
-    "peaks": PeakParams,
-    "box": BoxParams,
-    "association": AssociationParams,
-    "registration": TbdRegistrationParams,
-    "stationary": TbdStationaryParams,
-}
-
 
 @dataclass(frozen=True)
 class TbdParams:
@@ -507,18 +478,7 @@ class TbdParams:
     renamed_fields: ClassVar[MappingProxyType[str, str]] = RENAMED
 
     def __post_init__(self) -> None:
-        stages = {**_STAGES, **self._stage_classes()}
-        validate(
-            self,
-            [
-                (name, isinstance(getattr(self, name), cls), f"a {cls.__name__}")
-                for name, cls in stages.items()
-            ],
-        )
-
-    @classmethod
-    def _stage_classes(cls) -> dict[str, type]:
-        return {}
+        validate(self)  # each stage must be its Params class (from the annotations)
 
 
 @dataclass(frozen=True)
@@ -544,7 +504,3 @@ class CmoViterbiParams(TbdParams):
     bank: ViterbiBankParams = field(default_factory=ViterbiBankParams)
 
     renamed_fields: ClassVar[MappingProxyType[str, str]] = RENAMED_VITERBI
-
-    @classmethod
-    def _stage_classes(cls) -> dict[str, type]:
-        return {"bank": ViterbiBankParams}

@@ -218,3 +218,37 @@ def test_allow_list_entries_name_real_unconstrained_fields():
         module_class, field = entry.rsplit(".", 1)
         cls = next(c for c in ALL_CLASSES if _name(c) == module_class)
         assert field in _unconstrained(cls) and reason
+
+
+def _type_cases() -> list[Any]:
+    """A wrong-typed value for every bool field (``1``) and every nested Params
+    field (``None``) of every class: `validate` checks both from the annotations."""
+    cases = []
+    for cls, obj in CHECKED.items():
+        hints = get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            hint = hints[f.name]
+            if hint is bool:
+                bad: Any = 1
+            elif isinstance(hint, type) and dataclasses.is_dataclass(hint):
+                bad = None
+            else:
+                continue
+            cases.append(pytest.param(obj, f.name, bad, id=f"{_name(cls)}.{f.name}={bad!r}"))
+    return cases
+
+
+TYPE_CASES = _type_cases()
+
+
+@pytest.mark.parametrize(("obj", "name", "value"), TYPE_CASES)
+def test_a_wrong_type_for_a_bool_or_nested_field_is_refused_in_the_one_format(obj, name, value):
+    with pytest.raises(ParamError) as caught:
+        dataclasses.replace(obj, **{name: value})
+    message = str(caught.value)
+    assert message.startswith(f"{type(obj).__name__}.{name}: must be "), message
+    assert message.endswith(f", got {value!r}"), message
+
+
+def test_the_type_cases_cover_bools_and_nested_params():
+    assert len(TYPE_CASES) > 50
