@@ -21,7 +21,7 @@ names the file, the key and the valid choices::
     base = "of-foe-dbscan"
     params = { foe = { method = "ransac" } }
 
-    [metrics]                    # metrics options (reports.results.MetricsOptions)
+    [metrics]                    # metrics options (metrics.options.MetricsOptions)
     pr_points = 21
     [metrics.match]              # the matching rule and its parameters (MatchParams)
     rule = "paper"
@@ -213,7 +213,7 @@ class TuneOptions:
 # value outside its declared range are refused with one message format, prefixed
 # with the file and the table (``exp.toml: [run]: RunTable.job_timeout_s: must be
 # > 0, got 0.0``). ``[splits]`` and ``[tune]`` are read into `Splits` and
-# `TuneOptions` directly; ``[metrics]`` into `reports.results.MetricsOptions` by
+# `TuneOptions` directly; ``[metrics]`` into `metrics.options.MetricsOptions` by
 # `experiments.scoring.metrics_options`.
 
 

@@ -42,6 +42,7 @@ from metrics.encounters import (
     stable_early_rate,
 )
 from metrics.matching import match
+from metrics.options import MetricsOptions
 from plumbing.atomic import write_json
 from plumbing.params import ParamError, make_params
 from plumbing.schema import (
@@ -51,7 +52,7 @@ from plumbing.schema import (
     TIMING_COLUMNS,
     TRUTH_COLUMNS,
 )
-from reports.results import MetricsOptions, Results, Scored
+from reports.results import Results, Scored
 
 
 def metrics_options(overrides: Mapping[str, Any] | None, where: str) -> MetricsOptions:

@@ -10,7 +10,8 @@ import pytest
 
 from experiments.scoring import colour_order, jitter_level_scores, score
 from metrics import MatchParams
-from reports.results import MetricsOptions, Results
+from metrics.options import MetricsOptions
+from reports.results import Results
 from tests.metrics.tables_helpers import detection, detections_table, frames_table, target
 from tests.reports import handmade
 

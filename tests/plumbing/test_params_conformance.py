@@ -47,8 +47,8 @@ def _metrics_and_experiments_roots() -> list[Any]:
     )
     from experiments.crops import CropParams
     from experiments.jitter_cmd import JitterStudy
+    from metrics.options import MetricsOptions
     from reports.gallery import ClusterParams
-    from reports.results import MetricsOptions
 
     defaults = [
         MetricsOptions,

@@ -11,8 +11,9 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
+from metrics.options import MetricsOptions
 from plumbing.schema import DETECTION_COLUMNS, FRAME_COLUMNS, TIMING_COLUMNS, TRUTH_COLUMNS
-from reports.results import MetricsOptions, Results
+from reports.results import Results
 
 
 def results(**changes) -> Results:

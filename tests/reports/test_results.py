@@ -4,7 +4,7 @@ whether the paper's grid tables apply."""
 import pandas as pd
 import pytest
 
-from reports.results import MetricsOptions
+from metrics.options import MetricsOptions
 from tests.reports import handmade
 
 GRID = {"environment": ["ocean"], "clouds": ["no"], "scenario": ["head-on"], "altitude": ["same"]}
