@@ -51,8 +51,8 @@ Box = tuple[float, float, float, float]
 
 @dataclass(frozen=True)
 class HorizonPriorParams:
-    """The score prior for tracks near the horizon (issue 17, item 3: "use it to
-    prioritise"): an intruder on a collision course at the ownship's altitude
+    """The score prior for tracks near the horizon (the horizon stage used "to
+    prioritise", not only to suppress): an intruder on a collision course at the ownship's altitude
     sits on the horizon, so a track there gains
     ``horizon_gain * max(0, 1 - |d| / horizon_band_px)``, ``d`` its centre's
     distance from the horizon line of the shared stage (`detectors.horizon`).

@@ -448,7 +448,7 @@ def _ransac(
     ``ransac_max_vectors`` lines, refitted on the inliers among all: point, inliers,
     reason.
 
-    It replaced a hand-written vectorised RANSAC (issue 18 point 6) that was no
+    It replaced a hand-written vectorised RANSAC that was no
     more accurate and slower: ``python -m experiments bench foe-ransac`` (640x480
     radial fields, 2.5 degrees of direction noise, 40 fields each, one core of a
     busy machine, 2026-12-17), median / p95 FOE error and ms per estimate, with

@@ -1,4 +1,5 @@
-"""Library routines against the project's own (issue 18 point 6): speed and agreement.
+"""Library routines against the project's own: speed and agreement (a library is
+used where it is the right tool and not slower; requirements.txt says which).
 
 ``bench pfsaa-hysteresis``: `detectors.silhouette.hysteresis_components` (one
 8-connected labelling with OpenCV, the strong components marked) against
@@ -12,8 +13,8 @@ sizes; thresholds 12 and 24 (the extent stage's ``min_contrast`` and twice it).
 4-connected (0: the same definition).
 
 ``bench foe-ransac``: the FOE estimates of `detectors.ofdbscan.foe` — the paper's
-``quadrants``, ``lstsq`` and the ``ransac`` ablation (``skimage.measure.ransac``
-since issue 18; the hand-written RANSAC it replaced is measured in its docstring)
+``quadrants``, ``lstsq`` and the ``ransac`` ablation (``skimage.measure.ransac``;
+the hand-written RANSAC it replaced is measured in its docstring)
 — on 640x480 synthetic radial fields with a known FOE, 2.5 degrees of direction
 noise and 20 % or 40 % of outlier vectors: median, 95th-percentile and largest
 FOE error (px) and ms per estimate.

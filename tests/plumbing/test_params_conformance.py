@@ -1,4 +1,4 @@
-"""Every Params class declares its valid values with `plumbing.params.param` (issue 18).
+"""Every Params class declares its valid values with `plumbing.params.param`.
 
 The classes are enumerated, not listed: every in-tree detector's and dataset's
 ``Params`` (from the registries) and the Params of metrics, reports and

@@ -1,4 +1,4 @@
-"""DAA collision courses under a manoeuvring ownship (issue 16, opt-in
+"""DAA collision courses under a manoeuvring ownship (opt-in
 `DaaGridParams.manoeuvres`): the intruder flies straight to where the
 manoeuvring ownship will be, the truth boxes stay exact under an independently
 built pose, and the meta's earliest warning follows the renderer's own pose."""

@@ -1,4 +1,5 @@
-"""The rendering fast paths of issue 16 give the same bytes as the numpy
+"""The rendering fast paths (`datasets/sim/README.md`, "Same bytes, less time")
+give the same bytes as the numpy
 expressions they replace (property tests; the whole-frame check is the pinned
 paper-grid hashes of test_manoeuvre.py)."""
 
@@ -63,7 +64,7 @@ def test_mip_plan_order_and_bounds_are_the_stable_sort(levels):
 
 
 def reference_develop(radiance, profile, rng, hfov_deg, gain):
-    """`develop` without motion blur as written before issue 16's fast paths
+    """`develop` without motion blur as written before the fast paths
     (numpy broadcasts over the channel axis, clip to uint8)."""
     import cv2
 

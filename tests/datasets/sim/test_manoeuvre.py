@@ -350,7 +350,8 @@ def test_a_manoeuvre_that_leaves_the_modelled_world_is_refused():
         SimSequence(
             make_params(SimParams, {"ownship": climb, **long}, "test"), "ocean", "no", "none", ""
         )
-    # DAA collision courses fly the manoeuvre too (issue 16), under the same limits.
+    # DAA collision courses fly the manoeuvre too (`DaaGridParams.manoeuvres`), under
+    # the same limits.
     # (a 10 m/s climb over the 34 s from 2 px to first contact: 641 m, above 610 m).
     daa = {"encounters": "daa", "scenarios": ["head-on"], "ownship": {"climb_mps": 10.0}}
     with pytest.raises(ValueError, match="cloud layer"):
