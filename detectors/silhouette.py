@@ -274,7 +274,7 @@ def silhouette_box(
     return None
 
 
-def grow_box(lo: float, hi: float, size: float, limit: float) -> tuple[float, float]:
+def grow_span(lo: float, hi: float, size: float, limit: float) -> tuple[float, float]:
     """``[lo, hi]`` grown about its centre to ``size`` at least, then shifted into
     ``[0, limit]`` (and cut to it if longer)."""
     if hi - lo < size:
@@ -296,6 +296,6 @@ def silhouette_at(
     height, width = gray.shape
     found = silhouette_box(gray, (col, row, col + 1, row + 1), rule)
     x0, y0, x1, y1 = (col, row, col + 1.0, row + 1.0) if found is None else found
-    x0, x1 = grow_box(float(x0), float(x1), min_size, float(width))
-    y0, y1 = grow_box(float(y0), float(y1), min_size, float(height))
+    x0, x1 = grow_span(float(x0), float(x1), min_size, float(width))
+    y0, y1 = grow_span(float(y0), float(y1), min_size, float(height))
     return x0, y0, x1, y1

@@ -84,7 +84,7 @@ class SilhouetteParams:
         validate(self)
 
 
-def grow_box(
+def silhouette_of_group(
     gray: np.ndarray,
     cmo: np.ndarray,
     box: tuple[float, float, float, float],
@@ -224,7 +224,7 @@ def to_silhouettes(
     keep = candidates.subset(~grow)
     grouped = _unite(candidates.subset(grow), labels[grow], boxes[grow])
     grown = np.array(
-        [grow_box(gray, cmo, tuple(map(float, box)), params) for box in grouped.boxes],
+        [silhouette_of_group(gray, cmo, tuple(map(float, box)), params) for box in grouped.boxes],
         dtype=np.float64,
     ).reshape(-1, 4)
     # Two groups of one aircraft grow into the same silhouette: one candidate.

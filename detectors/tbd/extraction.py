@@ -23,7 +23,7 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from scipy.optimize import linear_sum_assignment
 
-from detectors.silhouette import SilhouetteRule, grow_box
+from detectors.silhouette import SilhouetteRule, grow_span
 from detectors.tbd.params import BoxParams
 
 #: Candidates examined per requested peak (bounds the work on flat maps).
@@ -117,8 +117,8 @@ def blob_box(
         y0, y1 = r0 + rows.min(), r0 + rows.max() + 1.0
     else:  # nothing stands out: a box around the estimated pixel
         x0, x1, y0, y1 = col, col + 1.0, row, row + 1.0
-    x0, x1 = grow_box(float(x0), float(x1), min_size, float(width))
-    y0, y1 = grow_box(float(y0), float(y1), min_size, float(height))
+    x0, x1 = grow_span(float(x0), float(x1), min_size, float(width))
+    y0, y1 = grow_span(float(y0), float(y1), min_size, float(height))
     return x0, y0, x1, y1
 
 

@@ -240,12 +240,12 @@ def test_group_boxes_joins_near_boxes_transitively():
     assert group_boxes(boxes, 0.0).tolist() == [0, 1, 2, 3, 4]
 
 
-def test_grow_box_reads_the_whole_silhouette_from_one_fragment():
+def test_silhouette_of_group_reads_the_whole_silhouette_from_one_fragment():
     # A dark 60 x 40 px body (too thick for the CMO) crossed by a 6 px wide,
     # 80 px long wing on a noisy sky; the fragment is the CMO's piece of the
     # wing above the body: the grown box is the aircraft's (pixel edges).
     from detectors.egodiff.candidates import CandidateParams, cmo_response
-    from detectors.egodiff.silhouette import SilhouetteParams, grow_box
+    from detectors.egodiff.silhouette import SilhouetteParams, silhouette_of_group
 
     rng = np.random.default_rng(0)
     gray = np.clip(180 + rng.normal(0, 2, (200, 240)), 0, 255).astype(np.uint8)
@@ -253,7 +253,12 @@ def test_grow_box_reads_the_whole_silhouette_from_one_fragment():
     gray[60:140, 126:132] = 90
     cmo = cmo_response(gray, CandidateParams())
     fragment = (124.0, 58.0, 134.0, 78.0)
-    assert grow_box(gray, cmo, fragment, SilhouetteParams()) == (100.0, 58.0, 160.0, 140.0)
+    assert silhouette_of_group(gray, cmo, fragment, SilhouetteParams()) == (
+        100.0,
+        58.0,
+        160.0,
+        140.0,
+    )
     # A window too small to see past the fragment leaves it as it was.
     tiny = SilhouetteParams(silhouette_max_radius=1)
-    assert grow_box(gray, cmo, fragment, tiny) == fragment
+    assert silhouette_of_group(gray, cmo, fragment, tiny) == fragment
