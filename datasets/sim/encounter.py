@@ -14,7 +14,7 @@ time, so the truth is exact and needs no rendering.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -484,14 +484,7 @@ def make_daa_encounter(scenario: str, altitude: str, params: SimParams) -> Encou
         end = t_cpa - math.sqrt(enc.collision_distance_m**2 - cpa**2) / math.sqrt(uu)
     yaw = collision_bearing_deg(scenario, params) if daa.aim_camera else 0.0
     out = Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
-    # Leave the view: end at the last instant the intruder's centre is in the image.
-    t = np.arange(0.0, end, 1e-3)
-    inside = in_view(out, t, params, yaw)
-    if inside.any() and not inside[np.argmax(inside) :].all():
-        first_in = int(np.argmax(inside))
-        leave = first_in + int(np.argmin(inside[first_in:]))
-        end = float(t[leave - 1])
-    return Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+    return _ended_in_view(out, params, yaw)
 
 
 def _daa_kinematics(scenario: str, altitude: str, params: SimParams):
@@ -580,14 +573,7 @@ def _manoeuvring_daa_encounter(scenario: str, altitude: str, params: SimParams) 
             a, b = rng[i - 1], rng[i]
             end = float(t[i - 1] + 1e-3 * (a - enc.collision_distance_m) / (a - b))
     out = Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
-    yaw = camera_yaw_deg(out, params)
-    t = np.arange(0.0, end, 1e-3)
-    inside = in_view(out, t, params, yaw)
-    if inside.any() and not inside[np.argmax(inside) :].all():
-        first_in = int(np.argmax(inside))
-        leave = first_in + int(np.argmin(inside[first_in:]))
-        end = float(t[leave - 1])
-    return Encounter(scenario, altitude, ownship, intruder, float(end), t_cpa, cpa, collision)
+    return _ended_in_view(out, params, camera_yaw_deg(out, params))
 
 
 def start_bearing_deg(enc: Encounter) -> float:
@@ -598,6 +584,18 @@ def start_bearing_deg(enc: Encounter) -> float:
     heading = float(enc.ownship.attitude_at(0.0)[2])
     a = math.atan2(float(r[1]), float(r[0])) - heading
     return math.degrees(math.atan2(math.sin(a), math.cos(a)))
+
+
+def _ended_in_view(enc: Encounter, params: SimParams, yaw_deg: float) -> Encounter:
+    """``enc`` ending at the last instant (1 ms steps) the intruder's centre is in
+    the image, if it leaves the view after entering it; otherwise ``enc``."""
+    t = np.arange(0.0, enc.duration_s, 1e-3)
+    inside = in_view(enc, t, params, yaw_deg)
+    if inside.any() and not inside[np.argmax(inside) :].all():
+        first_in = int(np.argmax(inside))
+        leave = first_in + int(np.argmin(inside[first_in:]))
+        return replace(enc, duration_s=float(t[leave - 1]))
+    return enc
 
 
 def camera_yaw_deg(enc: Encounter, params: SimParams) -> float:
