@@ -8,6 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from datasets.halmstad import TEST_CLIPS, VALIDATION_CLIPS
 from experiments.config import ConfigError, load_config, parse_config
 from experiments.tune import StudyLock, TuneError, resolve_tune, score
 from tests.experiments.test_tune import TINY
@@ -56,15 +57,9 @@ def test_the_shipped_footage_tune_config_separates_its_splits(tmp_path):
     )
     validation = {s.id for seqs in spec.validation.sequences.values() for s in seqs}
     test = {s.id for seqs in spec.test.sequences.values() for s in seqs}
-    assert validation == {
-        "V_AIRPLANE_010",
-        "V_AIRPLANE_021",
-        "V_AIRPLANE_030",
-        "V_AIRPLANE_044",
-        "V_BIRD_010",
-        "V_HELICOPTER_010",
-    }
-    assert test == {"V_AIRPLANE_001", "V_AIRPLANE_004", "V_AIRPLANE_006"}
+    # The shipped config's lists are the bundled clips' named splits.
+    assert validation == set(VALIDATION_CLIPS)
+    assert test == set(TEST_CLIPS)
 
 
 def _tables():

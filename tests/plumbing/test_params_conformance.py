@@ -204,13 +204,17 @@ def test_every_numeric_field_declares_a_constraint(cls):
     assert not missing, f"{_name(cls)}: numeric fields without param(...) constraints: {missing}"
 
 
-@pytest.mark.parametrize(("obj", "name", "value"), BOUND_CASES)
-def test_a_value_just_outside_the_bound_is_refused_in_the_one_format(obj, name, value):
+def _assert_refused_in_the_one_format(obj: Any, name: str, value: Any) -> None:
     with pytest.raises(ParamError) as caught:
         dataclasses.replace(obj, **{name: value})
     message = str(caught.value)
     assert message.startswith(f"{type(obj).__name__}.{name}: must be "), message
     assert message.endswith(f", got {value!r}"), message
+
+
+@pytest.mark.parametrize(("obj", "name", "value"), BOUND_CASES)
+def test_a_value_just_outside_the_bound_is_refused_in_the_one_format(obj, name, value):
+    _assert_refused_in_the_one_format(obj, name, value)
 
 
 def test_allow_list_entries_name_real_unconstrained_fields():
@@ -243,11 +247,7 @@ TYPE_CASES = _type_cases()
 
 @pytest.mark.parametrize(("obj", "name", "value"), TYPE_CASES)
 def test_a_wrong_type_for_a_bool_or_nested_field_is_refused_in_the_one_format(obj, name, value):
-    with pytest.raises(ParamError) as caught:
-        dataclasses.replace(obj, **{name: value})
-    message = str(caught.value)
-    assert message.startswith(f"{type(obj).__name__}.{name}: must be "), message
-    assert message.endswith(f", got {value!r}"), message
+    _assert_refused_in_the_one_format(obj, name, value)
 
 
 def test_the_type_cases_cover_bools_and_nested_params():
