@@ -30,7 +30,7 @@ from experiments.jobs import OK
 from experiments.store import ResultStore, read_table, stored_key
 from metrics import aot
 from metrics import paper_tables as paper
-from metrics.classes import class_counts, class_false_alarms, clip_table
+from metrics.classes import class_counts, class_false_alarms, clip_table, label_classes
 from metrics.counting import count_matches
 from metrics.curves import default_thresholds, pr_curve
 from metrics.daa import DaaTables
@@ -254,13 +254,7 @@ def jitter_scores(
 def clip_classes(results: Results) -> dict[str, str] | None:
     """Sequence id to label class (``meta["label"]``: the Halmstad clips), or None
     when the footage has no label classes."""
-    meta = results.meta
-    if "label" not in meta.columns or results.is_paper_grid():
-        return None
-    labels = meta.set_index("sequence")["label"].astype(str)
-    if (labels == "").all():
-        return None
-    return labels.to_dict()
+    return None if results.is_paper_grid() else label_classes(results.meta)
 
 
 def clip_scores(results: Results) -> tuple[pd.DataFrame, pd.DataFrame]:

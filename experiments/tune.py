@@ -405,7 +405,7 @@ def score(
 ) -> dict[str, Any]:
     """The objective and the pooled paper-protocol scores of one parameter set."""
     from metrics import daa
-    from metrics.classes import class_counts
+    from metrics.classes import class_counts, label_classes
     from metrics.counting import count_matches
     from metrics.matching import match
     from metrics.protocol import scores
@@ -438,15 +438,6 @@ def score(
     # Nothing to find and nothing found (F = NaN) is no success: count it as 0.
     out["objective"] = 0.0 if value is None or math.isnan(value) else float(value)
     return {k: (float(v) if isinstance(v, float) else int(v)) for k, v in out.items()}
-
-
-def label_classes(meta: pd.DataFrame) -> dict[str, str] | None:
-    """Sequence name to its label class (``meta["label"]`` of labelled footage such as
-    the Halmstad clips), or None when the sequences carry no label class."""
-    if "label" not in meta.columns:
-        return None
-    labels = meta.set_index("sequence")["label"].astype(str)
-    return None if (labels == "").all() else labels.to_dict()
 
 
 # --- The study --------------------------------------------------------------------

@@ -65,6 +65,7 @@ Encounters and safety (`metrics.encounters`, `metrics.aot`)::
 
 Real footage by label class (`metrics.classes`: bird labels don't care)::
 
+    label_classes(meta) -> dict | None   # sequence -> meta['label'], None if unlabelled
     class_counts(truth, detections, frames, classes, params=None,
                  ignored=("bird",), detectors=None) -> (counts, status)
     clip_table(counts, frames, classes, fps=None) -> DataFrame   # P/R/F, FA/h + interval

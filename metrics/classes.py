@@ -43,6 +43,15 @@ from metrics.rates import rate_per_hour
 IGNORED_CLASSES: tuple[str, ...] = ("bird",)
 
 
+def label_classes(meta: pd.DataFrame) -> dict[str, str] | None:
+    """Sequence name to its label class (``meta["label"]`` of labelled footage such as
+    the Halmstad clips), or None when the sequences carry no label class."""
+    if "label" not in meta.columns:
+        return None
+    labels = meta.set_index("sequence")["label"].astype(str)
+    return None if (labels == "").all() else labels.to_dict()
+
+
 def class_counts(
     truth: pd.DataFrame,
     detections: pd.DataFrame,
