@@ -110,3 +110,41 @@ def test_registered_difference_cancels_the_background_and_keeps_the_mover():
     assert background.max() <= 1  # pure integer shift: exact up to rounding
     (centre,) = extract_candidates(diff, CandidateParams()).centres
     assert np.hypot(*(centre - (63.0, 43.0))) < 1.0
+
+
+def disc_frame(
+    centre: tuple[float, float],
+    diameter: float,
+    sky: float = 200.0,
+    contrast: float = 60.0,
+    shape: tuple[int, int] = (64, 64),
+) -> np.ndarray:
+    """A dark anti-aliased disc on a uniform sky (8x supersampled, box-filtered),
+    blurred like the detector's frames (`CandidateParams.blur_sigma` 1)."""
+    ss = 8
+    ys, xs = np.mgrid[0 : shape[0] * ss, 0 : shape[1] * ss]
+    inside = np.hypot((xs + 0.5) / ss - centre[0], (ys + 0.5) / ss - centre[1]) < diameter / 2
+    fine = np.where(inside, sky - contrast, sky).astype(np.float32)
+    image = cv2.resize(fine, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+    return cv2.GaussianBlur(np.round(image).astype(np.uint8), (0, 0), 1.0)
+
+
+def test_a_growing_head_on_target_leaves_no_candidate_a_crossing_one_does():
+    """README, "Reproduction finding": a target on a constant bearing only grows.
+    A 12-px disc of contrast 60 growing by 0.2 px (a head-on intruder 4 s from
+    the closest approach at 15 fps: w / (ttc fps)) moves its rim by 0.1 px, so the
+    registered difference is at most 60 x 0.1 = 6 gray levels, under the 12-level
+    floor: no candidate. The same disc crossing by 1 px a frame differs by its
+    full contrast at its leading and trailing rims: one candidate, centred
+    between the two positions (the two crescents are mirror images)."""
+    identity = np.eye(3)
+    before = disc_frame((32.0, 32.0), 12.0)
+    grown = disc_frame((32.0, 32.0), 12.2)
+    diff = registered_difference(before, grown, identity, border_px=3)
+    assert diff.max() <= 60 * 0.1
+    assert len(extract_candidates(diff, CandidateParams())) == 0
+    moved = disc_frame((33.0, 32.0), 12.0)
+    diff = registered_difference(before, moved, identity, border_px=3)
+    assert diff.max() > CandidateParams().min_threshold
+    (centre,) = extract_candidates(diff, CandidateParams()).centres
+    np.testing.assert_allclose(centre, (32.5, 32.0), atol=0.25)
