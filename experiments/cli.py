@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiments.jitter_cmd",
     "experiments.tune_cmd",
     "experiments.export_cmd",
+    "experiments.clips_cmd",
 )
 
 __all__ = ["build_parser", "main"]
