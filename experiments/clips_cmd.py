@@ -4,9 +4,10 @@ For every labelled clip of a footage config (default: the Halmstad validation
 clips, ``experiments/configs/halmstad-validation.toml``), one row of what a
 detector is up against (`metrics.clips`): frames, label classes, the target's
 width and height percentiles, the share of labelled frames with a target at least
-3 / 8 / 16 / 32 px wide, the target's image speed, the camera's motion (median
-background displacement between consecutive frames, from the homography of
-`detectors.registration` fitted to corners away from the label boxes) and the
+3 / 8 / 16 / 32 px wide and the size of the object inside the (loose) box, the
+target's image speed and its speed against the background, the camera's motion
+(median background displacement between consecutive frames, from the homography
+of `detectors.registration` fitted to corners away from the label boxes) and the
 local background's texture around the box (sky or ground). Written to
 ``DIR/clips.csv`` and ``DIR/clips.md`` (default ``results/clips``).
 """
@@ -36,7 +37,8 @@ MARKDOWN_COLUMNS: dict[str, str] = {
     "box_wide": "box ≥ 3 / 8 / 16 / 32 px wide",
     "object_px": "object w × h, p50 (px)",
     "object_wide": "object ≥ 3 / 8 / 16 / 32 px wide",
-    "speed_px": "target speed, median / p90 (px/frame)",
+    "speed_px": "target image speed, median / p90 (px/frame)",
+    "relative_px": "target against background, median / p90 (px/frame)",
     "camera_px": "camera motion, median / p90 (px/frame)",
     "sky_share": "frames against sky",
     "textured": "frame textured (ground), median",
@@ -70,6 +72,10 @@ def _boxes(labels: pd.DataFrame) -> dict[int, np.ndarray]:
     return {int(f): xyxy[np.asarray(idx)] for f, idx in groups.items()}
 
 
+def _centres(xyxy: np.ndarray) -> np.ndarray:
+    return 0.5 * (xyxy[:, :2] + xyxy[:, 2:])
+
+
 def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     """The characteristics row of one labelled footage sequence (module docstring).
 
@@ -92,6 +98,7 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
         centre_speeds,
         homography_displacement,
         object_extent,
+        residual_speeds,
         size_summary,
         textured_share,
     )
@@ -107,6 +114,7 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     camera: list[float] = []
     texture: list[float] = []
     objects: list[tuple[float, float]] = []
+    residual: list[np.ndarray] = []
     textured: list[float] = []
     previous = None
     n_frames = 0
@@ -124,6 +132,12 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
                     max(0, int(x0 - pad)) : max(0, int(np.ceil(x1 + pad))),
                 ] = 0
             reg = estimate_homography(previous, gray, mask=mask)
+            if here is not None and frame.index - 1 in boxes:
+                residual.append(
+                    residual_speeds(
+                        _centres(boxes[frame.index - 1]), _centres(here), reg.homography
+                    )
+                )
             camera.append(
                 homography_displacement(reg.homography, gray.shape[1], gray.shape[0], p.grid)
             )
@@ -142,6 +156,10 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     speeds = centre_speeds(labels, where)
     row["speed_median_px"] = float(np.median(speeds)) if len(speeds) else float("nan")
     row["speed_p90_px"] = float(np.percentile(speeds, 90)) if len(speeds) else float("nan")
+    rel = np.concatenate(residual) if residual else np.zeros(0)
+    rel = rel[np.isfinite(rel)]
+    row["relative_speed_median_px"] = float(np.median(rel)) if len(rel) else float("nan")
+    row["relative_speed_p90_px"] = float(np.percentile(rel, 90)) if len(rel) else float("nan")
     cam = np.asarray(camera, dtype=float)
     found = cam[np.isfinite(cam)]
     row["camera_median_px"] = float(np.median(found)) if len(found) else float("nan")
@@ -190,6 +208,7 @@ def markdown_table(table: pd.DataFrame) -> str:
             f"{r['object_width_p50']:.0f} × {r['object_height_p50']:.0f}",
             " / ".join(_percent(r[f"object_wide_{n}"]) for n in WIDTHS),
             f"{_num(r['speed_median_px'])} / {_num(r['speed_p90_px'])}",
+            f"{_num(r['relative_speed_median_px'])} / {_num(r['relative_speed_p90_px'])}",
             f"{_num(r['camera_median_px'], 2)} / {_num(r['camera_p90_px'], 2)}",
             _percent(r["sky_share"]),
             _percent(r["textured_share_median"]),

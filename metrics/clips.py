@@ -30,6 +30,7 @@ __all__ = [
     "centre_speeds",
     "homography_displacement",
     "object_extent",
+    "residual_speeds",
     "size_summary",
     "textured_share",
 ]
@@ -160,6 +161,36 @@ def centre_speeds(labels: pd.DataFrame, where: str = "labels") -> np.ndarray:
         if before is not None:
             speeds.append(cdist(now, before).min(axis=1))
     return np.concatenate(speeds) if speeds else np.zeros(0)
+
+
+def residual_speeds(
+    before: np.ndarray, now: np.ndarray, homography: np.ndarray | None
+) -> np.ndarray:
+    """Image speeds (px/frame) of targets against their background.
+
+    Each centre of ``now`` is compared with the nearest centre of ``before``
+    carried into the current frame by the background's homography: what is left
+    is the target's own motion, which a motion detector sees. A camera that
+    follows the target gives a large image speed of the background and a small
+    one of the target; this is the difference.
+
+    Parameters
+    ----------
+    before, now : (M, 2) and (N, 2) ndarray
+        Target centres (px) in the previous and the current frame.
+    homography : (3, 3) ndarray or None
+        Previous to current frame; None (registration failed) gives NaN speeds.
+
+    Returns
+    -------
+    (N,) ndarray of float
+    """
+    now = np.asarray(now, dtype=float).reshape(-1, 2)
+    before = np.asarray(before, dtype=float).reshape(-1, 2)
+    if homography is None or len(before) == 0:
+        return np.full(len(now), np.nan)
+    moved = cv2.perspectiveTransform(before.reshape(-1, 1, 2), np.asarray(homography, float))
+    return cdist(now, moved.reshape(-1, 2)).min(axis=1)
 
 
 def homography_displacement(

@@ -60,6 +60,8 @@ def test_clip_characteristics_of_a_known_clip():
     assert row["object_wide_3"] == 1.0 and row["object_wide_8"] == 0.0
     assert row["speed_median_px"] == pytest.approx(SPEED_PX)
     assert row["camera_median_px"] == pytest.approx(PAN_PX, abs=0.1)
+    # Against the ground, which moves -2 px/frame, the target moves 3 + 2.
+    assert row["relative_speed_median_px"] == pytest.approx(SPEED_PX + PAN_PX, abs=0.1)
     assert row["registration_failed_share"] == 0.0
     # The ring around the box (16 px) stays in the flat sky: every frame is "sky";
     # 40 of the frame's 80 blocks of 16 px are ground; the 10 sky blocks above it

@@ -12,6 +12,7 @@ from metrics.clips import (
     centre_speeds,
     homography_displacement,
     object_extent,
+    residual_speeds,
     size_summary,
     textured_share,
 )
@@ -142,3 +143,15 @@ def test_params_refuse_bad_values_by_name():
         ClipStatsParams(percentiles=(50.0, 120.0))
     with pytest.raises(ParamError, match=r"ClipStatsParams.min_widths_px: must be non-empty"):
         ClipStatsParams(min_widths_px=())
+
+
+def test_residual_speeds_take_out_the_background_motion():
+    # The camera pans: the background moves (+4, 0) px; a target that the camera
+    # follows moves (+1, 0) in the image, so (-3, 0) against the background. A
+    # second target, far off, rides with the background.
+    pan = np.array([[1, 0, 4.0], [0, 1, 0], [0, 0, 1]])
+    before = np.array([[100.0, 100.0], [400.0, 300.0]])
+    now = np.array([[101.0, 100.0], [404.0, 300.0]])
+    assert residual_speeds(before, now, pan) == pytest.approx([3.0, 0.0])
+    assert np.isnan(residual_speeds(before, now, None)).all()
+    assert np.isnan(residual_speeds(np.zeros((0, 2)), now, pan)).all()
