@@ -39,6 +39,7 @@ MARKDOWN_COLUMNS: dict[str, str] = {
     "object_wide": "object ≥ 3 / 8 / 16 / 32 px wide",
     "speed_px": "target image speed, median / p90 (px/frame)",
     "relative_px": "target against background, median / p90 (px/frame)",
+    "box_change": "largest change in the box, p50 (gray levels)",
     "camera_px": "camera motion, median / p90 (px/frame)",
     "sky_share": "frames against sky",
     "textured": "frame textured (ground), median",
@@ -91,10 +92,11 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     ValueError
         The sequence has no labels.
     """
-    from detectors.registration import estimate_homography
+    from detectors.registration import estimate_homography, warp_previous
     from metrics.clips import (
         ClipStatsParams,
         background_texture,
+        box_difference,
         centre_speeds,
         homography_displacement,
         object_extent,
@@ -115,6 +117,7 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     texture: list[float] = []
     objects: list[tuple[float, float]] = []
     residual: list[np.ndarray] = []
+    change: list[float] = []
     textured: list[float] = []
     previous = None
     n_frames = 0
@@ -132,6 +135,12 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
                     max(0, int(x0 - pad)) : max(0, int(np.ceil(x1 + pad))),
                 ] = 0
             reg = estimate_homography(previous, gray, mask=mask)
+            if here is not None:
+                # Registered where the registration holds, else as for a still camera.
+                warped = (
+                    previous if reg.homography is None else warp_previous(previous, reg.homography)
+                )
+                change.append(box_difference(gray, warped, here))
             if here is not None and frame.index - 1 in boxes:
                 residual.append(
                     residual_speeds(
@@ -160,6 +169,9 @@ def clip_characteristics(sequence: Any, params: Any = None) -> dict[str, Any]:
     rel = rel[np.isfinite(rel)]
     row["relative_speed_median_px"] = float(np.median(rel)) if len(rel) else float("nan")
     row["relative_speed_p90_px"] = float(np.percentile(rel, 90)) if len(rel) else float("nan")
+    diff = np.asarray(change, dtype=float)
+    diff = diff[np.isfinite(diff)]
+    row["box_change_p50"] = float(np.median(diff)) if len(diff) else float("nan")
     cam = np.asarray(camera, dtype=float)
     found = cam[np.isfinite(cam)]
     row["camera_median_px"] = float(np.median(found)) if len(found) else float("nan")
@@ -209,6 +221,7 @@ def markdown_table(table: pd.DataFrame) -> str:
             " / ".join(_percent(r[f"object_wide_{n}"]) for n in WIDTHS),
             f"{_num(r['speed_median_px'])} / {_num(r['speed_p90_px'])}",
             f"{_num(r['relative_speed_median_px'])} / {_num(r['relative_speed_p90_px'])}",
+            _num(r["box_change_p50"], 0),
             f"{_num(r['camera_median_px'], 2)} / {_num(r['camera_p90_px'], 2)}",
             _percent(r["sky_share"]),
             _percent(r["textured_share_median"]),

@@ -27,6 +27,7 @@ from plumbing.params import param, validate
 __all__ = [
     "ClipStatsParams",
     "background_texture",
+    "box_difference",
     "centre_speeds",
     "homography_displacement",
     "object_extent",
@@ -191,6 +192,41 @@ def residual_speeds(
         return np.full(len(now), np.nan)
     moved = cv2.perspectiveTransform(before.reshape(-1, 1, 2), np.asarray(homography, float))
     return cdist(now, moved.reshape(-1, 2)).min(axis=1)
+
+
+def box_difference(
+    current: np.ndarray, warped_previous: np.ndarray, boxes: Iterable[tuple[float, ...]]
+) -> float:
+    """Largest gray-level change (0-255) inside the label boxes between two frames.
+
+    What a frame-differencing detector sees of the target: ``|current -
+    warped_previous|`` (the previous frame registered into the current one, or
+    the previous frame itself for a still camera), its maximum over the pixels
+    of the boxes. A target that barely moves leaves a change of a few gray levels,
+    under the thresholds of the differencing detectors (`frame-diff`: 25;
+    `pf-saa`: at least 12). NaN without a box pixel in the frame.
+
+    Parameters
+    ----------
+    current, warped_previous : (H, W) ndarray of uint8
+    boxes : iterable of (x0, y0, x1, y1)
+        The current frame's label boxes, px.
+    """
+    if current.shape != warped_previous.shape or current.ndim != 2:
+        raise ValueError(
+            f"current and warped_previous must be 2-D images of one shape, got "
+            f"{current.shape} and {warped_previous.shape}"
+        )
+    h, w = current.shape
+    best = float("nan")
+    for x0, y0, x1, y1 in boxes:
+        bx0, by0 = max(0, int(np.floor(x0))), max(0, int(np.floor(y0)))
+        bx1, by1 = min(w, int(np.ceil(x1))), min(h, int(np.ceil(y1)))
+        if bx1 <= bx0 or by1 <= by0:
+            continue
+        change = cv2.absdiff(current[by0:by1, bx0:bx1], warped_previous[by0:by1, bx0:bx1])
+        best = float(np.nanmax([best, float(change.max())]))
+    return best
 
 
 def homography_displacement(

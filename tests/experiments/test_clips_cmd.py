@@ -63,6 +63,8 @@ def test_clip_characteristics_of_a_known_clip():
     # Against the ground, which moves -2 px/frame, the target moves 3 + 2.
     assert row["relative_speed_median_px"] == pytest.approx(SPEED_PX + PAN_PX, abs=0.1)
     assert row["registration_failed_share"] == 0.0
+    # The object (gray 40) moves onto sky (gray 200) in the registered difference.
+    assert row["box_change_p50"] == pytest.approx(160, abs=5)
     # The ring around the box (16 px) stays in the flat sky: every frame is "sky";
     # 40 of the frame's 80 blocks of 16 px are ground; the 10 sky blocks above it
     # see the step to the ground through the Sobel kernel and the object's block

@@ -9,6 +9,7 @@ import pytest
 from metrics.clips import (
     ClipStatsParams,
     background_texture,
+    box_difference,
     centre_speeds,
     homography_displacement,
     object_extent,
@@ -155,3 +156,16 @@ def test_residual_speeds_take_out_the_background_motion():
     assert residual_speeds(before, now, pan) == pytest.approx([3.0, 0.0])
     assert np.isnan(residual_speeds(before, now, None)).all()
     assert np.isnan(residual_speeds(np.zeros((0, 2)), now, pan)).all()
+
+
+def test_box_difference_is_the_largest_change_inside_the_boxes():
+    before = np.full((50, 50), 100, dtype=np.uint8)
+    after = before.copy()
+    after[10, 10] = 130  # inside the first box: +30
+    after[40, 40] = 0  # outside every box: not counted
+    assert box_difference(after, before, [(5.0, 5.0, 15.0, 15.0)]) == 30.0
+    assert box_difference(after, before, [(20.0, 20.0, 30.0, 30.0), (5, 5, 15, 15)]) == 30.0
+    assert box_difference(after, before, [(20.0, 20.0, 30.0, 30.0)]) == 0.0
+    assert np.isnan(box_difference(after, before, [(60.0, 60.0, 70.0, 70.0)]))
+    with pytest.raises(ValueError, match="one shape"):
+        box_difference(after, before[:10], [(5, 5, 15, 15)])
