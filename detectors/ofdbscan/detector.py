@@ -23,7 +23,8 @@ interpretation of the paper. Per frame:
 
 The two registered detectors differ only in their default flow: the faithful one
 runs Farnebäck at full resolution, the fast one at half resolution with one
-iteration per pyramid level.
+iteration per pyramid level and an 8 px window (the faithful 15 px window's
+footprint in full-size pixels).
 """
 
 from __future__ import annotations
@@ -85,8 +86,16 @@ class OFDBSCANParams:
         validate(self)
 
 
+#: The fast variant's Farnebäck averaging window, pixels of the half-size image:
+#: the faithful 15 px window's footprint in full-resolution pixels (15 x 0.5,
+#: rounded up). The window is counted in pixels of the image the flow runs on, so
+#: keeping 15 at half size would average over 30 full-size pixels (README, "The
+#: fast variant").
+FAST_WINSIZE = 8
+
+
 def _fast_flow() -> FlowParams:
-    return FlowParams(scale=0.5, farneback=FarnebackParams(iterations=1))
+    return FlowParams(scale=0.5, farneback=FarnebackParams(winsize=FAST_WINSIZE, iterations=1))
 
 
 @dataclass(frozen=True)
@@ -96,12 +105,16 @@ class OFDBSCANFastParams(OFDBSCANParams):
     Attributes
     ----------
     flow : FlowParams
-        Farnebäck on the CMO pair downscaled by 2 with one iteration per pyramid
-        level (``FlowParams(scale=0.5, farneback=FarnebackParams(iterations=1))``):
-        about a seventh of the cost of the faithful flow at 640x480 on one core.
-        OpenCV's DIS flow (``flow.method="dis"``) is cheaper still but returns
-        large spurious vectors on the low-texture sky and sea of the simulator, so
-        it is not the default.
+        Farnebäck on the CMO pair downscaled by 2, one iteration per pyramid level
+        and the faithful window's full-resolution footprint (``FlowParams(scale=0.5,
+        farneback=FarnebackParams(winsize=8, iterations=1))``): about a sixth of the
+        cost of the faithful flow at 640x480 on one core. Measured (README, "The
+        fast variant"): one iteration costs no F-score; the half size does, through
+        the window alone (15 px of the half-size image = 30 full-size pixels
+        spreads a small intruder's motion into the flat sky around it and mixes it
+        with the background's). OpenCV's DIS flow (``flow.method="dis"``) is
+        cheaper still but returns large spurious vectors on the low-texture sky and
+        sea of the simulator, so it is not the default.
     """
 
     flow: FlowParams = field(default_factory=_fast_flow)

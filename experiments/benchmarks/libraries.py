@@ -23,7 +23,8 @@ FOE error (px) and ms per estimate.
 ``of-foe-dbscan-fast``, at 640x480 on `bench detectors`' windows (the crossing
 encounter, four environments): ms per frame of the whole detector for the flows
 `FlowParams` offers (the faithful detector, the fast variant's half-size
-Farnebäck, ``sparse_to_dense`` with its defaults and a cheaper setting) with the
+Farnebäck with its 8 px window and with the 15 px window it had before,
+``sparse_to_dense`` with its defaults and a cheaper setting) with the
 F-score on those frames, and of the bare call for the contrib flows too slow to
 offer (PCAFlow, dense RLOF, DeepFlow, on the half-size CMO pair). ``ratio_to_flow``
 is the time over one full-resolution Farnebäck call (the faithful detector's
@@ -197,6 +198,11 @@ def bench_fast_flow(options: BenchOptions) -> list[Row]:
     variants = {
         "of-foe-dbscan (faithful)": ("of-foe-dbscan", {}),
         "fast: farneback (default)": ("of-foe-dbscan-fast", {}),
+        # The fast default before issue 14's analysis: the 15 px window at half size.
+        "fast: farneback winsize 15": (
+            "of-foe-dbscan-fast",
+            {"flow": {"farneback": {"winsize": 15}}},
+        ),
         "fast: sparse_to_dense": ("of-foe-dbscan-fast", {"flow": {"method": "sparse_to_dense"}}),
         "fast: sparse_to_dense k32 raw": (
             "of-foe-dbscan-fast",

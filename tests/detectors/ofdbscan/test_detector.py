@@ -43,11 +43,16 @@ def test_both_variants_are_registered_with_their_params():
     assert registry.get("of-foe-dbscan-fast") is OFDBSCANFastDetector
     assert OFDBSCANDetector().params.flow == FlowParams()  # Farneback, full resolution
     fast_flow = OFDBSCANFastDetector().params.flow
-    assert (fast_flow.method, fast_flow.scale, fast_flow.farneback.iterations) == (
+    fb = fast_flow.farneback
+    assert (fast_flow.method, fast_flow.scale, fb.iterations, fb.winsize) == (
         "farneback",
         0.5,
         1,
+        8,
     )
+    # Everything else of the flow is the faithful one's.
+    faithful_fb = FlowParams().farneback
+    assert dataclasses.replace(fb, iterations=3, winsize=15) == faithful_fb
     fast, faithful = OFDBSCANFastParams(), OFDBSCANParams()
     assert dataclasses.replace(fast, flow=faithful.flow).cluster == faithful.cluster
 
@@ -137,11 +142,14 @@ def test_a_textured_patch_moving_against_the_expansion_is_detected_alone(cls):
     for k, explanation in enumerate(explanations[1:], start=1):
         assert len(explanation.detections) == 1, (k, explanation.detections)
         assert _contains(explanation.detections[0], patch_box(kwargs, k))
-        # Stray clusters of the flow's noise, if any, are narrower than 32 px.
+        # Stray clusters of the flow's noise, if any, are each narrower than 32 px
+        # (the fast variant's 8 px window at half size leaves a few at the image
+        # border, 8-16 px wide).
         box = explanation.detections[0]
-        clustered = explanation.vectors[explanation.labels >= 0]
-        outside = clustered[(clustered[:, 0] < box.x0) | (clustered[:, 0] > box.x1)]
-        assert len(outside) == 0 or np.ptp(outside[:, 0]) < 32
+        for label in np.unique(explanation.labels[explanation.labels >= 0]):
+            cluster = explanation.vectors[explanation.labels == label]
+            if cluster[:, 0].max() < box.x0 or cluster[:, 0].min() > box.x1:
+                assert np.ptp(cluster[:, 0]) < 32, (k, label)
         assert np.hypot(explanation.foe[0] - 160.0, explanation.foe[1] - 120.0) < 8.0
 
 

@@ -13,7 +13,7 @@ from detectors.ofdbscan.flow import (
     FlowParams,
     SparseToDenseParams,
 )
-from detectors.ofdbscan.vectors import VectorParams, make_grid, sample_vectors
+from detectors.ofdbscan.vectors import VectorParams, cell_flow, make_grid, sample_vectors
 from tests.detectors.ofdbscan.fields import texture
 
 
@@ -122,3 +122,63 @@ def test_initial_flow_is_carried_from_frame_to_frame():
 def test_bad_params_are_refused_naming_the_field(cls, field, value, match):
     with pytest.raises(ValueError, match=match):
         cls(**{field: value})
+
+
+def _fast_and_faithful():
+    from detectors.ofdbscan.detector import OFDBSCANFastParams, OFDBSCANParams
+
+    return OFDBSCANFastParams().flow, OFDBSCANParams().flow
+
+
+def _cells(params, previous, current, grid):
+    dense = DenseFlow(params)
+    return cell_flow(dense(dense.prepare(previous), dense.prepare(current)), grid)
+
+
+def test_the_fast_flow_agrees_with_the_faithful_one_on_an_expanding_texture():
+    # Known field: content at p moves to s (p - c) + c + t (a 2 % expansion about
+    # c plus a translation): flow (s - 1)(p - c) + t, -1.5..3.7 px on this image.
+    width, height = 320, 240
+    previous = texture(width, height, seed=7, blur=1.5).astype(np.uint8)
+    c, s, t = np.array([170.0, 110.0]), 1.02, np.array([1.3, -0.7])
+    warp = np.float32([[s, 0, (1 - s) * c[0] + t[0]], [0, s, (1 - s) * c[1] + t[1]]])
+    current = cv2.warpAffine(previous, warp, (width, height), flags=cv2.INTER_LINEAR)
+    grid = make_grid(width, height, 8)
+    inner = (grid.x > 24) & (grid.x < width - 24) & (grid.y > 24) & (grid.y < height - 24)
+    truth = (s - 1) * (np.column_stack([grid.x, grid.y]) - c) + t
+    fast_params, faithful_params = _fast_and_faithful()
+    fast = _cells(fast_params, previous, current, grid)[inner]
+    faithful = _cells(faithful_params, previous, current, grid)[inner]
+    # Measured: faithful within 0.08 px of the truth, fast within 0.13 px of it
+    # and 0.11 px of the faithful flow (largest over the inner cells).
+    assert np.hypot(*(faithful - truth[inner]).T).max() < 0.15
+    assert np.hypot(*(fast - truth[inner]).T).max() < 0.2
+    assert np.hypot(*(fast - faithful).T).max() < 0.2
+
+
+def test_the_fast_flow_spreads_a_small_target_no_farther_than_the_faithful_one():
+    # A 16 px textured target moving 3 px/frame over a flat (textureless) sky:
+    # Farnebäck spreads its motion over its window around it. The fast variant's
+    # window has the faithful one's full-size footprint, so the spread (cells
+    # moving at least the 1.5 px/frame candidate magnitude) is about the same:
+    # measured 21 cells faithful, 25 fast; 46 with the half-size image's 15 px
+    # window (30 full-size pixels), the fast default before issue 14's analysis.
+    width, height, size, shift = 320, 240, 16, 3
+    target = texture(size, size, seed=5, blur=1.5).astype(np.uint8)
+    previous = np.zeros((height, width), np.uint8)
+    current = previous.copy()
+    x0, y0 = 140, 100
+    previous[y0 : y0 + size, x0 : x0 + size] = target
+    current[y0 : y0 + size, x0 + shift : x0 + shift + size] = target
+    grid = make_grid(width, height, 8)
+    fast_params, faithful_params = _fast_and_faithful()
+    wide = FlowParams(scale=0.5, farneback=FarnebackParams(iterations=1))
+    spread = {}
+    for name, params in {"fast": fast_params, "faithful": faithful_params, "wide": wide}.items():
+        cells = _cells(params, previous, current, grid)
+        on = (grid.x > x0 + 4) & (grid.x < x0 + size - 4) & (grid.y > y0 + 4)
+        on &= grid.y < y0 + size - 4
+        np.testing.assert_allclose(cells[on].mean(axis=0), [shift, 0.0], atol=0.1)
+        spread[name] = int(np.count_nonzero(np.hypot(*cells.T) >= 1.5))
+    assert spread["fast"] <= 1.3 * spread["faithful"]
+    assert spread["wide"] >= 2 * spread["faithful"]
