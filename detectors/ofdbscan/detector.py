@@ -42,6 +42,7 @@ from detectors.ofdbscan.clustering import ClusterParams, cluster_detections, clu
 from detectors.ofdbscan.cmo import CMOParams, cmo_image, cmo_kernel
 from detectors.ofdbscan.flow import DenseFlow, FarnebackParams, FlowParams
 from detectors.ofdbscan.foe import FocusOfExpansion, FOEParams, estimate_foe, no_foe_reason
+from detectors.ofdbscan.refine import RefineParams, refine_cells
 from detectors.ofdbscan.temporal import FlowAverage, smoothing_weight
 from detectors.ofdbscan.vectors import (
     Grid,
@@ -115,9 +116,16 @@ class OFDBSCANFastParams(OFDBSCANParams):
         with the background's). OpenCV's DIS flow (``flow.method="dis"``) is
         cheaper still but returns large spurious vectors on the low-texture sky and
         sea of the simulator, so it is not the default.
+    refine : RefineParams
+        Off by default: with ``refine.enabled`` the faithful full-resolution flow
+        is computed on crops around the half-size flow's candidates and the
+        candidate test and DBSCAN redone there (`detectors.ofdbscan.refine`;
+        README "The fast variant": precision as the faithful detector's, at
+        about 4x instead of 5x its speed).
     """
 
     flow: FlowParams = field(default_factory=_fast_flow)
+    refine: RefineParams = field(default_factory=RefineParams)
 
 
 @register("of-foe-dbscan")
@@ -424,6 +432,38 @@ class OFDBSCANFastDetector(OFDBSCANDetector):
     """The paper's pipeline with a cheaper flow (half resolution); see `OFDBSCANFastParams`."""
 
     Params = OFDBSCANFastParams
+
+    def reset(self, camera: Camera) -> None:
+        super().reset(camera)
+        self._previous_cmo: np.ndarray | None = None
+
+    def _step(self, frame: Frame, explain: bool) -> tuple[list[Detection], dict | None]:
+        if not self.params.refine.enabled:
+            return super()._step(frame, explain)
+        if not hasattr(self, "_rng"):
+            raise RuntimeError(f"{type(self).__name__}: call reset(camera) before process()")
+        cmo, previous, current = self._pairs.advance(frame.image)
+        previous_cmo, self._previous_cmo = self._previous_cmo, cmo
+        if previous is None or previous_cmo is None:
+            return [], ({"cmo": cmo} if explain else None)
+        flow = self._pairs.flow(previous, current)
+        grid, params = self._pairs.grid, self.params
+        measured = measure_vectors(flow, cmo, grid, params.vectors)
+        voters = foe_voters(measured, grid, params.vectors, self._pairs.average)
+        foe, reason = estimate_frame_foe(measured, voters, grid, params.foe, self._rng)
+        result = cluster_candidates(measured, foe, reason, grid, params)
+        # Without an FOE every moving vector is a candidate: nothing to narrow down.
+        if foe is not None and len(result.kept):
+            cells, _ = refine_cells(
+                measured.cells, result.kept, previous_cmo, cmo, grid, params.refine
+            )
+            vectors = select_vectors(cells, measured.textured, grid, params.vectors.min_magnitude)
+            refined = MeasuredVectors(cells, measured.textured, measured.n_textured, vectors)
+            result = cluster_candidates(refined, foe, reason, grid, params)
+        if not explain:
+            return result.detections, None
+        # The flow shown is the half-size one; the vectors are the refined ones.
+        return result.detections, {"cmo": cmo, "flow": flow, "result": result}
 
 
 def _explanation(

@@ -23,8 +23,8 @@ FOE error (px) and ms per estimate.
 ``of-foe-dbscan-fast``, at 640x480 on `bench detectors`' windows (the crossing
 encounter, four environments): ms per frame of the whole detector for the flows
 `FlowParams` offers (the faithful detector, the fast variant's half-size
-Farnebäck with its 8 px window and with the 15 px window it had before,
-``sparse_to_dense`` with its defaults and a cheaper setting) with the
+Farnebäck with its 8 px window, with the 15 px window it had before and with
+its ``refine`` option, ``sparse_to_dense`` with its defaults and a cheaper setting) with the
 F-score on those frames, and of the bare call for the contrib flows too slow to
 offer (PCAFlow, dense RLOF, DeepFlow, on the half-size CMO pair). ``ratio_to_flow``
 is the time over one full-resolution Farnebäck call (the faithful detector's
@@ -203,6 +203,8 @@ def bench_fast_flow(options: BenchOptions) -> list[Row]:
             "of-foe-dbscan-fast",
             {"flow": {"farneback": {"winsize": 15}}},
         ),
+        # The option: the faithful flow on crops around the candidates.
+        "fast: farneback + refine": ("of-foe-dbscan-fast", {"refine": {"enabled": True}}),
         "fast: sparse_to_dense": ("of-foe-dbscan-fast", {"flow": {"method": "sparse_to_dense"}}),
         "fast: sparse_to_dense k32 raw": (
             "of-foe-dbscan-fast",
