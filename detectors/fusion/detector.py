@@ -40,6 +40,8 @@ from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD
 from detectors.fusion.tracks import FusionTracker, Measurement, Report, TrackParams
 from detectors.horizon import HorizonParams, estimate_horizon, signed_distance
+from detectors.ofownship.egomotion import rotation_homography
+from detectors.registration import Registration
 from detectors.registry import register
 from detectors.silhouette import silhouette_at
 from detectors.tbd import CmoHmmDetector, CmoHmmParams
@@ -101,6 +103,29 @@ class FusionParams:
     use_tbd, use_difference : bool
         Switch a source off (both on by default; the ablations of ``README.md``).
         At least one must be on.
+    register_tracks : bool
+        Carry the tracks through the background's homography from the previous
+        frame before predicting them (`kalman.warp`; True). The homography is
+        the differencing source's registration (with the difference off, the
+        same registration run alone). False is the detector before this stage,
+        whose F fell from 0.81 to 0.47 at 4 px of camera jitter because jitter
+        moved the target past the association gate every frame and broke its
+        tracks (``README.md``, "Under camera jitter").
+    track_inlier_fraction : float
+        The tracks trust the features' homography only where at least this
+        fraction of the tracked corners are its RANSAC inliers, in [0, 1] (0.5):
+        on a textured background nearly all are (170-250 of 170-250 on the
+        simulator's terrain and clouds), on a featureless sky with sensor noise
+        a homography fitted to noise corners holds some 30 % of them (15 of 50)
+        and moves the image by up to 5 px that are not there. The difference
+        keeps its registration as before.
+    gyro_fallback : bool
+        Where the features give no homography (a featureless sea or sky, where
+        Shi-Tomasi finds one corner or none at 320x240), take the rotation of
+        the frame interval from the ownship's gyro rate (`Ownship.angular_rate`)
+        for the difference and the tracks (True; frames without it, real
+        footage, keep the identity). The camera is taken on the body axes (the
+        simulator's mount).
     merge_px : float
         A TBD report within this many pixels of a blob's box is the same object
         (4).
@@ -116,6 +141,9 @@ class FusionParams:
     horizon: HorizonPriorParams = field(default_factory=HorizonPriorParams)
     use_tbd: bool = param(True, choices=(True, False))
     use_difference: bool = param(True, choices=(True, False))
+    register_tracks: bool = param(True, choices=(True, False))
+    track_inlier_fraction: float = param(0.5, ge=0, le=1)
+    gyro_fallback: bool = param(True, choices=(True, False))
     merge_px: float = param(4.0, ge=0, finite=True)
     max_detections: int = param(1, integer=True, ge=1)
 
@@ -202,13 +230,18 @@ class FusionDetector:
             )
         gray = cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)
         reports = self.tbd.process(frame) if p.use_tbd else []
+        tracked = [tr.box for tr in self.tracker.tracks]
+        gyro = self.gyro_homography(frame) if p.gyro_fallback else None
+        blobs: list[Blob] = []
         if p.use_difference:
-            tracked = [tr.box for tr in self.tracker.tracks]
-            blobs = self.difference.step(gray, tracked)
-        else:
-            blobs = []
+            blobs = self.difference.step(gray, tracked, gyro)
+        elif p.register_tracks:
+            self.difference.advance(gray, tracked, gyro)
         measurements = self.measurements(gray, reports, blobs)
-        found = self.tracker.step(frame.t, measurements)
+        homography = (
+            self.track_homography(gyro, self.difference.registration) if p.register_tracks else None
+        )
+        found = self.tracker.step(frame.t, measurements, homography)
         prior = self._horizon_prior(gray, frame, found)
         order = sorted(
             range(len(found)), key=lambda i: (-(found[i].score + prior[i]), found[i].track)
@@ -220,6 +253,31 @@ class FusionDetector:
             for i in chosen
         ]
         return detections, len(reports), len(blobs)
+
+    def track_homography(
+        self, gyro: np.ndarray | None, found: Registration | None
+    ) -> np.ndarray | None:
+        """The homography the tracks are carried through: the features' (``found``,
+        this frame's registration) where at least `track_inlier_fraction` of the
+        tracked corners are its RANSAC inliers, else ``gyro`` (None without it)."""
+        if (
+            found is not None
+            and found.homography is not None
+            and found.n_inliers >= self.params.track_inlier_fraction * found.n_tracked
+        ):
+            return found.homography
+        return gyro
+
+    def gyro_homography(self, frame: Frame) -> np.ndarray | None:
+        """The rotation homography of the frame interval from the ownship's gyro
+        rate (`detectors.ofownship.egomotion.rotation_homography`, camera on the
+        body axes), None for a frame without it (real footage) or the first."""
+        own = frame.ownship
+        if frame.index == 0 or own is None or own.angular_rate is None:
+            return None
+        return rotation_homography(
+            self.camera, np.asarray(own.angular_rate, float), 1.0 / self.camera.fps
+        )
 
     def _horizon_prior(self, gray: np.ndarray, frame: Frame, found: list[Report]) -> list[float]:
         """Each report's score prior near the horizon (`HorizonPriorParams`)."""

@@ -39,7 +39,12 @@ import numpy as np
 
 from detectors.changes import changed_components
 from detectors.noise import robust_sigma
-from detectors.registration import RegistrationParams, estimate_homography, warp_previous
+from detectors.registration import (
+    Registration,
+    RegistrationParams,
+    estimate_homography,
+    warp_previous,
+)
 from plumbing.params import param, validate
 
 
@@ -129,30 +134,27 @@ class DifferenceEvidence:
         self._steps: deque[np.ndarray] = deque(maxlen=self.params.lag)
         #: The last difference image (uint8), for `FusionDetector.explain`.
         self.difference: np.ndarray | None = None
+        #: The background homography from the previous frame to the last one
+        #: (None: not estimated, or no previous frame), for the tracker.
+        self.homography: np.ndarray | None = None
+        #: The feature registration of the last frame (None for the first).
+        self.registration: Registration | None = None
         self.n_registered = 0
 
     def step(
-        self, gray: np.ndarray, exclude: list[tuple[float, float, float, float]] = ()
+        self,
+        gray: np.ndarray,
+        exclude: list[tuple[float, float, float, float]] = (),
+        fallback: np.ndarray | None = None,
     ) -> list[Blob]:
         """Blobs of ``gray`` (``(H, W)`` uint8) against the frame ``lag`` back; none
         until that frame exists. No registration corner is taken inside the
-        ``exclude`` boxes ``(x0, y0, x1, y1)`` (px; the tracked objects)."""
+        ``exclude`` boxes ``(x0, y0, x1, y1)`` (px; the tracked objects).
+        ``fallback`` (``(3, 3)``, previous frame to this one) stands in for the
+        homography where the features give none (a featureless sea or sky; the
+        gyro's rotation, `FusionDetector`); without it the identity."""
         p = self.params
-        if p.blur_sigma > 0:
-            gray = cv2.GaussianBlur(gray, (0, 0), p.blur_sigma)
-        if self._grays and self._grays[-1].shape != gray.shape:
-            raise ValueError(
-                f"DifferenceEvidence: frame of shape {gray.shape} after frames of shape "
-                f"{self._grays[-1].shape}; call reset() between sequences"
-            )
-        if self._grays:
-            mask = _corner_mask(gray.shape, exclude)
-            found = estimate_homography(self._grays[-1], gray, p.registration, mask)
-            if found.homography is not None:
-                self.n_registered += 1
-                self._steps.append(found.homography)
-            else:
-                self._steps.append(np.eye(3))
+        gray = self.register(gray, exclude, fallback)
         blobs: list[Blob] = []
         if len(self._grays) == p.lag:
             # H(t-lag -> t): the steps applied oldest first.
@@ -163,6 +165,55 @@ class DifferenceEvidence:
             blobs = self._blobs(cv2.absdiff(gray, warped))
         self._grays.append(gray)
         return blobs
+
+    def register(
+        self,
+        gray: np.ndarray,
+        exclude: list[tuple[float, float, float, float]] = (),
+        fallback: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The registration half of `step`: the homography from the last frame to
+        ``gray`` (kept in `homography` and for the difference), without the
+        difference. Returns the blurred frame; `step` appends it, a caller that
+        wants registration only calls `advance`.
+
+        The tracker reuses this one-frame step (the difference chains ``lag`` of
+        them), so registering the tracks costs nothing beyond the difference's
+        own registration."""
+        p = self.params
+        self.homography = None
+        self.registration = None
+        if p.blur_sigma > 0:
+            gray = cv2.GaussianBlur(gray, (0, 0), p.blur_sigma)
+        if self._grays and self._grays[-1].shape != gray.shape:
+            raise ValueError(
+                f"DifferenceEvidence: frame of shape {gray.shape} after frames of shape "
+                f"{self._grays[-1].shape}; call reset() between sequences"
+            )
+        if self._grays:
+            mask = _corner_mask(gray.shape, exclude)
+            found = estimate_homography(self._grays[-1], gray, p.registration, mask)
+            self.registration = found
+            self.homography = found.homography
+            if found.homography is not None:
+                self.n_registered += 1
+            else:
+                self.homography = fallback
+            self._steps.append(np.eye(3) if self.homography is None else self.homography)
+        return gray
+
+    def advance(
+        self,
+        gray: np.ndarray,
+        exclude: list[tuple[float, float, float, float]] = (),
+        fallback: np.ndarray | None = None,
+    ) -> None:
+        """Register ``gray`` against the last frame and keep only it (no
+        difference): the tracker's registration when the differencing source is
+        off. One frame back is all the registration needs."""
+        gray = self.register(gray, exclude, fallback)
+        self._grays.clear()
+        self._grays.append(gray)
 
     def _blobs(self, diff: np.ndarray) -> list[Blob]:
         p = self.params

@@ -147,6 +147,52 @@ def predict(kf: KalmanFilter, dt: float, params: KalmanParams) -> None:
     kf.predict(F=transition(dt), Q=process_noise(dt, params, float(kf.x[W])))
 
 
+def homography_jacobian(homography: np.ndarray, x: float, y: float) -> np.ndarray:
+    """The ``(2, 2)`` Jacobian of the point map of ``homography`` at ``(x, y)``:
+    ``d(u, v) / d(x, y)`` with ``(u, v, 1) ~ H (x, y, 1)``."""
+    h = np.asarray(homography, dtype=float)
+    d = h[2, 0] * x + h[2, 1] * y + h[2, 2]
+    u = (h[0, 0] * x + h[0, 1] * y + h[0, 2]) / d
+    v = (h[1, 0] * x + h[1, 1] * y + h[1, 2]) / d
+    return np.array(
+        [
+            [(h[0, 0] - u * h[2, 0]) / d, (h[0, 1] - u * h[2, 1]) / d],
+            [(h[1, 0] - v * h[2, 0]) / d, (h[1, 1] - v * h[2, 1]) / d],
+        ]
+    )
+
+
+def warp(kf: KalmanFilter, homography: np.ndarray) -> None:
+    """Carry ``kf`` into the next frame's pixel grid by the background's
+    ``(3, 3)`` homography (previous to current frame, `detectors.registration`).
+
+    The camera's own rotation (jitter, manoeuvres) moves every image point by the
+    homography; the target's motion relative to the background is what the
+    constant-velocity model is for. The position goes through the homography,
+    the velocity through its Jacobian ``J`` at the position, and the covariance
+    through the linearised map ``T = diag(J, J, 1, 1)``: ``P <- T P T^T`` (an
+    extended-Kalman step). The inverse size is left alone: the background's
+    zoom is not the target's growth.
+    """
+    h = np.asarray(homography, dtype=float)
+    if h.shape != (3, 3) or not np.all(np.isfinite(h)):
+        raise ValueError(f"homography must be a finite (3, 3) array, got shape {h.shape}")
+    x, y = float(kf.x[X]), float(kf.x[Y])
+    d = h[2, 0] * x + h[2, 1] * y + h[2, 2]
+    if not abs(d) > 1e-12:
+        raise ValueError(f"homography maps the track at ({x:.1f}, {y:.1f}) to infinity")
+    jac = homography_jacobian(h, x, y)
+    t = np.eye(6)
+    t[np.ix_([X, Y], [X, Y])] = jac
+    t[np.ix_([VX, VY], [VX, VY])] = jac
+    state = kf.x.astype(float).copy()
+    state[X] = (h[0, 0] * x + h[0, 1] * y + h[0, 2]) / d
+    state[Y] = (h[1, 0] * x + h[1, 1] * y + h[1, 2]) / d
+    state[[VX, VY]] = jac @ kf.x[[VX, VY]]
+    kf.x = state
+    kf.P = t @ kf.P @ t.T
+
+
 def update(kf: KalmanFilter, x: float, y: float, size: float, params: KalmanParams) -> None:
     """Correct ``kf`` with the measurement ``(x, y, size)``."""
     size = _check_size(size)

@@ -5,7 +5,12 @@ track-before-detect source, the differencing source or both (a TBD estimate
 inside a difference blob is one measurement seen by both). Each track has a
 Kalman filter over position, size and growth rate (`kalman`). Per frame:
 
-1. every track's filter is predicted to the frame's time;
+1. where the background's homography from the previous frame is known (the
+   differencing source's registration), every track's filter is first carried
+   through it (`kalman.warp`): the camera's rotation moves every image point,
+   and under jitter that jump (a median 7.8 px a frame at 4 px RMS on the quick
+   profile) is beyond the gate of a filter that sees only the target's motion;
+   then every filter is predicted to the frame's time;
 2. measurements are assigned to tracks one to one by the Hungarian method
    (``scipy.optimize.linear_sum_assignment``) on the squared Mahalanobis
    distance of the positions, pairs beyond the ``gate`` (a chi-square quantile
@@ -201,10 +206,18 @@ class FusionTracker:
         self.tracks: list[Track] = []
         self.n_confirmed = 0
 
-    def step(self, t: float, measurements: list[Measurement]) -> list[Report]:
-        """Predict, associate, update, confirm; the confirmed tracks updated at ``t``."""
+    def step(
+        self, t: float, measurements: list[Measurement], homography: np.ndarray | None = None
+    ) -> list[Report]:
+        """Predict, associate, update, confirm; the confirmed tracks updated at ``t``.
+
+        ``homography`` (``(3, 3)``, previous frame to this one) carries the tracks
+        into this frame's pixel grid first; None: the camera did not move (or
+        its motion is unknown)."""
         kp = self.kalman_params
         for track in self.tracks:
+            if homography is not None:
+                kalman.warp(track.kf, homography)
             dt = t - track.t if t > track.t else self.frame_interval
             kalman.predict(track.kf, dt, kp)
             track.t = t

@@ -5,11 +5,13 @@ encounter in each environment, 640x480 and 1280x720, one core):
 
 - ``tbd``: the `cmo-hmm` detector with `fusion`'s TBD parameters (the TBD source
   is that detector, called as a component);
-- ``difference``: gray conversion and the registered difference
+- ``difference``: gray conversion, the gyro's rotation homography (the
+  registration's fallback) and the registered difference
   (`detectors.fusion.evidence.DifferenceEvidence.step`);
 - ``tracking``: the measurements (silhouettes, merging) and the tracker (Kalman
-  filters, association) replayed on the TBD reports and blobs recorded from the
-  other two parts.
+  filters carried through the registration's homography, association)
+  replayed on the TBD reports, blobs and homographies recorded from the other
+  two parts.
 
 ``fusion`` is the whole detector; ``overhead`` is ``fusion / sum of parts - 1``
 (the issue's goal: at most 0.10). The best of ``--repeat`` rounds is kept for
@@ -41,12 +43,16 @@ def _time_parts(window: Window, params: FusionParams) -> dict[str, float]:
     t_tbd = (time.perf_counter() - start) / n
 
     difference = DifferenceEvidence(params.difference)
-    grays, blobs = [], []
+    gyro = FusionDetector(params)
+    gyro.reset(window.camera)
+    grays, blobs, homographies = [], [], []
     t_diff = 0.0
     for k, f in enumerate(frames):
         start = time.perf_counter()
         gray = cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY)
-        blobs.append(difference.step(gray))
+        fallback = gyro.gyro_homography(f) if params.gyro_fallback else None
+        blobs.append(difference.step(gray, (), fallback))
+        homographies.append(gyro.track_homography(fallback, difference.registration))
         if k >= 1:  # the first frame only stores the image
             t_diff += time.perf_counter() - start
         grays.append(gray)
@@ -58,7 +64,7 @@ def _time_parts(window: Window, params: FusionParams) -> dict[str, float]:
         if k == 1:
             start = time.perf_counter()
         found = replay.measurements(grays[k], reports[k], blobs[k])
-        replay.tracker.step(f.t, found)
+        replay.tracker.step(f.t, found, homographies[k] if params.register_tracks else None)
     t_track = (time.perf_counter() - start) / n
 
     whole = FusionDetector(params)

@@ -13,7 +13,7 @@ from detectors.tbd import CmoHmmParams
 from detectors.tbd.calibration import NOISE_THRESHOLDS
 from detectors.testing import check_detector, conformance_sequences
 from plumbing.params import ParamError, make_params
-from tests.detectors.fusion.scenes import disk_sequence
+from tests.detectors.fusion.scenes import disk_sequence, jittered_sequence
 from tests.detectors.tbd.scenes import dim_target
 
 FPS = 15.0
@@ -180,3 +180,34 @@ def test_the_horizon_prior_adds_its_gain_on_the_line_and_nothing_outside_the_ban
     off = FusionDetector()
     off.reset(camera)
     assert off._horizon_prior(np.zeros((150, 200), np.uint8), frame, reports) == [0.0] * 3
+
+
+def _jitter_hits(sequence, centres, **params):
+    """Frames (from frame 10 on) whose report covers the disk, and its track ids."""
+    out = _run(FusionDetector(FusionParams(**params)), sequence)
+    hits = [_hits(dets, *centres[k]) for k, (dets, _) in enumerate(out)][10:]
+    return sum(bool(h) for h in hits), {h[0].track for h in hits if h}
+
+
+def test_registered_tracks_keep_a_target_on_a_jittered_textured_background():
+    # Jitter jumps the image by about 6 px a frame; the features of the texture
+    # give the homography, which carries the track: one track on all 30 frames.
+    # Without it the target leaves the gate every few frames: a few short tracks.
+    sequence, centres = jittered_sequence(textured=True, gyro=False)
+    n, ids = _jitter_hits(sequence, centres)
+    assert n == 30 and len(ids) == 1
+    n, ids = _jitter_hits(sequence, centres, register_tracks=False)
+    assert n <= 10 and len(ids) >= 2
+
+
+def test_the_gyro_registers_a_featureless_sky():
+    # A flat sky has no corner, so the features give no homography; the gyro's
+    # rotation does. Without the gyro (or without its fallback) the track breaks.
+    sequence, centres = jittered_sequence(textured=False, gyro=True)
+    n, ids = _jitter_hits(sequence, centres)
+    assert n == 30 and len(ids) == 1
+    for params in ({"gyro_fallback": False}, {"register_tracks": False}):
+        n, _ = _jitter_hits(sequence, centres, **params)
+        assert n <= 10, params
+    no_gyro, centres = jittered_sequence(textured=False, gyro=False)
+    assert _jitter_hits(no_gyro, centres)[0] <= 10

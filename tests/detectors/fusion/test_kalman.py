@@ -83,3 +83,64 @@ def test_time_to_contact_of_a_shrinking_target_is_infinite():
     kf = _run(20.0 - 3.0 * t)
     assert math.isinf(kalman.time_to_contact(kf))
     assert kalman.significant_looming(kf, 2.0) == 0.0
+
+
+def _moving_filter():
+    kf = kalman.new_filter(100.0, 80.0, 10.0, KalmanParams())
+    kf.x[kalman.VX], kf.x[kalman.VY] = 30.0, -12.0
+    kf.P[0, 2] = kf.P[2, 0] = 0.5  # a position-velocity correlation to carry
+    return kf
+
+
+def test_warp_by_a_translation_moves_the_position_only():
+    # A camera jitter of (7, -5) px: every point moves by it, velocities do not
+    # change, and nor does any covariance (the Jacobian is the identity).
+    kf = _moving_filter()
+    before_x, before_p = kf.x.copy(), kf.P.copy()
+    kalman.warp(kf, np.array([[1.0, 0.0, 7.0], [0.0, 1.0, -5.0], [0.0, 0.0, 1.0]]))
+    np.testing.assert_allclose(kf.x[:2], np.add(before_x[:2], [7.0, -5.0]))
+    np.testing.assert_allclose(kf.x[2:], before_x[2:])
+    np.testing.assert_allclose(kf.P, before_p)
+
+
+def test_warp_by_a_rotation_turns_the_velocity_and_the_covariance():
+    # A roll of 90 degrees about the point (100, 80) itself: the position stays,
+    # the velocity (30, -12) turns to (12, 30), the x and y variances swap.
+    c, s = 0.0, 1.0
+    h = np.array([[c, -s, 100 + s * 80 - c * 100], [s, c, 80 - s * 100 - c * 80], [0, 0, 1.0]])
+    kf = _moving_filter()
+    kf.P[0, 0], kf.P[1, 1] = 4.0, 1.0
+    size_state = kf.x[4:].copy()
+    kalman.warp(kf, h)
+    np.testing.assert_allclose(kf.x[:2], [100.0, 80.0], atol=1e-9)
+    np.testing.assert_allclose(kf.x[2:4], [12.0, 30.0], atol=1e-9)
+    np.testing.assert_allclose(np.diag(kf.P)[:2], [1.0, 4.0], atol=1e-9)
+    np.testing.assert_allclose(kf.x[4:], size_state)
+
+
+def test_warp_jacobian_of_a_perspective_homography_matches_finite_differences():
+    h = np.array([[1.02, 0.03, 4.0], [-0.02, 0.99, -3.0], [2e-4, -1e-4, 1.0]])
+
+    def point(x, y):
+        p = h @ np.array([x, y, 1.0])
+        return p[:2] / p[2]
+
+    x, y, e = 150.0, 90.0, 1e-4
+    numeric = np.column_stack(
+        [
+            (point(x + e, y) - point(x - e, y)) / (2 * e),
+            (point(x, y + e) - point(x, y - e)) / (2 * e),
+        ]
+    )
+    np.testing.assert_allclose(kalman.homography_jacobian(h, x, y), numeric, rtol=1e-6)
+    kf = kalman.new_filter(x, y, 10.0, KalmanParams())
+    kalman.warp(kf, h)
+    np.testing.assert_allclose(kf.x[:2], point(x, y))
+
+
+def test_warp_refuses_a_homography_that_is_not_finite():
+    kf = _moving_filter()
+    with pytest.raises(ValueError, match=r"finite \(3, 3\)"):
+        kalman.warp(kf, np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="to infinity"):
+        kalman.warp(kf, np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0.0]]))

@@ -129,3 +129,38 @@ def test_gate_keeps_a_far_measurement_out():
     centres = sorted(float(tr.kf.x[0]) for tr in tracker.tracks)
     assert len(centres) == 2 and centres[0] == pytest.approx(50.0, abs=0.5)
     assert np.isclose(centres[1], 150.0)
+
+
+def _jittered_track_ids(register):
+    # A target drifting 1 px/frame seen by a camera whose jitter moves the whole
+    # image by 6-10 px a frame in a random direction (the median jump at 4 px
+    # RMS on the quick profile is 7.8 px); the homography of each frame is that
+    # exact translation.
+    rng = np.random.default_rng(3)
+    tracker = FusionTracker(TrackParams(tbd_hits=2), KalmanParams(), 1.0 / FPS)
+    offset = np.zeros(2)
+    ids = []
+    for k in range(30):
+        step = np.zeros(2)
+        if k:
+            angle = rng.uniform(0, 2 * np.pi)
+            step = rng.uniform(6.0, 10.0) * np.array([np.cos(angle), np.sin(angle)])
+        offset += step
+        h = np.array([[1.0, 0, step[0]], [0, 1.0, step[1]], [0, 0, 1.0]])
+        x, y = np.array([100.0 + k, 80.0]) + offset
+        reports = tracker.step(k / FPS, [_m(x, y, sources=TBD)], h if register else None)
+        ids.append(reports[0].track if reports else None)
+    return ids
+
+
+def test_the_registered_prediction_keeps_one_track_through_camera_jitter():
+    ids = _jittered_track_ids(register=True)
+    assert ids[0] is None  # confirmed by the second TBD measurement
+    assert len(set(ids[1:])) == 1 and ids[1] is not None
+    # Without the homography a new track's wide velocity prior takes the second
+    # jump, its velocity is then the jitter's, and the next jump leaves the gate:
+    # the track breaks every second or third frame (the measurement on seed 1
+    # of the jitter study: 41 breaks in 100 frames at 4 px).
+    unregistered = _jittered_track_ids(register=False)
+    assert len(set(unregistered) - {None}) >= 10
+    assert unregistered.count(None) >= 10
