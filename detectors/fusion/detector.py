@@ -108,9 +108,10 @@ class FusionParams:
         frame before predicting them (`kalman.warp`; True). The homography is
         the differencing source's registration (with the difference off, the
         same registration run alone). False is the detector before this stage,
-        whose F fell from 0.81 to 0.47 at 4 px of camera jitter because jitter
-        moved the target past the association gate every frame and broke its
-        tracks (``README.md``, "Under camera jitter").
+        whose F fell from 0.850 to 0.545 at 4 px of camera jitter (seed 1 of
+        the quick jitter study; 0.700 against 0.498 on seed 0) because jitter
+        moved the target past the association gate and broke its tracks
+        (``README.md``, "Under camera jitter").
     track_inlier_fraction : float
         The tracks trust the features' homography only where at least this
         fraction of the tracked corners are its RANSAC inliers, in [0, 1] (0.5):

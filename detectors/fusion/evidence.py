@@ -10,7 +10,9 @@ manoeuvring target) or spread (a looming one). Per frame:
    already tracked (grown by half their size): over a featureless sky the
    intruder is the only texture, and a homography fitted to its own corners
    would absorb its growth and motion; where none can be estimated (a
-   featureless sky, where nothing else moves anyway) the identity;
+   featureless sea or sky) the caller's fallback (`FusionDetector`: the
+   rotation of the ownship's gyro rate, which camera jitter needs), else the
+   identity;
 2. the frame ``lag`` frames back warped into this frame by the product of the
    homographies in between (`detectors.registration.warp_previous`): a longer
    baseline than one frame, because a collision-course target hardly moves and

@@ -8,7 +8,7 @@ Kalman filter over position, size and growth rate (`kalman`). Per frame:
 1. where the background's homography from the previous frame is known (the
    differencing source's registration), every track's filter is first carried
    through it (`kalman.warp`): the camera's rotation moves every image point,
-   and under jitter that jump (a median 7.8 px a frame at 4 px RMS on the quick
+   and under jitter that jump (a median 7.5 px a frame at 4 px RMS on the quick
    profile) is beyond the gate of a filter that sees only the target's motion;
    then every filter is predicted to the frame's time;
 2. measurements are assigned to tracks one to one by the Hungarian method

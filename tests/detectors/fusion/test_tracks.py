@@ -134,7 +134,7 @@ def test_gate_keeps_a_far_measurement_out():
 def _jittered_track_ids(register):
     # A target drifting 1 px/frame seen by a camera whose jitter moves the whole
     # image by 6-10 px a frame in a random direction (the median jump at 4 px
-    # RMS on the quick profile is 7.8 px); the homography of each frame is that
+    # RMS on the quick profile is 7.5 px); the homography of each frame is that
     # exact translation.
     rng = np.random.default_rng(3)
     tracker = FusionTracker(TrackParams(tbd_hits=2), KalmanParams(), 1.0 / FPS)
@@ -159,8 +159,8 @@ def test_the_registered_prediction_keeps_one_track_through_camera_jitter():
     assert len(set(ids[1:])) == 1 and ids[1] is not None
     # Without the homography a new track's wide velocity prior takes the second
     # jump, its velocity is then the jitter's, and the next jump leaves the gate:
-    # the track breaks every second or third frame (the measurement on seed 1
-    # of the jitter study: 41 breaks in 100 frames at 4 px).
+    # the track breaks every second or third frame (on seed 1 of the jitter
+    # study at 4 px: 145 breaks in 400 target frames of eight sequences).
     unregistered = _jittered_track_ids(register=False)
     assert len(set(unregistered) - {None}) >= 10
     assert unregistered.count(None) >= 10
