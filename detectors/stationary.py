@@ -22,17 +22,37 @@ frames earlier:
 3. the ground's displacement ``d_g`` at the candidate: the background homography
    between the two frames (`detectors.registration.estimate_homography`, RANSAC
    over the whole frame, so the dominant background rather than what surrounds
-   the candidate);
+   the candidate), refitted without the corners within ``ground_distance`` of the
+   candidate where there are any (they may lie on the candidate's own object: a
+   large aircraft over smooth cloud); no ground motion where too few remain;
 4. *attached* when at least ``min_textured`` of the ring points were measured (the
    background is textured: sky and smooth cloud are not, so the test never
    suppresses a candidate whose surroundings cannot be measured), a homography
    was found, ``|d_c - d_b| <= tolerance_px`` (the candidate moves with what
    surrounds it) and ``|d_b - d_g| <= tolerance_px`` (and that moves with the
    ground: a small bright part of a large aircraft moves with the aircraft's
-   textured body around it, but the body moves against the ground).
+   textured body around it, but the body moves against the ground);
+5. *undecidable*, so never attached, when the frame's navigation data
+   (`datasets.model.Ownship`) say that the camera translates (speed at least
+   ``min_speed``) and the ground at the candidate moves by less than
+   ``min_parallax_px`` beyond what the camera's rotation alone can move it (the
+   attitude change over the baseline, ``f * angle * (1 + (r / f)^2)`` at a
+   distance ``r`` from the principal point). A camera that translates sees a fixed
+   ground feature move with the ground's parallax, and a collision-course
+   intruder (constant bearing) move with the rotation only; where the ground has
+   no parallax (near the focus of expansion, distant terrain) both are still in
+   front of a still background and cannot be told apart, so the candidate is
+   kept. A large near-still intruder is the case this step is for: its small
+   bright parts (the CMO's blobs) sit on its own textured body, which is as
+   still as the distant terrain behind it. Without navigation data (a ground
+   camera on a pan/tilt mount, as the Halmstad clips) the camera is taken not to
+   translate: everything fixed then moves with the ground homography, and step 4
+   decides.
 
-Limit (physics, not the method): with a still camera, a hovering object in front
-of a textured background is indistinguishable from a fixed one and is attached.
+Limits (physics, not the method): with a still camera, a hovering object in front
+of a textured background is indistinguishable from a fixed one and is attached; a
+translating camera without navigation data is treated as a still or panning one,
+so a near-still intruder over its own textured body can be attached.
 
 Detectors opt in through a parameter (``stationary = true`` of the CMO
 track-before-detect detectors, which zero the CMO response of attached
@@ -47,8 +67,10 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from detectors.registration import RegistrationParams, estimate_homography
+from datasets.model import Camera, Ownship
+from detectors.registration import Registration, RegistrationParams, estimate_homography
 from plumbing.params import param, validate
 
 
@@ -88,6 +110,23 @@ class StationaryParams:
     search_px : int
         Largest displacement of the candidate over the baseline searched for,
         pixels (32).
+    min_speed : float
+        Ownship speed from which the camera is taken to translate, m/s (1: a
+        hovering or standing platform below it; the simulator's ownships fly at
+        tens of m/s). Used only where the frames carry navigation data.
+    min_parallax_px : float
+        A translating camera: smallest displacement of the ground at the candidate
+        over the baseline, beyond the rotation's, for the test to decide, pixels
+        (2: above the 1.5 px tolerance, so that "moves with the ground" means the
+        ground moved). On simulator seed 1 (quick) the intruder's CMO blobs sit on
+        its still body in front of ground that moves 0.26 px (median) over the
+        baseline, while the ownship flies straight.
+    ground_distance : float
+        Corners of the ground homography nearer to the candidate than this fraction
+        of the image diagonal are left out of it, in [0, 1) (0.2: 164 px on the
+        640x512 Halmstad clips, more than the 100 px airliner of V_AIRPLANE_044,
+        whose corners otherwise make the homography over its smooth cloud; 0 keeps
+        every corner).
     registration : RegistrationParams
         Corner tracking and RANSAC of the ground homography (the defaults of
         `detectors.registration`).
@@ -103,6 +142,9 @@ class StationaryParams:
     min_textured: float = param(0.5, gt=0, le=1)
     tolerance_px: float = param(1.5, ge=0)
     search_px: int = param(32, integer=True, ge=1)
+    min_speed: float = param(1.0, ge=0, finite=True)
+    min_parallax_px: float = param(2.0, ge=0, finite=True)
+    ground_distance: float = param(0.2, ge=0, lt=1)
     registration: RegistrationParams = field(default_factory=RegistrationParams)
 
     def __post_init__(self) -> None:
@@ -128,6 +170,12 @@ class Attachment:
     ground : (N, 2) ndarray of float
         Displacement the ground homography predicts at the box's centre, same
         convention (NaN without a homography).
+    textured : (N,) ndarray of float
+        Fraction of the ring's points inside the image that Lucas-Kanade measured
+        (NaN where the ring was not tracked).
+    ambiguous : (N,) ndarray of bool
+        The camera translates and the ground at the candidate has less parallax
+        than ``min_parallax_px``: left unattached whatever the displacements say.
     """
 
     attached: np.ndarray
@@ -135,27 +183,82 @@ class Attachment:
     candidate: np.ndarray
     background: np.ndarray
     ground: np.ndarray
+    textured: np.ndarray
+    ambiguous: np.ndarray
+
+
+def rotation_angle(earlier: Ownship, current: Ownship) -> float:
+    """Angle of the body rotation between two attitudes, radians.
+
+    The camera is fixed to the body, so its rotation is the body's conjugated by
+    the (unknown) mounting rotation, which leaves the angle unchanged.
+    """
+
+    def world_from_body(own: Ownship) -> Rotation:
+        roll, pitch, yaw = own.attitude
+        # datasets.model.Ownship: aerospace Z-Y-X, nose up is a negative rotation
+        # about the body's left-pointing y axis.
+        return Rotation.from_euler("ZYX", [yaw, -pitch, roll])
+
+    return float((world_from_body(earlier).inv() * world_from_body(current)).magnitude())
 
 
 class StationaryFilter:
-    """Keeps the last ``baseline`` gray frames and tests boxes of the newest one."""
+    """Keeps the last ``baseline`` gray frames and tests boxes of the newest one.
 
-    def __init__(self, params: StationaryParams | None = None) -> None:
+    Parameters
+    ----------
+    params : StationaryParams, optional
+    camera : Camera, optional
+        Intrinsics of the frames, needed for step 5 (frames pushed with navigation
+        data); without it step 5 is refused when navigation data arrive.
+    """
+
+    def __init__(
+        self, params: StationaryParams | None = None, camera: Camera | None = None
+    ) -> None:
         self.params = params if params is not None else StationaryParams()
+        self.camera = camera
         self.history: deque[np.ndarray] = deque(maxlen=self.params.baseline + 1)
+        self.ownships: deque[Ownship | None] = deque(maxlen=self.params.baseline + 1)
 
     def reset(self) -> None:
         """Forget every frame (a new sequence)."""
         self.history.clear()
+        self.ownships.clear()
 
-    def push(self, gray: np.ndarray) -> None:
-        """Add the current frame, (H, W) uint8."""
+    def push(self, gray: np.ndarray, ownship: Ownship | None = None) -> None:
+        """Add the current frame, (H, W) uint8, with its navigation data if known."""
         if gray.ndim != 2 or gray.dtype != np.uint8:
             raise ValueError(
                 f"StationaryFilter.push: expected an (H, W) uint8 gray frame, got shape "
                 f"{gray.shape} {gray.dtype}"
             )
+        if ownship is not None and self.camera is None:
+            raise ValueError(
+                "StationaryFilter.push: a frame with navigation data (ownship) needs the "
+                "camera's intrinsics: give StationaryFilter(params, camera)"
+            )
         self.history.append(gray)
+        self.ownships.append(ownship)
+
+    def _rotation_px(self, centres: np.ndarray) -> float | np.ndarray | None:
+        """Largest image motion the camera's rotation over the baseline gives at
+        ``centres`` ((N, 2) px), or None when the camera does not translate (or the
+        navigation data are missing at either end)."""
+        earlier, current = self.ownships[0], self.ownships[-1]
+        if earlier is None or current is None:
+            return None
+        if float(np.linalg.norm(current.velocity)) < self.params.min_speed:
+            return None
+        assert self.camera is not None  # push refuses navigation data without it
+        cam = self.camera
+        angle = rotation_angle(earlier, current)
+        # A rotation by a small angle moves a pixel at radius r from the principal
+        # point by at most f * angle * (1 + (r / f)^2) (the largest derivative of
+        # f * tan over the field); a bound, so step 5 errs towards keeping.
+        r2 = ((centres[:, 0] - cam.cx) / cam.fx) ** 2 + ((centres[:, 1] - cam.cy) / cam.fy) ** 2
+        return max(cam.fx, cam.fy) * angle * (1.0 + r2)
 
     def test(self, boxes: np.ndarray) -> Attachment:
         """Which of ``boxes`` ((N, 4) x0, y0, x1, y1 in the newest frame) are attached."""
@@ -163,8 +266,9 @@ class StationaryFilter:
         n = len(boxes)
         nan2 = np.full((n, 2), np.nan)
         out = Attachment(
-            np.zeros(n, bool), np.zeros(n, bool), nan2.copy(), nan2.copy(), nan2.copy()
-        )
+            np.zeros(n, bool), np.zeros(n, bool), nan2.copy(), nan2.copy(), nan2.copy(),
+            np.full(n, np.nan), np.zeros(n, bool),
+        )  # fmt: skip
         if n == 0 or len(self.history) <= self.params.baseline:
             return out
         current, earlier = self.history[-1], self.history[0]
@@ -172,10 +276,14 @@ class StationaryFilter:
         if found.homography is None:
             return out  # the ground's motion is unknown: nothing can be called fixed
         centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
-        moved = cv2.perspectiveTransform(centres.reshape(-1, 1, 2), found.homography)
-        out.ground[:] = moved.reshape(-1, 2) - centres
-        background, textured = self._ring_motion(current, earlier, boxes)
+        out.ground[:] = self._ground_motion(found, centres, current.shape)
+        rotation = self._rotation_px(centres)
+        if rotation is not None:
+            parallax = np.hypot(out.ground[:, 0], out.ground[:, 1]) - rotation
+            out.ambiguous[:] = parallax < self.params.min_parallax_px
+        background, textured, fraction = self._ring_motion(current, earlier, boxes)
         out.background[:] = background
+        out.textured[:] = fraction
         tol = self.params.tolerance_px
         for i, box in enumerate(boxes):
             if not textured[i]:
@@ -186,15 +294,51 @@ class StationaryFilter:
             out.candidate[i] = d
             out.measured[i] = True
             out.attached[i] = bool(
-                np.hypot(*(d - background[i])) <= tol
+                not out.ambiguous[i]
+                and np.hypot(*(d - background[i])) <= tol
                 and np.hypot(*(background[i] - out.ground[i])) <= tol
             )
         return out
 
+    def _ground_motion(
+        self, found: Registration, centres: np.ndarray, shape: tuple[int, ...]
+    ) -> np.ndarray:
+        """Displacement of the ground at each of ``centres`` ((N, 2) px): the
+        homography of the corners farther than ``ground_distance`` from it.
+
+        A large aircraft over smooth cloud holds most of the frame's corners, so the
+        whole-frame RANSAC homography is the aircraft's motion and its own parts
+        would move "with the ground"; without the corners near the candidate the
+        homography is the ground's, or there are too few corners to say (NaN).
+        """
+        p = self.params
+        ground = np.full((len(centres), 2), np.nan)
+        assert found.homography is not None and found.points is not None
+        assert found.moved is not None and found.inliers is not None
+        radius = p.ground_distance * float(np.hypot(shape[0], shape[1]))
+        distance = np.linalg.norm(found.points[None, :, :] - centres[:, None, :], axis=2)
+        far = distance > radius
+        for i in range(len(centres)):
+            homography = found.homography
+            if (found.inliers & ~far[i]).any():
+                # Refit without the corners near the candidate (its own object's).
+                if far[i].sum() < p.registration.min_inliers:
+                    continue
+                homography, inliers = cv2.findHomography(
+                    found.points[far[i]], found.moved[far[i]], cv2.RANSAC,
+                    p.registration.ransac_threshold,
+                )  # fmt: skip
+                if homography is None or int(inliers.sum()) < p.registration.min_inliers:
+                    continue
+            moved = cv2.perspectiveTransform(centres[i].reshape(1, 1, 2), homography)
+            ground[i] = moved.reshape(2) - centres[i]
+        return ground
+
     def _ring_motion(
         self, current: np.ndarray, earlier: np.ndarray, boxes: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Median LK displacement of each box's ring, and whether enough was measured."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Median LK displacement of each box's ring, whether enough was measured,
+        and the measured fraction of the ring's points inside the image."""
         p = self.params
         height, width = current.shape
         angles = np.linspace(0.0, 2 * np.pi, p.ring_points, endpoint=False)
@@ -228,13 +372,12 @@ class StationaryFilter:
         # Ring points off the image do not count against the texture: a sign at
         # the frame's edge has half a ring, which must be enough.
         n_inside = inside.reshape(len(boxes), p.ring_points).sum(axis=1)
-        textured = (2 * n_inside >= p.ring_points) & (
-            good.sum(axis=1) >= p.min_textured * np.maximum(n_inside, 1)
-        )
+        fraction = good.sum(axis=1) / np.maximum(n_inside, 1)
+        textured = (2 * n_inside >= p.ring_points) & (fraction >= p.min_textured)
         median = np.full((len(boxes), 2), np.nan)
         if textured.any():
             median[textured] = np.nanmedian(shift[textured], axis=1)
-        return median, textured
+        return median, textured, fraction
 
     def _patch_motion(
         self, current: np.ndarray, earlier: np.ndarray, box: np.ndarray

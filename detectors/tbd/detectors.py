@@ -22,7 +22,7 @@ import math
 import cv2
 import numpy as np
 
-from datasets.model import Camera, Frame
+from datasets.model import Camera, Frame, Ownship
 from detectors.base import Detection
 from detectors.registration import estimate_homography
 from detectors.registry import register
@@ -82,7 +82,7 @@ class _TbdDetector:
         self.increment = 0.0
         self.n_frames = 0
         self.n_registered = 0
-        self.stage = StationaryFilter(p.stationary.test) if p.stationary.enabled else None
+        self.stage = StationaryFilter(p.stationary.test, camera) if p.stationary.enabled else None
         #: Peaks reported in the last frame, (row, col): tested again by the stage.
         self.last_peaks: list[tuple[int, int]] = []
         #: Candidates the stationary stage suppressed, summed over the sequence.
@@ -121,7 +121,7 @@ class _TbdDetector:
             self.previous_gray = gray
         attached = np.zeros((0, 4))
         if self.stage is not None:
-            response, attached = self._suppress_stationary(gray, response)
+            response, attached = self._suppress_stationary(gray, response, frame.ownship)
         statistics = self.bank.step(self._measure(response))
         winner = int(np.argmax(statistics))
         self.statistic = float(statistics[winner])
@@ -165,12 +165,12 @@ class _TbdDetector:
         ]
 
     def _suppress_stationary(
-        self, gray: np.ndarray, response: np.ndarray
+        self, gray: np.ndarray, response: np.ndarray, ownship: Ownship | None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Zero the CMO response of blobs fixed to the background; their boxes (K, 4)."""
         p = self.params
         assert self.stage is not None
-        self.stage.push(gray)
+        self.stage.push(gray, ownship)
         if len(self.stage.history) <= p.stationary.test.baseline:
             return response, np.zeros((0, 4))
         peaks = find_peaks(response, p.stationary.candidates, p.peaks.min_separation, 0.0)

@@ -4,7 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from detectors.stationary import StationaryFilter, StationaryParams
+from datasets.model import Camera, Ownship
+from detectors.stationary import StationaryFilter, StationaryParams, rotation_angle
+from plumbing.params import ParamError
 
 SIZE = 240
 
@@ -135,3 +137,117 @@ def test_blob_on_a_large_moving_textured_object_is_kept():
     np.testing.assert_allclose(out.candidate[0], (-10, 0), atol=0.5)
     np.testing.assert_allclose(out.background[0], (-10, 0), atol=0.5)
     np.testing.assert_allclose(out.ground[0], (0, 0), atol=0.3)
+
+
+# -- the camera translates (navigation data), and the ground homography's support --
+
+CAMERA = Camera.from_fov(SIZE, SIZE, hfov_deg=50.0, fps=30.0)
+
+
+def flying(k: int, speed: float = 40.0, yaw: float = 0.0) -> Ownship:
+    """Navigation data of frame ``k`` of an ownship flying straight along +x."""
+    return Ownship(k / 30.0, (speed * k / 30.0, 0.0, 300.0), (speed, 0.0, 0.0), (0.0, 0.0, yaw))
+
+
+def run_with(frames, box_at, ownship_at, **params):
+    stage = StationaryFilter(StationaryParams(baseline=5, **params), CAMERA)
+    for k, frame in enumerate(frames):
+        stage.push(frame, ownship_at(k))
+    return stage.test(np.array([box_at(len(frames) - 1)], float))
+
+
+def test_still_target_before_still_ground_is_kept_when_the_camera_flies():
+    # A collision-course intruder near the focus of expansion, in front of distant
+    # terrain: target and ground are both still in the image. Without navigation
+    # data that is a fixed feature (attached); with data saying the camera flies at
+    # 40 m/s, the ground has no parallax and the test cannot decide (kept).
+    frames = scene((0, 0), 8, lambda k: ("image", 120, 120))
+    out = run_with(frames, lambda k: image_box(120, 120), flying)
+    assert out.measured[0] and out.ambiguous[0] and not out.attached[0]
+    np.testing.assert_allclose(out.ground[0], (0, 0), atol=0.3)
+    assert run(frames, lambda k: image_box(120, 120)).attached[0]
+
+
+def test_fixed_feature_with_a_still_or_hovering_camera_is_attached_with_navigation_data():
+    # Still camera (the navigation data say 0 m/s, then 0.5 m/s < min_speed): a
+    # feature painted on the texture is still with it, and attached.
+    frames = scene((0, 0), 8, lambda k: ("world", 220, 220))
+    for speed in (0.0, 0.5):
+        out = run_with(frames, lambda k: image_box(120, 120), lambda k, v=speed: flying(k, v))
+        assert not out.ambiguous[0] and out.attached[0]
+
+
+def test_fixed_feature_moving_with_the_ground_of_a_flying_camera_is_attached():
+    # The camera flies and the ground flows past by 1 px per frame (parallax 5 px
+    # over the baseline, above min_parallax_px = 2): a feature on the ground flows
+    # with it and is attached.
+    frames = scene((1, 0), 8, lambda k: ("world", 220, 220))
+    out = run_with(frames, lambda k: image_box(120 - k, 120), flying)
+    assert not out.ambiguous[0] and out.attached[0]
+    np.testing.assert_allclose(out.ground[0], (5, 0), atol=0.3)
+
+
+def test_target_moving_against_a_moving_background_is_kept():
+    # The ground flows 2 px per frame to the left, the target moves 1 px per frame
+    # to the right: against its background, whatever the navigation data say.
+    frames = scene((2, 0), 8, lambda k: ("image", 100 + k, 120))
+    for ownship_at in (flying, lambda k: None):
+        out = run_with(frames, lambda k: image_box(100 + k, 120), ownship_at)
+        assert out.measured[0] and not out.attached[0]
+        np.testing.assert_allclose(out.candidate[0], (-5, 0), atol=0.5)
+        np.testing.assert_allclose(out.background[0], (10, 0), atol=0.5)
+
+
+def test_rotation_raises_the_parallax_needed():
+    # The ownship yaws 0.002 rad per frame (0.01 rad over the baseline, 2.6 px at
+    # f = 257 px): ground that moves 5 px then has at most 2.4 px of parallax at the
+    # image centre, more than 2, and at 3 px of yaw per frame less (ambiguous).
+    assert rotation_angle(flying(0), flying(5, yaw=0.01)) == pytest.approx(0.01)
+    assert rotation_angle(flying(0), Ownship(0, (0, 0, 0), (0, 0, 0), (0.02, -0.01, 0))) == (
+        pytest.approx(np.hypot(0.02, 0.01), rel=1e-3)
+    )
+    frames = scene((1, 0), 8, lambda k: ("world", 220, 220))
+    box = lambda k: image_box(120 - k, 116)  # noqa: E731 (centre at the image centre)
+    slow = run_with(frames, box, lambda k: flying(k, yaw=0.002 * k))
+    fast = run_with(frames, box, lambda k: flying(k, yaw=0.003 * k))
+    assert not slow.ambiguous[0] and slow.attached[0]
+    assert fast.ambiguous[0] and not fast.attached[0]
+
+
+def test_part_of_a_large_aircraft_over_smooth_sky_is_kept():
+    # V_AIRPLANE_044's case: a large textured aircraft over flat sky holds most of
+    # the frame's corners, a still textured strip of ground at the bottom a few.
+    # The whole-frame homography is then the aircraft's motion, and its own bright
+    # part "moves with the ground" (ground_distance = 0); without the corners near
+    # the candidate the homography is the ground strip's, and the part is kept.
+    rng = np.random.default_rng(3)
+    body = texture(rng, 80)
+    ground = texture(np.random.default_rng(4))[:16, :100]
+    frames = []
+    for k in range(8):
+        frame = np.full((SIZE, SIZE), 190, np.uint8)
+        frame[SIZE - 16 :, 70:170] = ground
+        x = 60 + 2 * k
+        frame[40:120, x : x + 80] = body
+        blob(frame, x + 36, 76)
+        frames.append(frame)
+    box = lambda k: image_box(60 + 2 * k + 36, 76)  # noqa: E731
+    whole = run_with(frames, box, lambda k: None, ground_distance=0.0)
+    assert whole.measured[0] and whole.attached[0]
+    np.testing.assert_allclose(whole.ground[0], (-10, 0), atol=0.5)
+    kept = run_with(frames, box, lambda k: None)
+    assert kept.measured[0] and not kept.attached[0]
+    np.testing.assert_allclose(kept.ground[0], (0, 0), atol=0.5)
+
+
+def test_navigation_data_need_the_camera_and_new_fields_refuse_bad_values():
+    stage = StationaryFilter(StationaryParams())
+    with pytest.raises(ValueError, match=r"needs the camera's intrinsics"):
+        stage.push(np.zeros((8, 8), np.uint8), flying(0))
+    for field, value, rule in [
+        ("min_speed", -1.0, r"must be a finite number >= 0, got -1\.0"),
+        ("min_parallax_px", float("nan"), r"must be a finite number >= 0, got nan"),
+        ("ground_distance", 1.0, r"must be in \[0, 1\), got 1\.0"),
+    ]:
+        with pytest.raises(ParamError, match=rf"StationaryParams\.{field}: {rule}"):
+            StationaryParams(**{field: value})
