@@ -14,7 +14,7 @@ frames earlier:
 
 1. the candidate's own displacement ``d_c``: the box's patch found in the earlier
    frame by normalised cross-correlation (``cv2.matchTemplate``) within
-   ``search_px``;
+   ``search_px``, if its peak reaches ``min_correlation`` (else undecided);
 2. the background's displacement ``d_b`` around it: pyramidal Lucas-Kanade
    (``cv2.calcOpticalFlowPyrLK``, with its minimum-eigenvalue texture test and a
    forward-backward check, as `detectors.registration`) of ``ring_points`` points
@@ -54,10 +54,10 @@ of a textured background is indistinguishable from a fixed one and is attached; 
 translating camera without navigation data is treated as a still or panning one,
 so a near-still intruder over its own textured body can be attached.
 
-Detectors opt in through a parameter (``stationary = true`` of the CMO
-track-before-detect detectors, which zero the CMO response of attached
-candidates before the filter bank's update, so the filter's state does not lock
-onto them).
+Detectors use it through a parameter (``stationary.enabled`` of the CMO
+track-before-detect detectors, on by default, which zero the CMO response of
+attached candidates before the filter bank's update, so the filter's state does
+not lock onto them; they pass each frame's ``ownship`` on).
 """
 
 from __future__ import annotations
@@ -110,6 +110,14 @@ class StationaryParams:
     search_px : int
         Largest displacement of the candidate over the baseline searched for,
         pixels (32).
+    min_correlation : float
+        Smallest normalised cross-correlation of the candidate's patch with its
+        best match in the earlier frame for its displacement to count, in [-1, 1]
+        (0.6): a fixed feature reappears nearly unchanged (the four fixed features
+        of the validation clips: at least 0.6 in 1076 of their 1077 attached
+        frames, the bush at least 0.99), a dim target in noise does not (0.47 where
+        a 2 px target of 2.5 sigma in noise was attached), and its peak is then
+        noise.
     min_speed : float
         Ownship speed from which the camera is taken to translate, m/s (1: a
         hovering or standing platform below it; the simulator's ownships fly at
@@ -142,6 +150,7 @@ class StationaryParams:
     min_textured: float = param(0.5, gt=0, le=1)
     tolerance_px: float = param(1.5, ge=0)
     search_px: int = param(32, integer=True, ge=1)
+    min_correlation: float = param(0.6, ge=-1, le=1)
     min_speed: float = param(1.0, ge=0, finite=True)
     min_parallax_px: float = param(2.0, ge=0, finite=True)
     ground_distance: float = param(0.2, ge=0, lt=1)
@@ -160,8 +169,8 @@ class Attachment:
     attached : (N,) ndarray of bool
         Fixed to the background (to be suppressed).
     measured : (N,) ndarray of bool
-        The test could decide (a history frame exists, the ring is textured and
-        the candidate's patch has contrast).
+        The test could decide (a history frame exists, the ring is textured, the
+        candidate's patch has contrast and is found again in the earlier frame).
     candidate : (N, 2) ndarray of float
         Candidate displacement (dx, dy) from the current to the earlier frame,
         pixels (NaN where not measured).
@@ -397,7 +406,9 @@ class StationaryFilter:
         sx1, sy1 = min(x1 + s, width), min(y1 + s, height)
         region = earlier[sy0:sy1, sx0:sx1]
         score = cv2.matchTemplate(region, template, cv2.TM_CCOEFF_NORMED)
-        _, _, _, (bx, by) = cv2.minMaxLoc(score)
+        _, peak, _, (bx, by) = cv2.minMaxLoc(score)
+        if peak < p.min_correlation:
+            return None  # the patch is not found again: its displacement is noise
         dx, dy = float(bx + sx0 - x0), float(by + sy0 - y0)
         # Sub-pixel peak by a parabola through the neighbours, where they exist.
         if 0 < bx < score.shape[1] - 1:

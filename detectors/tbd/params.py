@@ -376,14 +376,16 @@ class TbdStationaryParams:
         and the last reported peaks are tested, the CMO response of the attached
         ones is zeroed before the bank's update (so the filters do not accumulate a
         bush or a sign for the whole clip), and a peak inside an attached blob is
-        not reported. Off by default (see ``README.md`` for the measurement).
+        not reported. On by default since the test leaves a translating camera's
+        near-still intruder alone (``README.md``, section 9, for the validation
+        measurement that decided it).
     candidates : int
         CMO blobs tested per frame, in [1, 64] (8).
     test : StationaryParams
         Parameters of the stationary-feature test.
     """
 
-    enabled: bool = False
+    enabled: bool = True
     candidates: int = param(8, integer=True, ge=1, le=64)
     test: StationaryParams = field(default_factory=StationaryParams)
 

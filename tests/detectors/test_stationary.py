@@ -248,6 +248,23 @@ def test_navigation_data_need_the_camera_and_new_fields_refuse_bad_values():
         ("min_speed", -1.0, r"must be a finite number >= 0, got -1\.0"),
         ("min_parallax_px", float("nan"), r"must be a finite number >= 0, got nan"),
         ("ground_distance", 1.0, r"must be in \[0, 1\), got 1\.0"),
+        ("min_correlation", 1.5, r"must be in \[-1, 1\], got 1\.5"),
     ]:
         with pytest.raises(ParamError, match=rf"StationaryParams\.{field}: {rule}"):
             StationaryParams(**{field: value})
+
+
+def test_a_patch_not_found_again_is_undecided():
+    # A still camera over a still texture, and a candidate box on fresh noise every
+    # frame (a dim target in noise): the texture says "still", but the patch's
+    # correlation peak in the earlier frame is noise, below min_correlation.
+    rng = np.random.default_rng(5)
+    frames = scene((0, 0), 8, lambda k: ("world", 220, 220))
+    for frame in frames:
+        frame[120:128, 120:128] = rng.integers(0, 255, (8, 8), dtype=np.uint8)
+    out = run(frames, lambda k: image_box(120, 120))
+    assert not out.measured[0] and not out.attached[0]
+    everything = run_with(
+        frames, lambda k: image_box(120, 120), lambda k: None, min_correlation=-1.0
+    )
+    assert everything.measured[0]

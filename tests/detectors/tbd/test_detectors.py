@@ -36,7 +36,9 @@ from tests.detectors.tbd.scenes import dim_target, tbd_params
 DETECTORS = (CmoHmmDetector, CmoViterbiDetector)
 
 #: The defaults of the former flat parameter class, by its field names (written out
-#: here, not derived: the nesting must not have changed one of them).
+#: here, not derived: the nesting must not have changed one of them), except
+#: ``stationary``, on by default since the stage keeps a translating camera's
+#: near-still intruder (detectors/tbd/README.md, section 9).
 PREVIOUS_DEFAULTS = SimpleNamespace(
     cmo="lines", cmo_length=5, measurement="gaussian", epsilon=1.0 / 255.0, snr=2.0,
     z_max=20.0, z_norm=6.0, n_filters=4, patch_radius=2, patch_floor=0.05,
@@ -45,7 +47,7 @@ PREVIOUS_DEFAULTS = SimpleNamespace(
     min_relative=1e-3, box="silhouette", min_box=8.0, blob_fraction=0.5, blob_radius=7,
     silhouette_fraction=0.3, silhouette_gap=2, silhouette_radius=24,
     silhouette_sigmas=3.0, track_gate=10.0, track_memory=5, register=False,
-    stationary=False, stationary_candidates=8, stationary_params=StationaryParams(),
+    stationary=True, stationary_candidates=8, stationary_params=StationaryParams(),
 )  # fmt: skip
 NAMES = {CmoHmmDetector: "cmo-hmm", CmoViterbiDetector: "cmo-viterbi"}
 

@@ -42,12 +42,14 @@ def centres(params: CmoHmmParams) -> list[tuple[float, float]]:
 
 
 def test_without_the_stage_the_filter_locks_onto_the_fixed_bush():
-    last = np.array(centres(CmoHmmParams())[-15:])
+    last = np.array(centres(CmoHmmParams(stationary=TbdStationaryParams(enabled=False)))[-15:])
     np.testing.assert_allclose(last, np.tile((100.0, 120.0), (15, 1)), atol=1.5)
 
 
 def test_with_the_stage_the_filter_follows_the_moving_target():
-    last = np.array(centres(CmoHmmParams(stationary=TbdStationaryParams(enabled=True)))[-15:])
+    # The default: the stage is on.
+    assert CmoHmmParams().stationary.enabled
+    last = np.array(centres(CmoHmmParams())[-15:])
     truth_x = 21.5 + np.arange(45, 60)  # the target's centre in frames 45-59
     assert np.all(np.abs(last[:, 1] - 41.5) <= 2.0)
     # Reported within a few pixels of the truth (the filter lags by about a frame).
