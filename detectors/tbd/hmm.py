@@ -21,8 +21,10 @@ paper's test statistic.
 Inferred (not in the paper): a small *jump* probability ``rho`` mixes a uniform
 distribution into every prediction, ``(1 - rho) A alpha + rho / N``. It is the
 standard way to let a target appear anywhere (and a filter that locked onto
-noise let go), and it keeps every probability far above float32's subnormal
-range, where arithmetic is slow.
+noise let go), and it keeps every *prediction* at least ``rho / N``, far above
+float32's subnormal range, where arithmetic is slow. The posterior is not
+bounded so: a high-SNR likelihood ratio divides the background by a large
+total, into subnormals, which `hmm_predict` handles by an exact rescaling.
 """
 
 from __future__ import annotations
@@ -32,6 +34,15 @@ import numpy as np
 
 from detectors.tbd import reductions
 from detectors.tbd.transitions import translate
+
+#: The power of two `hmm_predict` scales its source by: a probability map (at
+#: most 1) times it stays far below float32's maximum (3.4e38), and its smallest
+#: subnormal (1.4e-45) times it is normal (above 1.2e-38) even after a product
+#: with a transition weight.
+SCALE = 2.0**64
+_UP = np.float32(SCALE)
+_DOWN = np.float32(1.0 / SCALE)
+_TINY = np.finfo(np.float32).tiny  # the smallest normal float32, 1.18e-38
 
 
 def prediction_kernel(patch: np.ndarray) -> np.ndarray:
@@ -80,13 +91,28 @@ def hmm_predict(
         out *= np.float32(kernel.flat[0] * (1.0 - jump))
         out += np.float32(jump / n)
         return out
-    return cv2.filter2D(
-        source,
+    # Far from a target the posterior can fall into float32's subnormal range
+    # (a high-SNR likelihood ratio divides the background by a large total), where
+    # arithmetic on them takes a slow microcode path: one such filter2D costs 400x
+    # a normal one. So the subnormal inputs are set to 0 (a comparison and a
+    # selection, no arithmetic on them), and the rest is scaled by 2**64 (exact: a
+    # power of two) so that no product of a small input and a transition weight
+    # is subnormal either; the result, at least jump / n, is scaled back exactly.
+    # What this drops or rounds differently is below 1e-36, far below half an ulp
+    # of the jump term jump / n that every output sums, so the output is the same
+    # bits as the plain filter2D's (`tests/detectors/tbd/test_hmm.py` compares
+    # the two bit for bit on posteriors full of subnormals).
+    normal = np.where(source < _TINY, np.float32(0.0), source)
+    normal *= _UP
+    out = cv2.filter2D(
+        normal,
         cv2.CV_32F,
         kernel * np.float32(1.0 - jump),
-        delta=jump / n,
+        delta=jump / n * SCALE,
         borderType=cv2.BORDER_CONSTANT,
     )
+    out *= _DOWN
+    return out
 
 
 def hmm_update(predicted: np.ndarray, likelihood: np.ndarray) -> tuple[np.ndarray, float]:
@@ -110,8 +136,14 @@ def hmm_update(predicted: np.ndarray, likelihood: np.ndarray) -> tuple[np.ndarra
     total = reductions.total(unnormalised)
     if not total > 0.0:
         return np.full_like(predicted, 1.0 / predicted.size), float("-inf")
-    unnormalised *= np.float32(1.0 / total)
-    return unnormalised, float(np.log(total))
+    # The float32 product ``unnormalised * float32(1 / total)`` computed in float64
+    # (exact: 24-bit by 24-bit mantissas fit in 53) and rounded once to float32:
+    # the same bits by IEEE 754's correct rounding, but where the background falls
+    # into float32's subnormal range the float32 multiply takes a slow microcode
+    # path (6x slower over a whole map) and the float64 one does not.
+    scale = np.float64(np.float32(1.0 / total))
+    posterior = np.multiply(unnormalised, scale, dtype=np.float64).astype(np.float32)
+    return posterior, float(np.log(total))
 
 
 def hmm_step(
