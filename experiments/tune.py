@@ -29,12 +29,18 @@ uninterrupted one would have asked. ``OUT/study.json`` records what the study is
 (detector, search space, objective, split, dataset, metrics); a folder holding
 another study is refused with an error naming it.
 
+Fairness: trial 0 of a new study is the detector's **defaults** (the searched
+fields' values with the config's overrides, `default_values`; enqueued, so the
+seeded sampler asks the rest as before), so the best trial is never worse than
+the defaults on validation. Defaults outside the search space are scored apart.
+
 After the trials: ``best.toml`` (a config that ``python -m experiments run``
 accepts: the best parameters, the test seed), ``history.csv`` and
 ``history.png`` (objective per trial, parameter importances by
-`optuna.importance`), ``importances.csv``, and the **test split scored once**
-with the best parameters, beside validation and the gap (``summary.md``,
-``summary.csv``).
+`optuna.importance`), ``importances.csv``, and the **test split scored once
+per parameter set** (the best trial's and the defaults', in one pass), beside
+validation and the gap (``summary.md``, ``summary.csv``), with whether the best
+generalises (its test objective no worse than the defaults').
 """
 
 from __future__ import annotations
@@ -83,6 +89,8 @@ Callback = Callable[[optuna.Study, optuna.trial.FrozenTrial], None]
 
 STUDY_NAME = "tune"
 INTERRUPTED = "interrupted"
+#: The user attribute that marks the trial of the detector's defaults (trial 0).
+DEFAULTS = "defaults"
 
 
 class TuneError(ValueError):
@@ -551,6 +559,44 @@ def trial_params(spec: TuneSpec, values: dict[str, Any]) -> Any:
     return make_params(spec.params_cls, overrides, where=f"detector {spec.detector!r}")
 
 
+def default_values(spec: TuneSpec) -> dict[str, Any]:
+    """The searched fields' values in the detector's defaults (with the config's
+    ``[detectors.params]`` overrides): what the tune is measured against."""
+    params = trial_params(spec, {})
+    out = {}
+    for name in spec.space:
+        value = params
+        for part in name.split("."):
+            value = getattr(value, part)
+        out[name] = value
+    return out
+
+
+def in_space(spec: TuneSpec, values: dict[str, Any]) -> bool:
+    """Whether every value lies in its search-space distribution."""
+    for name, dist in spec.distributions.items():
+        try:
+            if not dist._contains(dist.to_internal_repr(values[name])):
+                return False
+        except (ValueError, TypeError):  # e.g. a choice the space does not offer
+            return False
+    return True
+
+
+def _enqueue_defaults(spec: TuneSpec, study: optuna.Study) -> None:
+    """Make the defaults the study's next trial unless it has them (done, refused or
+    waiting): the first trial of a new study, and again after a tune was killed
+    in the middle of it. Defaults outside the search space are not a trial (the
+    sampler's model must not see them); `defaults_scores` scores them apart."""
+    values = default_values(spec)
+    if not in_space(spec, values):
+        return
+    for trial in study.get_trials(deepcopy=False):
+        if trial.user_attrs.get(DEFAULTS) and not trial.user_attrs.get(INTERRUPTED):
+            return
+    study.enqueue_trial(values, user_attrs={DEFAULTS: True})
+
+
 def run_study(
     spec: TuneSpec,
     n_trials: int,
@@ -560,6 +606,10 @@ def run_study(
     progress: bool = False,
 ) -> optuna.Study:
     """Run trials until the study has ``n_trials`` finished trials.
+
+    The first trial is the detector's defaults (`default_values`; when they lie in
+    the search space), so the best trial is never worse on validation than the
+    parameters the tune is meant to improve on.
 
     Raises
     ------
@@ -575,6 +625,7 @@ def run_study(
     tune = spec.config.tune
     refused = 0
     while (done := len(completed(study))) < n_trials:
+        _enqueue_defaults(spec, study)
         attempted = _attempted(study)
         study.sampler = optuna.samplers.TPESampler(
             seed=derived_seed(tune.seed, "tune", str(attempted)), constant_liar=True
@@ -732,53 +783,125 @@ def history_figure(study: optuna.Study, importance: pd.Series, title: str):
     return figure
 
 
-def summary_table(spec: TuneSpec, study: optuna.Study, test: dict[str, Any]) -> pd.DataFrame:
-    """Validation (the best trial) and test (scored once) side by side, and the gap."""
-    best = study.best_trial
-    columns = ["objective", "f_score", "precision", "recall"]
-    if "daa" in test:
-        columns.insert(1, "daa")
-    rows = [
-        {
-            "split": "validation",
-            "sequences": spec.validation.split.describe(),
-            **{c: best.user_attrs[c] for c in columns},
-        },
-        {"split": "test", "sequences": spec.test.split.describe(), **{c: test[c] for c in columns}},
-    ]
-    rows.append(
-        {
-            "split": "gap (validation - test)",
-            "sequences": "",
-            **{c: rows[0][c] - rows[1][c] for c in columns},
-        }
+def defaults_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
+    """The finished trial of the detector's defaults, if the study has one."""
+    for trial in completed(study):
+        if trial.user_attrs.get(DEFAULTS):
+            return trial
+    return None
+
+
+def _cached_scores(path: Path, params: Any) -> dict[str, Any] | None:
+    if path.exists():
+        stored = json.loads(path.read_text())
+        if stored.get("params_hash") == params_hash(params):
+            return stored["scores"]
+    return None
+
+
+def _store_scores(path: Path, params: Any, scores: dict[str, Any]) -> None:
+    path.write_text(
+        json.dumps({"params_hash": params_hash(params), "scores": scores}, indent=1) + "\n"
     )
-    return pd.DataFrame(rows)
+
+
+def defaults_scores(
+    spec: TuneSpec, study: optuna.Study, executor: Executor, progress: bool = False
+) -> dict[str, Any]:
+    """The defaults' validation scores: their trial's, or (defaults outside the
+    search space) scored apart once and kept in ``defaults.json``."""
+    trial = defaults_trial(study)
+    if trial is not None:
+        return dict(trial.user_attrs)
+    params = trial_params(spec, {})
+    path = spec.out / "defaults.json"
+    cached = _cached_scores(path, params)
+    if cached is not None:
+        return cached
+    (result,) = evaluate(spec, spec.validation, [params], executor, progress, "defaults")
+    if "error" in result:
+        raise TuneError(f"tune: the defaults failed on the validation split: {result['error']}")
+    _store_scores(path, params, result)
+    return result
 
 
 def score_test(
     spec: TuneSpec, study: optuna.Study, executor: Executor, progress: bool = False
-) -> dict[str, Any]:
-    """The test split scored once with the best parameters (kept in ``test.json``:
-    scored again only when the best parameters change)."""
-    params = trial_params(spec, study.best_trial.params)
-    key = params_hash(params)
-    path = spec.out / "test.json"
-    if path.exists():
-        stored = json.loads(path.read_text())
-        if stored.get("params_hash") == key:
-            return stored["scores"]
-    (result,) = evaluate(spec, spec.test, [params], executor, progress, "test split")
-    if "error" in result:
-        raise TuneError(f"tune: the best parameters failed on the test split: {result['error']}")
-    path.write_text(json.dumps({"params_hash": key, "scores": result}, indent=1) + "\n")
-    return result
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The test split scored once per parameter set, after the search: the best
+    trial's and the defaults' (one pass: the jobs render each test sequence once
+    for both). Kept in ``test.json`` and ``test-defaults.json``, scored again only
+    when the best parameters change. Returns (best, defaults)."""
+    best = trial_params(spec, study.best_trial.params)
+    defaults = trial_params(spec, {})
+    paths = (spec.out / "test.json", spec.out / "test-defaults.json")
+    cached = [_cached_scores(path, params) for path, params in zip(paths, (best, defaults))]
+    missing = [i for i, c in enumerate(cached) if c is None]
+    if missing:
+        sets = [(best, defaults)[i] for i in missing]
+        results = evaluate(spec, spec.test, sets, executor, progress, "test split")
+        for i, params, result in zip(missing, sets, results, strict=True):
+            if "error" in result:
+                which = ("best", "default")[i]
+                raise TuneError(
+                    f"tune: the {which} parameters failed on the test split: {result['error']}"
+                )
+            _store_scores(paths[i], params, result)
+            cached[i] = result
+    return cached[0], cached[1]
+
+
+def summary_table(
+    spec: TuneSpec,
+    study: optuna.Study,
+    test: dict[str, Any],
+    defaults_validation: dict[str, Any],
+    defaults_test: dict[str, Any],
+) -> pd.DataFrame:
+    """The defaults and the best trial side by side: validation (the search's
+    split), test (scored once, after the search) and the gap, per score."""
+    best = study.best_trial
+    columns = ["objective", "f_score", "precision", "recall"]
+    if "daa" in test:
+        columns.insert(1, "daa")
+    rows = []
+    for name, validation, tested in (
+        ("defaults", defaults_validation, defaults_test),
+        (f"best (trial {best.number})", best.user_attrs, test),
+    ):
+        row: dict[str, Any] = {"parameters": name}
+        for c in columns:
+            row[f"validation_{c}"] = float(validation[c])
+            row[f"test_{c}"] = float(tested[c])
+        row["gap_objective"] = row["validation_objective"] - row["test_objective"]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def generalises(table: pd.DataFrame) -> bool:
+    """Whether the best trial's test objective is no worse than the defaults'."""
+    return bool(table["test_objective"].iloc[1] >= table["test_objective"].iloc[0])
+
+
+def verdict(table: pd.DataFrame) -> str:
+    """One sentence: does the best trial generalise (test no worse than the defaults')?"""
+    d, b = table["test_objective"].iloc[0], table["test_objective"].iloc[1]
+    if generalises(table):
+        return (
+            f"The best trial generalises: its test objective {b:.4f} is no worse than the "
+            f"defaults' {d:.4f} ({b - d:+.4f})."
+        )
+    return (
+        f"The best trial does not generalise: its test objective {b:.4f} is below the "
+        f"defaults' {d:.4f} ({b - d:+.4f}); keep the defaults."
+    )
 
 
 def write_outputs(
     spec: TuneSpec, study: optuna.Study, executor: Executor, command: str, progress: bool = False
 ) -> dict[str, Path]:
-    """best.toml, history.csv/.png, importances.csv, test.json, summary.md/.csv."""
+    """best.toml, history.csv/.png, importances.csv, test.json (and the defaults'
+    test-defaults.json), summary.md/.csv."""
     out = spec.out
     paths = {"best": write_best(spec, study, command)}
     history(study).to_csv(out / "history.csv", index=False)
@@ -788,19 +911,32 @@ def write_outputs(
     figure = history_figure(study, importance, f"{spec.detector}: {spec.config.tune.objective}")
     figure.savefig(out / "history.png", dpi=120)
     paths["figure"] = out / "history.png"
-    test = score_test(spec, study, executor, progress)
-    table = summary_table(spec, study, test)
+    defaults_validation = defaults_scores(spec, study, executor, progress)
+    test, defaults_test = score_test(spec, study, executor, progress)
+    table = summary_table(spec, study, test, defaults_validation, defaults_test)
     table.to_csv(out / "summary.csv", index=False)
     best = study.best_trial
+    where = (
+        f"trial {defaults_trial(study).number}"  # type: ignore[union-attr]
+        if defaults_trial(study) is not None
+        else "outside the search space, scored apart"
+    )
     lines = [
-        f"# Tuned {spec.detector}: validation against test",
+        f"# Tuned {spec.detector}: the defaults and the best trial, validation and test",
         "",
-        f"{len(completed(study))} trials, objective {spec.config.tune.objective}, best trial "
+        f"{len(completed(study))} trials, objective {spec.config.tune.objective}, validation "
+        f"{spec.validation.split.describe()}, test {spec.test.split.describe()}. Best trial "
         f"{best.number}: "
         + ", ".join(f"`{k}` = {_fmt(v)}" for k, v in best.params.items())
-        + ". The test split was scored once, with these parameters.",
+        + ". Defaults ("
+        + where
+        + "): "
+        + ", ".join(f"`{k}` = {_fmt(v)}" for k, v in default_values(spec).items())
+        + ". The test split was scored once per parameter set, after the search.",
         "",
         table.to_markdown(index=False, floatfmt=".4f"),
+        "",
+        verdict(table),
         "",
     ]
     (out / "summary.md").write_text("\n".join(lines))

@@ -18,9 +18,13 @@ from experiments.cli import main
 from experiments.config import ConfigError, load_config, parse_config
 from experiments.jobs import run_job
 from experiments.tune import (
+    DEFAULTS,
     INTERRUPTED,
     TuneError,
     completed,
+    default_values,
+    evaluate,
+    generalises,
     open_study,
     resolve_tune,
     run_study,
@@ -86,14 +90,63 @@ def test_tuning_sees_the_validation_split_only(tmp_path):
     paths = write_outputs(spec, study, executor, "test")
     assert executor.seeds == {0, 1, 2}  # the test split, once, after tuning
     summary = pd.read_csv(paths["summary"].with_suffix(".csv"))
-    assert list(summary["split"]) == ["validation", "test", "gap (validation - test)"]
-    gap = summary["f_score"].iloc[0] - summary["f_score"].iloc[1]
-    assert summary["f_score"].iloc[2] == pytest.approx(gap)
-    assert summary["f_score"].iloc[0] == pytest.approx(study.best_value)
+    best = study.best_trial
+    assert list(summary["parameters"]) == ["defaults", f"best (trial {best.number})"]
+    gap = summary["validation_objective"] - summary["test_objective"]
+    assert summary["gap_objective"].tolist() == pytest.approx(gap.tolist())
+    assert summary["validation_objective"].iloc[1] == pytest.approx(study.best_value)
+    assert summary["validation_objective"].iloc[0] == pytest.approx(study.trials[0].value)
     history = pd.read_csv(paths["history"])
     assert list(history["number"]) == [0, 1]
     assert {"param.threshold", "param.min_area", "f_score", "precision"} <= set(history.columns)
     assert paths["figure"].stat().st_size > 0
+
+
+def test_trial_0_is_the_defaults_and_the_summary_sets_them_beside_the_best(tmp_path):
+    # FrameDiffParams' defaults, written out, with the config's override of one
+    data = {**TINY, "detectors": {"params": {"frame-diff": {"threshold": 30.0}}}}
+    spec = resolve_tune("frame-diff", parse_config(data, "t.toml"), tmp_path / "s")
+    expected = {"threshold": 30.0, "blur_sigma": 1.0, "merge_px": 2, "min_area": 16}
+    assert default_values(spec) == expected
+    executor = Serial()
+    study = run_study(spec, 3, executor)
+    first = study.trials[0]
+    assert first.params == expected and first.user_attrs[DEFAULTS] is True
+    assert not any(t.user_attrs.get(DEFAULTS) for t in study.trials[1:])
+    # its objective is the defaults' F on validation, scored directly
+    (direct,) = evaluate(spec, spec.validation, [trial_params(spec, {})], Serial())
+    assert first.value == direct["objective"]
+    assert study.best_value >= first.value
+    paths = write_outputs(spec, study, executor, "test")
+    summary = pd.read_csv(paths["summary"].with_suffix(".csv"))
+    (test_defaults,) = evaluate(spec, spec.test, [trial_params(spec, {})], Serial())
+    (test_best,) = evaluate(spec, spec.test, [trial_params(spec, study.best_params)], Serial())
+    assert summary["validation_objective"].tolist() == pytest.approx(
+        [direct["objective"], study.best_value]
+    )
+    assert summary["test_objective"].tolist() == pytest.approx(
+        [test_defaults["objective"], test_best["objective"]]
+    )
+    assert summary["test_f_score"].iloc[0] == pytest.approx(test_defaults["f_score"])
+    text = paths["summary"].read_text()
+    said = "The best trial generalises" if generalises(summary) else "does not generalise"
+    assert said in text
+    assert generalises(summary) == (test_best["objective"] >= test_defaults["objective"])
+
+
+def test_defaults_outside_the_search_space_are_scored_apart(tmp_path):
+    data = {**TINY, "tune": {**TINY["tune"], "space": {"frame-diff": {
+        "threshold": {"low": 40.0, "high": 50.0}}}}}  # fmt: skip
+    spec = resolve_tune("frame-diff", parse_config(data, "t.toml"), tmp_path / "s")
+    executor = Serial()
+    study = run_study(spec, 2, executor)
+    assert not any(t.user_attrs.get(DEFAULTS) for t in study.trials)
+    assert all(40.0 <= t.params["threshold"] <= 50.0 for t in study.trials)
+    paths = write_outputs(spec, study, executor, "test")
+    summary = pd.read_csv(paths["summary"].with_suffix(".csv"))
+    (direct,) = evaluate(spec, spec.validation, [trial_params(spec, {})], Serial())
+    assert summary["validation_objective"].iloc[0] == pytest.approx(direct["objective"])
+    assert "outside the search space" in paths["summary"].read_text()
 
 
 def test_same_seed_same_trials_other_seed_other_trials(tmp_path):
