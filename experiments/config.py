@@ -186,8 +186,14 @@ class TuneOptions:
         The DAA figure maximised with ``objective = "daa"``.
     batch : int
         Trials asked of the sampler at once and run together (each rendered
-        sequence is given to every trial of the batch), default 2. The trials of a
-        study depend on the seed and on the batch.
+        sequence is given to every trial of the batch), default 4. The trials of a
+        study depend on the seed and on the batch. Measured on the quick profile
+        (cmo-hmm, 8 trials on seed 1's 9 ocean clear-sky encounters, 2 workers,
+        2026-12-18, load 19-21 on 2 shared cores): CPU per 8 trials 46.1 s at
+        batch 2, 44.4 s at 4, 42.0 s at 8 (20.9, 21.6, 22.9 trials/min at two
+        full cores); wall 2.09, 2.53, 2.86 trials/min. Past 4 the gain is 6 %,
+        while the seeded constant-liar TPE updates its model half as often (6
+        times in 50 trials at 8), so 4.
     seed : int
         Seed of the TPE sampler, default 0.
     space : dict of str to dict
@@ -198,7 +204,7 @@ class TuneOptions:
     trials: int = param(50, integer=True, ge=1)
     objective: str = param("f_score", choices=("f_score", "daa"))
     daa_metric: str = param("aot_edr", choices=("aot_edr", "stable_early_rate"))
-    batch: int = param(2, integer=True, ge=1)
+    batch: int = param(4, integer=True, ge=1)
     seed: int = param(0, integer=True)
     space: dict[str, dict[str, Any]] = field(default_factory=dict)
 

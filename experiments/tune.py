@@ -46,9 +46,11 @@ generalises (its test objective no worse than the defaults').
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import math
 import os
+import pickle
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
@@ -66,6 +68,7 @@ from optuna.distributions import (
 )
 from optuna.trial import TrialState
 
+from datasets.model import Sequence as DatasetSequence
 from experiments.config import ConfigError, ExperimentConfig, Split
 from experiments.jobs import OK, DetectorJob, Job, JobResult, derived_seed
 from plumbing.params import (
@@ -121,6 +124,44 @@ class LocalPool:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+#: Per worker process, the truth tables `TruthOnce` computed (a worker of a
+#: `LocalPool` serves every batch of a study).
+_TRUTH: dict[str, pd.DataFrame] = {}
+
+
+class TruthOnce(DatasetSequence):
+    """A sequence of a split whose ground truth each worker process computes once
+    per study, not once per batch of trials: the frames are rendered again for
+    every batch, but the simulator's truth table (a projection per frame, about
+    0.2 s of a 50-frame quick sequence) is the same every time.
+
+    Parameters
+    ----------
+    sequence : datasets.model.Sequence
+        The dataset's sequence (frames, camera, meta as it has them).
+    key : str
+        The sequence's identity: a digest of its pickle (the dataset's
+        parameters, the seed's world, the id), so that no other sequence, of
+        this study or of another on the same workers, gets its truth.
+    """
+
+    def __init__(self, sequence: DatasetSequence, key: str) -> None:
+        self.sequence = sequence
+        self.key = key
+        self.id = sequence.id
+        self.meta = sequence.meta
+        self.camera = sequence.camera
+        self.n_frames = sequence.n_frames
+
+    def frames(self) -> Iterator[Any]:
+        return self.sequence.frames()
+
+    def truth(self) -> pd.DataFrame:
+        if self.key not in _TRUTH:
+            _TRUTH[self.key] = self.sequence.truth()
+        return _TRUTH[self.key].copy()
 
 
 @dataclass
@@ -289,8 +330,12 @@ def resolve_split(config: ExperimentConfig, split: Split, name: str, out: Path) 
                 )
             keep = set(split.sequences)
             seqs = [s for s in seqs if s.id in keep]
-        sequences[seed] = seqs
+        sequences[seed] = [TruthOnce(s, _digest(s)) for s in seqs]
     return SplitData(split, sequences, options, seeded)
+
+
+def _digest(sequence: DatasetSequence) -> str:
+    return hashlib.sha256(pickle.dumps(sequence)).hexdigest()
 
 
 def check_footage_splits(config: ExperimentConfig, validation: SplitData, test: SplitData) -> None:

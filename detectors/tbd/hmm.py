@@ -37,8 +37,8 @@ from detectors.tbd.transitions import translate
 
 #: The power of two `hmm_predict` scales its source by: a probability map (at
 #: most 1) times it stays far below float32's maximum (3.4e38), and its smallest
-#: subnormal (1.4e-45) times it is normal (above 1.2e-38) even after a product
-#: with a transition weight.
+#: normal value (1.2e-38; subnormals are set to 0 first) times it, 2.2e-19, stays
+#: normal after a product with any transition weight above 1e-19.
 SCALE = 2.0**64
 _UP = np.float32(SCALE)
 _DOWN = np.float32(1.0 / SCALE)

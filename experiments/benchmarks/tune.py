@@ -2,7 +2,8 @@
 
 The study: ``cmo-hmm`` on the simulator's quick profile, one environment and sky
 (``ocean``, clear: the 9 encounters of the quick grid's first block), the
-validation split seed 1 only, 4 trials in batches of 2 (`experiments.tune`), into
+validation split seed 1 only, 4 trials in one batch (the default ``[tune] batch``,
+`experiments.tune`), into
 temporary folders: once with 1 worker, once with 2 (a `experiments.tune.LocalPool`
 each, started cold). The test split is not scored (that is the same for any number
 of workers). With ``bench tune --quick`` the study is `frame-diff` on the tiny
@@ -42,7 +43,7 @@ def _config(quick: bool):
         }
         detector = "cmo-hmm"
     data["splits"] = {"validation": {"seeds": [1]}, "test": {"seeds": [0]}}
-    data["tune"] = {"trials": TRIALS, "batch": 2, "seed": 0}
+    data["tune"] = {"trials": TRIALS, "seed": 0}
     return detector, parse_config(data, "bench tune")
 
 

@@ -20,6 +20,7 @@ from experiments.jobs import run_job
 from experiments.tune import (
     DEFAULTS,
     INTERRUPTED,
+    TruthOnce,
     TuneError,
     completed,
     default_values,
@@ -147,6 +148,29 @@ def test_defaults_outside_the_search_space_are_scored_apart(tmp_path):
     (direct,) = evaluate(spec, spec.validation, [trial_params(spec, {})], Serial())
     assert summary["validation_objective"].iloc[0] == pytest.approx(direct["objective"])
     assert "outside the search space" in paths["summary"].read_text()
+
+
+def test_a_split_sequence_computes_its_truth_once_per_process(tmp_path):
+    spec = spec_for(tmp_path)
+    one, two = spec.validation.sequences[1][0], spec.validation.sequences[2][0]
+    assert one.id == two.id and one.key != two.key  # same id, other seed's world
+    calls = []
+    inner = one.sequence
+
+    class Counting(type(inner)):
+        def truth(self):
+            calls.append(1)
+            return super().truth()
+
+    counted = TruthOnce(inner, one.key + "-counted")
+    counted.sequence = Counting.__new__(Counting)
+    counted.sequence.__dict__.update(inner.__dict__)
+    first = counted.truth()
+    first.loc[:, "x0"] = -1.0  # a caller's change does not reach the next caller
+    second = counted.truth()
+    assert len(calls) == 1
+    pd.testing.assert_frame_equal(second, inner.truth())
+    assert [f.index for f in counted.frames()] == [f.index for f in inner.frames()]
 
 
 def test_same_seed_same_trials_other_seed_other_trials(tmp_path):
