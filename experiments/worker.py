@@ -134,6 +134,14 @@ import os, sys, json
 if sys.platform == "linux":  # die with the parent, even if it is killed with -9
     import ctypes, signal
     ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    # A new session is a new scheduler autogroup, whose own nice (0) would
+    # override the nice this worker inherited (`nice -n 19 python -m experiments
+    # run` would then compete at full weight): give the group the inherited nice.
+    try:
+        with open("/proc/self/autogroup", "w") as group:
+            group.write(str(os.nice(0)))
+    except OSError:  # no autogroup scheduling (kernel option), or not allowed
+        pass
 sys.path[:] = json.loads(sys.argv[1])
 # Results go to a private copy of stdout; a plugin's print() goes to stderr.
 results = os.fdopen(os.dup(1), "wb")
@@ -154,6 +162,7 @@ class WorkerProcess:
             bufsize=0,
             # Its own process group: a Ctrl-C in the terminal reaches the parent,
             # which stops the run; the child must not die first and look lost.
+            # (Its own session, too: the child keeps the parent's nice, `_CHILD`.)
             start_new_session=True,
         )
         self.job: Job | None = None

@@ -137,3 +137,30 @@ def _alive(pid: int) -> bool:
             return stat.read().split(") ")[1][0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_a_worker_keeps_the_nice_of_the_run_in_its_own_session():
+    # The worker starts a new session, hence (with sched_autogroup) a new scheduler
+    # group whose nice would otherwise be 0: `nice python -m experiments run`
+    # must lower the workers' priority too.
+    report = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import os; from experiments.worker import WorkerProcess; "
+            "from tests.experiments.test_jobs import _job; "
+            "w = WorkerProcess(); w.send(_job()); assert w.read() is None; "
+            "pid = w.process.pid; stat = open(f'/proc/{pid}/stat').read(); "
+            "group = (open(f'/proc/{pid}/autogroup').read().split()[-1] "
+            "if os.path.exists(f'/proc/{pid}/autogroup') else 'none'); "
+            "print(stat.split(') ')[1].split()[16], group); w.kill()",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        preexec_fn=lambda: os.nice(7),
+        check=True,
+    )
+    nice, group = report.stdout.split()
+    assert nice == "7"
+    assert group in ("7", "none"), f"the worker's autogroup nice is {group}, not the run's 7"
