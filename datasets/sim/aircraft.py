@@ -14,6 +14,11 @@ faces painted over farther ones, and the patch is averaged down with
 ``cv2.INTER_AREA``: each pixel gets the fraction of it the aircraft covers, so a
 2-px aircraft is a faint 2-px smudge. The truth box is the bounding box of the
 projected (clipped) vertices, i.e. of the silhouette.
+
+An opt-in propeller (`IntruderParams.propeller_rpm` > 0): two blades at the
+nose, posed at each frame's instant (`propeller_angle_deg`, a function of the
+simulation time only) and rasterised with the rest of the mesh
+(`propeller_mesh`, `join`).
 """
 
 from __future__ import annotations
@@ -177,11 +182,7 @@ def cessna_mesh(params: IntruderParams) -> Mesh:
     vertices, triangles, part_ids, _normals = [], [], [], []
     base = 0
     for verts, tris, part in parts:
-        centre = verts.mean(axis=0)
-        a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
-        n = np.cross(b - a, c - a)
-        outward = np.einsum("ij,ij->i", n, (a + b + c) / 3 - centre) >= 0
-        tris = np.where(outward[:, None], tris, tris[:, [0, 2, 1]])
+        tris = _outward(verts, tris)
         vertices.append(verts)
         triangles.append(tris + base)
         part_ids.append(np.full(len(tris), part))
@@ -197,6 +198,102 @@ def cessna_mesh(params: IntruderParams) -> Mesh:
     keep = area > 1e-9
     t, n, area = t[keep], n[keep], area[keep]
     return Mesh(v, t, np.concatenate(part_ids)[keep], n / area[:, None])
+
+
+def _outward(verts: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """The triangles of a convex part, each wound counter-clockwise seen from
+    outside (the part's vertex centroid is inside it)."""
+    centre = verts.mean(axis=0)
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    n = np.cross(b - a, c - a)
+    outward = np.einsum("ij,ij->i", n, (a + b + c) / 3 - centre) >= 0
+    return np.where(outward[:, None], tris, tris[:, [0, 2, 1]])
+
+
+#: Blade plan of the propeller, from the hub outwards: stations as fractions of
+#: the tip radius and the chord there (metres). A McCauley fixed-pitch blade of a
+#: Cessna 172 is about 13-14 cm at its widest, narrowing to the shank at the
+#: spinner (about 16 cm in radius on a 1.9 m disc) and to a rounded tip.
+BLADE_STATIONS = np.array([0.17, 0.5, 1.0])
+BLADE_CHORDS_M = np.array([0.09, 0.14, 0.08])
+#: Blade thickness (metres) and blade angle from the plane of rotation (degrees;
+#: the geometric pitch of a 57-58 in fixed-pitch cruise propeller gives about
+#: 18 deg at three quarters of the radius: atan(1.46 m / (2 pi 0.71 m))).
+BLADE_THICKNESS_M = 0.02
+BLADE_ANGLE_DEG = 18.0
+#: The plane of the blades, metres behind the tip of the nose (the spinner).
+PROPELLER_SETBACK_M = 0.08
+
+
+def propeller_angle_deg(t: float | np.ndarray, params: IntruderParams) -> float | np.ndarray:
+    """Angle of the first blade at simulation time ``t`` (seconds): degrees in
+    [0, 360), clockwise from straight up seen from behind (body ``+z`` towards
+    ``-y``), ``phase + 360 rpm t / 60``.
+
+    A deterministic function of the time alone: frame ``k`` at 15 frames/s and
+    2,400 rpm has the blades at ``960 k`` degrees, so two frames differ by 960
+    deg, seen as 60 deg for the 180-deg symmetric pair (aliased).
+    """
+    turns = params.propeller_rpm / 60.0 * np.asarray(t, float)
+    return np.mod(params.propeller_phase_deg + 360.0 * turns, 360.0)
+
+
+def propeller_hub(body: Mesh) -> np.ndarray:
+    """Centre of the propeller disc, body axes (m): on the nose's axis (the
+    centre of the mesh's most forward vertices, the spinner),
+    `PROPELLER_SETBACK_M` behind its tip."""
+    x = body.vertices[:, 0]
+    nose = body.vertices[x >= x.max() - 1e-9]
+    hub = nose.mean(axis=0)
+    hub[0] -= PROPELLER_SETBACK_M
+    return hub
+
+
+def propeller_mesh(body: Mesh, params: IntruderParams, angle_deg: float) -> Mesh:
+    """The two blades of the propeller of ``body`` (`cessna_mesh`) with the first
+    blade at ``angle_deg`` (`propeller_angle_deg`), body axes.
+
+    Each blade is two convex segments lofted through rectangular sections at the
+    `BLADE_STATIONS` of the tip radius ``propeller_diameter_m / 2``, the chord
+    turned `BLADE_ANGLE_DEG` out of the plane of rotation (leading edge forward,
+    in the direction of rotation). The tip sections lie exactly at the tip
+    radius from `propeller_hub`, so the disc swept by the blades has the
+    diameter ``propeller_diameter_m``.
+    """
+    hub = propeller_hub(body)
+    radius = params.propeller_diameter_m / 2
+    beta = np.radians(BLADE_ANGLE_DEG)
+    fwd = np.array([1.0, 0.0, 0.0])
+    parts = []
+    for phi in np.radians(angle_deg) + np.array([0.0, np.pi]):
+        radial = np.array([0.0, -np.sin(phi), np.cos(phi)])
+        along = np.array([0.0, -np.cos(phi), -np.sin(phi)])  # direction of rotation
+        chord = np.cos(beta) * along + np.sin(beta) * fwd
+        normal = np.sin(-beta) * along + np.cos(beta) * fwd
+        rings = []
+        for station, width in zip(BLADE_STATIONS, BLADE_CHORDS_M):
+            c, n = chord * width / 2, normal * BLADE_THICKNESS_M / 2
+            centre = hub + radial * station * radius
+            rings.append(np.array([centre - c - n, centre + c - n, centre + c + n, centre - c + n]))
+        parts += [_loft(rings[i : i + 2], METAL) for i in range(len(rings) - 1)]
+    vertices, triangles = [], []
+    for verts, tris, _part in parts:
+        triangles.append(_outward(verts, tris) + sum(len(v) for v in vertices))
+        vertices.append(verts)
+    v, t = np.concatenate(vertices), np.concatenate(triangles)
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    n = np.cross(b - a, c - a)
+    return Mesh(v, t, np.full(len(t), METAL), n / np.linalg.norm(n, axis=1)[:, None])
+
+
+def join(a: Mesh, b: Mesh) -> Mesh:
+    """One mesh of the triangles of ``a`` then those of ``b``."""
+    return Mesh(
+        np.concatenate([a.vertices, b.vertices]),
+        np.concatenate([a.triangles, b.triangles + len(a.vertices)]),
+        np.concatenate([a.parts, b.parts]),
+        np.concatenate([a.normals, b.normals]),
+    )
 
 
 def attitude_from_velocity(velocity: np.ndarray) -> np.ndarray:

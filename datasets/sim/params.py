@@ -234,6 +234,23 @@ class IntruderParams:
         Paint, blue-green-red in [0, 1]; default off-white.
     trim_colour : tuple of float
         Colour of the fin, the stabiliser and the wing tips; default dark red.
+    propeller_rpm : float
+        Speed of a two-bladed propeller at the nose, revolutions per minute;
+        default 0: no propeller (the paper's description has none, and frames
+        keep their bytes). 2,400 rpm is a Cessna 172's cruise (its tachometer's
+        green arc ends at 2,700): 40 rev/s, 960 deg a frame at 15 frames/s, so
+        the image of the two blades (symmetric under 180 deg) steps by an
+        aliased 60 deg a frame. The blades are rendered at each frame's instant
+        (no rotational smear, as in a Unity render without motion blur; the
+        camera profiles' exposure blur moves them as a rigid part of the
+        aircraft). The angle is `datasets.sim.aircraft.propeller_angle_deg`.
+    propeller_diameter_m : float
+        Diameter of the propeller disc, default 1.9 m (the Cessna 172R/S
+        pilot's operating handbooks give a 75-76 in, 1.91-1.93 m, McCauley
+        fixed-pitch propeller).
+    propeller_phase_deg : float
+        Blade angle at ``t = 0``, degrees clockwise from straight up seen from
+        behind (the direction a Lycoming engine turns); default 0.
     """
 
     speed_kt: float = param(108.0, ge=1.0, le=1000.0)
@@ -245,9 +262,20 @@ class IntruderParams:
     height_m: float = param(2.72, ge=0.5, le=100.0)
     colour: tuple[float, float, float] = param((0.86, 0.88, 0.9), **_COLOUR)
     trim_colour: tuple[float, float, float] = param((0.15, 0.15, 0.6), **_COLOUR)
+    propeller_rpm: float = param(0.0, ge=0.0, le=10000.0)
+    propeller_diameter_m: float = param(1.9, gt=0.3, le=10.0)
+    propeller_phase_deg: float = param(0.0, ge=-360.0, le=360.0)
 
     def __post_init__(self) -> None:
-        validate(self, _colour_checks(self, "colour", "trim_colour"))
+        checks = list(_colour_checks(self, "colour", "trim_colour"))
+        checks.append(
+            (
+                "propeller_diameter_m",
+                lambda: self.propeller_diameter_m < self.height_m,
+                "below height_m (the disc must fit the airframe's height)",
+            )
+        )
+        validate(self, checks)
 
 
 @dataclass(frozen=True)

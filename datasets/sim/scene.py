@@ -40,7 +40,10 @@ from datasets.sim.aircraft import (
     attitude_from_velocity,
     cessna_mesh,
     face_colours,
+    join,
     project_mesh,
+    propeller_angle_deg,
+    propeller_mesh,
     rasterise,
 )
 from datasets.sim.clouds import Clouds, cloud_textures, scatter_clouds
@@ -167,10 +170,14 @@ def camera_pose(
 
 @dataclass(frozen=True)
 class IntruderState:
-    """The intruder at one instant: position (world) and world-from-body rotation."""
+    """The intruder at one instant: position (world), world-from-body rotation
+    and, with a propeller (`IntruderParams.propeller_rpm` > 0), the angle of its
+    first blade in degrees (`datasets.sim.aircraft.propeller_angle_deg`; None:
+    no propeller)."""
 
     position: np.ndarray
     r_wb: np.ndarray
+    propeller_deg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -481,8 +488,16 @@ class Scene:
         )
 
     # -- truth -----------------------------------------------------------------
-    def intruder_state(self, position: np.ndarray, velocity: np.ndarray) -> IntruderState:
-        return IntruderState(np.asarray(position, float), attitude_from_velocity(velocity))
+    def intruder_state(
+        self, position: np.ndarray, velocity: np.ndarray, t: float | None = None
+    ) -> IntruderState:
+        """The intruder at ``position`` flying along ``velocity`` at simulation
+        time ``t`` (seconds; it poses the propeller, if there is one and ``t``
+        is given)."""
+        blades = None
+        if t is not None and self.params.intruder.propeller_rpm > 0:
+            blades = float(propeller_angle_deg(t, self.params.intruder))
+        return IntruderState(np.asarray(position, float), attitude_from_velocity(velocity), blades)
 
     def _colours(self, state: IntruderState) -> np.ndarray:
         # Straight flight keeps the attitude, hence the face colours: cache them.
@@ -495,9 +510,14 @@ class Scene:
         return self._colour_cache["colours"]
 
     def project(self, state: IntruderState, r_wc: np.ndarray, camera: np.ndarray, k) -> Projection:
-        return project_mesh(
-            self.mesh, self._colours(state), state.position, state.r_wb, r_wc, camera, k
-        )
+        mesh, colours = self.mesh, self._colours(state)
+        if state.propeller_deg is not None:
+            # The blades change every frame: their mesh and colours are not cached.
+            blades = propeller_mesh(self.mesh, self.params.intruder, state.propeller_deg)
+            mesh = join(mesh, blades)
+            shaded = face_colours(blades, state.r_wb, self.params.intruder, self.sky)
+            colours = np.concatenate([colours, shaded])
+        return project_mesh(mesh, colours, state.position, state.r_wb, r_wc, camera, k)
 
     def level_raster(self, pose: Pose, state: IntruderState) -> tuple[Raster | None, Projection]:
         """The intruder rasterised in the level canvas."""

@@ -517,7 +517,7 @@ class SimSequence(Sequence):
         intruder = self.encounter.intruder
         if intruder is None:
             return None
-        return self.scene.intruder_state(intruder.position(pose.t), intruder.velocity)
+        return self.scene.intruder_state(intruder.position(pose.t), intruder.velocity, pose.t)
 
     def exposure_gain(self, k: int, profile: CameraProfile) -> float:
         """Auto-exposure gain of frame ``k`` (`datasets.sim.exposure.ae_gain`):
@@ -569,7 +569,9 @@ class SimSequence(Sequence):
         tau_intruder = 0.0
         if enc.intruder is not None:
             # The box of the projected mesh only (occlusion does not matter here).
-            state = self.scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
+            state = self.scene.intruder_state(
+                enc.intruder.position(pose.t), enc.intruder.velocity, pose.t
+            )
             proj = self.scene.project(state, pose.r_wc, pose.position, k_mat)
             state_box = proj.clipped_bounds(float(self.camera.width), float(self.camera.height))
             if state_box is not None and readout > 0:
@@ -642,7 +644,7 @@ class SimSequence(Sequence):
             return []
         pose = self.pose(k)
         scene = self.scene
-        state = scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity)
+        state = scene.intruder_state(enc.intruder.position(pose.t), enc.intruder.velocity, pose.t)
         found = scene.intruder_truth(pose, state)
         readout = (
             camera_profile(self.params.camera_profile).readout_s
@@ -657,7 +659,7 @@ class SimSequence(Sequence):
             centre = _centre_row(found.box)
             tau = float(row_offsets(readout, np.array([centre]), self.camera.height)[0])
             at = self.pose_at(pose.t + tau, k)
-            state = scene.intruder_state(enc.intruder.position(at.t), enc.intruder.velocity)
+            state = scene.intruder_state(enc.intruder.position(at.t), enc.intruder.velocity, at.t)
             found = scene.intruder_truth(at, state)
             if found is None:
                 break
