@@ -36,7 +36,7 @@ import numpy as np
 from detectors.morphology import close_minus_open, close_minus_open_lines, structuring_element
 from detectors.noise import robust_sigma
 from detectors.registration import warp_previous
-from plumbing.params import param, validate
+from plumbing.params import param, search, validate
 from plumbing.pixels import opencv_to_project
 
 
@@ -76,6 +76,30 @@ class CandidateParams:
         in (0, 1].
     max_candidates : int
         At most this many candidates per frame, the strongest first, >= 1.
+    local_contrast : float
+        Local contrast test (`local_contrast_keep`), >= 0 (0: off). A candidate
+        is kept only if its peak ``D`` is at least this many times the
+        ``local_percentile``-th percentile of ``D`` in the ring ``local_px``
+        wide around its box. The global threshold's
+        robust scale is set by the sky, which fills most frames; textured
+        ground (buildings, fences, grass) changes between registered frames by
+        far more than the sky (video compression, aliasing, motion blur of a
+        panning camera), and its change is neither a misregistration nor
+        parallax (measured on ``V_AIRPLANE_021``, see ``README.md``). The test
+        asks a candidate to stand out from the change around it, whatever the
+        global scale. ``D`` (with the dilated reference), not the signed
+        difference: a sub-pixel misregistration of fine texture, which the
+        dilation absorbs, must not raise the level.
+    local_px : int
+        Width (px) of that ring, >= 2.
+    local_gap : float
+        The ring starts this fraction of the box's longer side outside the box,
+        >= 0. A near aircraft's box from the silhouette step may miss its
+        wingtips, whose ``D`` is as strong as the candidate's own: 0.5 keeps
+        them out of the ring (measured on seed 1, ``README.md``).
+    local_percentile : float
+        Percentile of the ring's absolute difference taken as its local change
+        level, in (0, 100].
     """
 
     cmo: Literal["rect", "lines"] = param("rect", choices=("rect", "lines"))
@@ -90,6 +114,10 @@ class CandidateParams:
     max_area: int = param(4000, integer=True, ge=1)
     max_changed_fraction: float = param(0.05, gt=0, le=1)
     max_candidates: int = param(40, integer=True, ge=1)
+    local_contrast: float = param(0.0, ge=0, finite=True, search=search(0.0, 16.0))
+    local_px: int = param(32, integer=True, ge=2, search=search(8, 48))
+    local_gap: float = param(0.5, ge=0, finite=True, search=search(0.0, 1.5))
+    local_percentile: float = param(99.0, gt=0, le=100, search=search(90.0, 100.0))
 
     def __post_init__(self) -> None:
         validate(
@@ -144,6 +172,14 @@ def cmo_response(gray: np.ndarray, params: CandidateParams) -> np.ndarray:
     return close_minus_open(gray, structuring_element("rect", params.cmo_size))
 
 
+def dilate_reference(warped: np.ndarray, params: CandidateParams) -> np.ndarray:
+    """The warped previous response dilated by ``tolerance_px`` (the reference of ``D``)."""
+    if params.tolerance_px == 0:
+        return warped
+    size = 2 * params.tolerance_px + 1
+    return cv2.dilate(warped, np.ones((size, size), np.uint8))
+
+
 def robust_threshold(signed: np.ndarray, params: CandidateParams) -> float:
     """``max(min_threshold, threshold_sigma * 1.4826 * MAD)`` of ``signed``, on a grid."""
     s = params.noise_stride
@@ -176,10 +212,7 @@ def find_candidates(
         ``warp(CMO(I_{t-1}))`` before the dilation (the parallax test shifts it).
     """
     warped = warp_previous(cmo_previous, homography)
-    reference = warped
-    if params.tolerance_px > 0:
-        size = 2 * params.tolerance_px + 1
-        reference = cv2.dilate(warped, np.ones((size, size), np.uint8))
+    reference = dilate_reference(warped, params)
     now = cmo_now.astype(np.float32)
     signed = now - warped.astype(np.float32)
     threshold = robust_threshold(signed, params)
@@ -216,3 +249,51 @@ def find_candidates(
     # OpenCV's centroids are in pixel indices; the project's pixel centres are at +0.5.
     centres = opencv_to_project(centroids[ids])
     return Candidates(boxes, centres, peak / threshold, threshold), warped.astype(np.float32)
+
+
+def local_contrast_keep(
+    candidates: Candidates, positive: np.ndarray, params: CandidateParams
+) -> np.ndarray:
+    """Which candidates stand out from the change around them (bool per candidate).
+
+    Parameters
+    ----------
+    candidates : Candidates
+        The frame's candidates (boxes in pixel edges, strength = peak / threshold).
+    positive : (H, W) ndarray of float32
+        ``CMO_t - dilate(warp(CMO_{t-1}))``; its positive part is ``D``.
+    params : CandidateParams
+        ``local_contrast``, ``local_px``, ``local_percentile``.
+
+    Returns
+    -------
+    keep : (M,) ndarray of bool
+        ``peak(D) >= local_contrast * percentile(D, ring)``, where the ring
+        is the box grown by ``g + local_px`` minus the box grown by ``g``, ``g =
+        ceil(local_gap * longer side)`` (every other pixel of every other row,
+        which bounds the cost of a large box). All True when the test
+        is off (``local_contrast = 0``). A ring of flat sky, or of texture the
+        registration explains, has a level of 0: a candidate there always passes.
+    """
+    m = len(candidates)
+    keep = np.ones(m, bool)
+    if params.local_contrast == 0 or m == 0:
+        return keep
+    height, width = positive.shape
+    peaks = candidates.strength * candidates.threshold
+    for i in range(m):
+        x0, y0, x1, y1 = candidates.boxes[i].astype(int)
+        gap = int(np.ceil(params.local_gap * max(x1 - x0, y1 - y0)))
+        x0, y0, x1, y1 = x0 - gap, y0 - gap, x1 + gap, y1 + gap
+        grow = params.local_px
+        wx0, wy0 = max(x0 - grow, 0), max(y0 - grow, 0)
+        wx1, wy1 = min(x1 + grow, width), min(y1 + grow, height)
+        # A stride of 2 from the window's corner; the grown box is masked out.
+        ys, xs = np.mgrid[wy0:wy1:2, wx0:wx1:2]
+        ring = ~((xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1))
+        values = np.maximum(positive[ys[ring], xs[ring]], 0.0)
+        if len(values) == 0:
+            continue
+        level = np.percentile(values, params.local_percentile)
+        keep[i] = peaks[i] >= params.local_contrast * level
+    return keep

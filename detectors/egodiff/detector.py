@@ -23,7 +23,9 @@ from detectors.egodiff.candidates import (
     CandidateParams,
     Candidates,
     cmo_response,
+    dilate_reference,
     find_candidates,
+    local_contrast_keep,
 )
 from detectors.egodiff.parallax import ParallaxParams, explained_by_parallax
 from detectors.egodiff.silhouette import SilhouetteParams, group_boxes, to_silhouettes
@@ -142,6 +144,11 @@ class EgoDiffDetector:
             motion = replace(motion, homography=np.eye(3))
         candidates, warped = find_candidates(cmo, previous_cmo, motion.homography, p.candidates)
         candidates = to_silhouettes(gray, cmo, candidates, p.group_px, p.silhouette)
+        if len(candidates) and p.candidates.local_contrast > 0:
+            # After the silhouette step: the ring is measured around the whole object.
+            positive = cmo.astype(np.float32) - dilate_reference(warped, p.candidates)
+            keep = local_contrast_keep(candidates, positive, p.candidates)
+            candidates = candidates.subset(keep)
         grays = None
         if len(candidates) and p.parallax.parallax_test and p.parallax.probes > 0:
             grays = (warp_previous(previous, motion.homography), gray)

@@ -10,7 +10,9 @@ from detectors.egodiff.candidates import (
     CandidateParams,
     Candidates,
     cmo_response,
+    dilate_reference,
     find_candidates,
+    local_contrast_keep,
     robust_threshold,
 )
 from detectors.egodiff.parallax import (
@@ -96,11 +98,107 @@ def test_registration_failure_over_the_whole_frame_gives_no_candidates():
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("cmo_size", 4), ("threshold_sigma", 0.0), ("max_area", 0)]
+    ("field", "value"),
+    [
+        ("cmo_size", 4),
+        ("threshold_sigma", 0.0),
+        ("max_area", 0),
+        ("local_contrast", -1.0),
+        ("local_px", 1),
+        ("local_percentile", 0.0),
+    ],
 )
 def test_candidate_params_name_the_bad_field(field, value):
     with pytest.raises(ValueError, match=rf"^CandidateParams\.{field}: must be .*, got {value!r}$"):
         CandidateParams(**{field: value})
+
+
+def test_local_contrast_compares_the_peak_with_the_ring_percentile():
+    # Left half: D = 3 everywhere (the ring's 99th percentile is 3); right half: 0.
+    positive = np.zeros((100, 100), np.float32)
+    positive[:, :50] = 3.0
+    boxes = np.array([[10.0, 40, 20, 50], [70.0, 40, 80, 50]])
+    # Peaks 24 and 13 (strength times the threshold 12); the rings (8 px) stay in
+    # their halves.
+    found = Candidates(boxes, boxes[:, :2] + 5, np.array([2.0, 13 / 12]), 12.0)
+    positive[40:50, 10:20] = 24.0  # the box itself is not in its ring
+    keep = {
+        k: local_contrast_keep(
+            found, positive, CandidateParams(local_contrast=k, local_px=8, local_gap=0.0)
+        )
+        for k in (0.0, 8.0, 8.5)
+    }
+    assert keep[0.0].tolist() == [True, True]  # off
+    assert keep[8.0].tolist() == [True, True]  # 24 >= 8 * 3; 13 >= 8 * 0
+    assert keep[8.5].tolist() == [False, True]  # 24 < 25.5; sky-like ring: always kept
+
+
+def test_the_ring_leaves_out_the_objects_own_parts_beyond_its_box():
+    # A 10 px box whose "wingtips" (as strong as the box) lie 3 px past its right
+    # edge: in a ring from the box they set the level; past a 5 px gap they do not.
+    positive = np.zeros((100, 100), np.float32)
+    positive[40:50, 40:50] = 24.0
+    positive[40:50, 50:53] = 24.0
+    found = Candidates(np.array([[40.0, 40, 50, 50]]), np.array([[45.0, 45]]), np.ones(1) * 2, 12)
+    at_box = CandidateParams(local_contrast=4.0, local_px=8, local_gap=0.0)
+    past_gap = CandidateParams(local_contrast=4.0, local_px=8, local_gap=0.5)
+    assert local_contrast_keep(found, positive, at_box).tolist() == [False]
+    assert local_contrast_keep(found, positive, past_gap).tolist() == [True]
+
+
+def _ground_pair(flicker, seed=3):
+    """Flat sky (rows < 80) over fine, high-contrast texture; the ground shifted by
+    (0.6, 0.4) px between the frames with no registration (the identity), or with
+    independent blurred noise of ``flicker`` gray levels on it (compression-like);
+    a dark 4 px square moving 6 px/frame in the sky and one on the ground."""
+    rng = np.random.default_rng(seed)
+    tex = cv2.GaussianBlur(rng.normal(128, 60, (160, 240)).astype(np.float32), (0, 0), 1.2)
+    tex = cv2.normalize(tex, None, 40, 220, cv2.NORM_MINMAX)
+    frames = []
+    for k in range(2):
+        ground = tex
+        if flicker == 0 and k == 1:
+            shift = np.float32([[1, 0, 0.6], [0, 1, 0.4]])
+            ground = cv2.warpAffine(tex, shift, (240, 160), borderMode=cv2.BORDER_REFLECT)
+        elif flicker > 0:
+            noise = rng.normal(0, flicker, tex.shape).astype(np.float32)
+            ground = tex + cv2.GaussianBlur(noise, (0, 0), 0.7)
+        f = np.clip(np.rint(ground), 0, 255).astype(np.uint8)
+        f[:80] = 150
+        f[30:34, 40 + 6 * k : 44 + 6 * k] = 20
+        f[120:124, 150 + 6 * k : 154 + 6 * k] = 20
+        frames.append(f)
+    return frames
+
+
+def _kept_boxes(previous, current, params):
+    found, warped = find_candidates(
+        cmo_response(current, params), cmo_response(previous, params), IDENTITY, params
+    )
+    positive = cmo_response(current, params).astype(np.float32) - dilate_reference(warped, params)
+    return found.boxes[local_contrast_keep(found, positive, params)].astype(int).tolist()
+
+
+SKY_TARGET = [44, 28, 52, 36]  # the square at x 46-50, y 30-34, grown by merge_px
+GROUND_TARGET = [154, 118, 162, 126]
+
+
+def test_a_sub_pixel_misregistration_leaves_no_residue_and_keeps_both_movers():
+    previous, current = _ground_pair(flicker=0)
+    for k in (0.0, 4.0, 8.0):
+        # The dilation absorbs the 0.7 px misregistration: D is 0 around the ground
+        # target, so the local contrast test keeps it too.
+        assert _kept_boxes(previous, current, CandidateParams(local_contrast=k)) == [
+            SKY_TARGET,
+            GROUND_TARGET,
+        ]
+
+
+def test_local_contrast_drops_flickering_ground_and_keeps_the_target_in_the_sky():
+    previous, current = _ground_pair(flicker=14.0)
+    without = _kept_boxes(previous, current, CandidateParams())
+    assert SKY_TARGET in without and len(without) > 10  # flicker residue on the ground
+    assert _kept_boxes(previous, current, CandidateParams(local_contrast=4.0)) == [SKY_TARGET]
 
 
 # --- parallax -----------------------------------------------------------------
