@@ -114,9 +114,9 @@ class CandidateParams:
     max_area: int = param(4000, integer=True, ge=1)
     max_changed_fraction: float = param(0.05, gt=0, le=1)
     max_candidates: int = param(40, integer=True, ge=1)
-    local_contrast: float = param(0.0, ge=0, finite=True, search=search(0.0, 16.0))
+    local_contrast: float = param(5.0, ge=0, finite=True, search=search(0.0, 16.0))
     local_px: int = param(32, integer=True, ge=2, search=search(8, 48))
-    local_gap: float = param(0.5, ge=0, finite=True, search=search(0.0, 1.5))
+    local_gap: float = param(1.0, ge=0, finite=True, search=search(0.0, 1.5))
     local_percentile: float = param(99.0, gt=0, le=100, search=search(90.0, 100.0))
 
     def __post_init__(self) -> None:

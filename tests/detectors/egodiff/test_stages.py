@@ -185,7 +185,7 @@ GROUND_TARGET = [154, 118, 162, 126]
 
 def test_a_sub_pixel_misregistration_leaves_no_residue_and_keeps_both_movers():
     previous, current = _ground_pair(flicker=0)
-    for k in (0.0, 4.0, 8.0):
+    for k in (0.0, 4.0, CandidateParams().local_contrast, 8.0):
         # The dilation absorbs the 0.7 px misregistration: D is 0 around the ground
         # target, so the local contrast test keeps it too.
         assert _kept_boxes(previous, current, CandidateParams(local_contrast=k)) == [
@@ -196,9 +196,10 @@ def test_a_sub_pixel_misregistration_leaves_no_residue_and_keeps_both_movers():
 
 def test_local_contrast_drops_flickering_ground_and_keeps_the_target_in_the_sky():
     previous, current = _ground_pair(flicker=14.0)
-    without = _kept_boxes(previous, current, CandidateParams())
+    without = _kept_boxes(previous, current, CandidateParams(local_contrast=0.0))
     assert SKY_TARGET in without and len(without) > 10  # flicker residue on the ground
-    assert _kept_boxes(previous, current, CandidateParams(local_contrast=4.0)) == [SKY_TARGET]
+    for k in (4.0, CandidateParams().local_contrast):
+        assert _kept_boxes(previous, current, CandidateParams(local_contrast=k)) == [SKY_TARGET]
 
 
 # --- parallax -----------------------------------------------------------------
