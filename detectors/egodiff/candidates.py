@@ -288,10 +288,15 @@ def local_contrast_keep(
         grow = params.local_px
         wx0, wy0 = max(x0 - grow, 0), max(y0 - grow, 0)
         wx1, wy1 = min(x1 + grow, width), min(y1 + grow, height)
-        # A stride of 2 from the window's corner; the grown box is masked out.
-        ys, xs = np.mgrid[wy0:wy1:2, wx0:wx1:2]
-        ring = ~((xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1))
-        values = np.maximum(positive[ys[ring], xs[ring]], 0.0)
+        # A stride of 2 from the window's corner; the grown box is masked out
+        # (its first strided row and column: the ceiling of the offset / 2).
+        window = positive[wy0:wy1:2, wx0:wx1:2]
+        ring = np.ones(window.shape, bool)
+        ring[
+            max(-(-(y0 - wy0) // 2), 0) : max(-(-(y1 - wy0) // 2), 0),
+            max(-(-(x0 - wx0) // 2), 0) : max(-(-(x1 - wx0) // 2), 0),
+        ] = False
+        values = np.maximum(window[ring], 0.0)
         if len(values) == 0:
             continue
         level = np.percentile(values, params.local_percentile)
