@@ -95,8 +95,9 @@ class CandidateParams:
     local_gap : float
         The ring starts this fraction of the box's longer side outside the box,
         >= 0. A near aircraft's box from the silhouette step may miss its
-        wingtips, whose ``D`` is as strong as the candidate's own: 0.5 keeps
-        them out of the ring (measured on seed 1, ``README.md``).
+        wingtips, whose ``D`` is as strong as the candidate's own: the default
+        1.0 keeps them out of the ring (0.5 lost 6 of 28 hits of a full-size
+        seed-1 close-in sequence, ``README.md``).
     local_percentile : float
         Percentile of the ring's absolute difference taken as its local change
         level, in (0, 100].
