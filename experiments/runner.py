@@ -283,6 +283,8 @@ def manifest(experiment: Experiment) -> Manifest:
                 jobs[entry_id] = stored
         for name, error in experiment.load_errors.items():
             jobs[f"{name}/{sequence.id}"] = JobEntry(status=FAILED, error=error)
+    kept, kept_jobs = kept_from_earlier_runs(experiment, previous)
+    jobs.update(kept_jobs)
     config = experiment.config
     return Manifest(
         experiment=ExperimentEntry(config.name, config.seed, config.source),
@@ -306,7 +308,8 @@ def manifest(experiment: Experiment) -> Manifest:
                 key=info.key,
             )
             for info in experiment.detectors.values()
-        },
+        }
+        | kept,
         metrics=params_to_dict(experiment.metrics_options),
         jobs=jobs,
         failed_to_load=dict(experiment.load_errors),
@@ -317,6 +320,36 @@ def manifest(experiment: Experiment) -> Manifest:
         # Kept until the sequence runs again (it is planned again, being unfinished).
         dataset_errors=dict(previous.dataset_errors) if previous is not None else {},
     )
+
+
+def kept_from_earlier_runs(
+    experiment: Experiment, previous: Manifest | None
+) -> tuple[dict[str, DetectorEntry], dict[str, JobEntry]]:
+    """The detectors of earlier runs into the same directory that this run does
+    not name, with their finished jobs: kept, so that running detectors in
+    several runs (``run A B``, later ``run C``) gives one report of all.
+
+    Kept only on the same dataset (its cache key: same parameters, seed and
+    code) and only the jobs whose stored files still carry the detector's key;
+    a detector with none left is dropped.
+    """
+    if previous is None or previous.dataset.key != experiment.dataset_key:
+        return {}, {}
+    store = experiment.store
+    detectors: dict[str, DetectorEntry] = {}
+    jobs: dict[str, JobEntry] = {}
+    for name, entry in previous.detectors.items():
+        if name in experiment.detectors or name in experiment.load_errors:
+            continue
+        finished = {
+            f"{name}/{sequence.id}": stored
+            for sequence in experiment.sequences
+            if (stored := store.outcome_entry(name, sequence.id, entry.key)) is not None
+        }
+        if finished:
+            detectors[name] = entry
+            jobs.update(finished)
+    return detectors, jobs
 
 
 def store_result(experiment: Experiment, result: JobResult, record: Manifest) -> None:
@@ -377,8 +410,16 @@ def execute(
     experiment.store.write_manifest(record)
     summary = RunSummary(jobs=len(jobs))
     for entry_id, entry in record.jobs.items():
-        if entry.status == OK:
+        if entry.status == OK and entry_id.split("/", 1)[0] in experiment.detectors:
             summary.cached.append(entry_id)
+    kept = sorted(set(record.detectors) - set(experiment.detectors))
+    if kept and progress:
+        print(
+            f"kept the stored results of {len(kept)} detector{'s' * (len(kept) != 1)} of "
+            f"earlier runs in {experiment.out} (not in this run, same dataset): "
+            f"{', '.join(kept)}; the tables and report include them",
+            file=sys.stderr,
+        )
     for name, error in experiment.load_errors.items():
         summary.failures[f"{name} (failed to load)"] = error
     total_frames = sum(job.sequence.n_frames or 0 for job in jobs)

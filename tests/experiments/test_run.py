@@ -425,6 +425,32 @@ def test_config_variants_run_as_detectors_of_their_own(tmp_path, capsys):
     assert table.loc["fd-strict", "tp"] == 0 and table.loc["frame-diff", "tp"] > 0
 
 
+def test_detectors_of_earlier_runs_into_the_same_directory_are_kept(tmp_path, capsys):
+    # `run frame-diff`, then `run fd-strict` into the same directory: one report
+    # of both; on another dataset (another seed) the earlier results are dropped.
+    extra = '[detectors.variants.fd-strict]\nbase = "frame-diff"\nparams = { threshold = 200.0 }\n'
+    config = _config(tmp_path, names=("frame-diff", "fd-strict"), extra=extra)
+    out = tmp_path / "out"
+    base = ["--config", str(config), "--out", str(out), "--jobs", "1", "--no-report"]
+    assert main(["run", "frame-diff", *base]) == 0
+    capsys.readouterr()
+    assert main(["run", "fd-strict", *base]) == 0
+    err = capsys.readouterr().err
+    assert "kept the stored results of 1 detector of earlier runs" in err and "frame-diff" in err
+    assert "2 detector runs computed, 0 taken from the cache" in err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["detectors"]) == {"frame-diff", "fd-strict"}
+    assert {j["status"] for j in manifest["jobs"].values()} == {"ok"} and len(manifest["jobs"]) == 4
+    table = pd.read_csv(out / "tables" / "comparison.csv", index_col="detector")
+    assert set(table.index) == {"frame-diff", "fd-strict"}
+
+    config.write_text(config.read_text().replace("seed = 1", "seed = 2"))
+    assert main(["run", "fd-strict", *base]) == 0
+    assert "kept the stored results" not in capsys.readouterr().err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["detectors"]) == {"fd-strict"}
+
+
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [
