@@ -77,6 +77,11 @@ class KalmanParams:
     initial_looming_sigma : float
         Prior standard deviation of the growth rate ``(ds/dt) / s`` of a new
         track, 1/s (0.5: a time to contact of 2 s at one sigma).
+    size_gate_probability : float
+        A size measurement whose innovation lies outside this probability
+        region of its predicted distribution (chi-square, 1 degree of freedom)
+        is not taken in: the update uses the position only (`update`). In
+        (0, 1]; 1 takes in every size (the filter before the gate).
     """
 
     position_sigma: float = param(1.0, gt=0, finite=True)
@@ -86,6 +91,7 @@ class KalmanParams:
     inverse_size_acceleration: float = param(0.05, gt=0, finite=True)
     initial_velocity_sigma: float = param(150.0, gt=0, finite=True)
     initial_looming_sigma: float = param(0.5, gt=0, finite=True)
+    size_gate_probability: float = param(1.0, gt=0, le=1)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -193,10 +199,39 @@ def warp(kf: KalmanFilter, homography: np.ndarray) -> None:
     kf.P = t @ kf.P @ t.T
 
 
-def update(kf: KalmanFilter, x: float, y: float, size: float, params: KalmanParams) -> None:
-    """Correct ``kf`` with the measurement ``(x, y, size)``."""
+def size_innovation(kf: KalmanFilter, size: float, params: KalmanParams) -> float:
+    """Squared normalised innovation of a size measurement (px) against the
+    predicted inverse size of ``kf``: ``(1/s - w)^2 / (P_ww + R_ww)``, chi-square
+    with 1 degree of freedom for a measurement the model explains."""
     size = _check_size(size)
-    kf.update(np.array([x, y, 1.0 / size]), R=measurement_noise(size, params))
+    r = measurement_noise(size, params)[2, 2]
+    return (1.0 / size - float(kf.x[W])) ** 2 / (float(kf.P[W, W]) + r)
+
+
+def update(
+    kf: KalmanFilter, x: float, y: float, size: float, params: KalmanParams, use_size: bool = True
+) -> None:
+    """Correct ``kf`` with the measurement ``(x, y, size)``; the position only
+    when ``use_size`` is False (a size outside the gate, `size_innovation`)."""
+    size = _check_size(size)
+    r = measurement_noise(size, params)
+    if use_size:
+        kf.update(np.array([x, y, 1.0 / size]), R=r)
+    else:
+        kf.update(np.array([x, y]), R=r[:2, :2], H=kf.H[:2])
+
+
+def restart_size(kf: KalmanFilter, size: float, params: KalmanParams) -> None:
+    """Start the size and growth rate of ``kf`` again at ``size`` px, not
+    growing, with a new track's prior (`new_filter`); the position and velocity
+    and their covariance are kept, their correlation with the size dropped."""
+    size = _check_size(size)
+    r = measurement_noise(size, params)
+    kf.x[W], kf.x[DW] = 1.0 / size, 0.0
+    kf.P[[W, DW], :] = 0.0
+    kf.P[:, [W, DW]] = 0.0
+    kf.P[W, W] = r[2, 2]
+    kf.P[DW, DW] = (params.initial_looming_sigma / size) ** 2
 
 
 def innovation_distance(

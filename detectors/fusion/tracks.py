@@ -100,6 +100,16 @@ class TrackParams:
     looming_at_border : bool
         Score looming on border tracks too (False; True is the detector before
         the border rule, the ablation).
+    looming_min_size_updates : int
+        A track scores looming only once this many of its measurements' sizes
+        have been taken in since its size (re)started (0: from the first).
+    size_restart_after : int
+        After this many measurements in a row whose size fell outside the
+        filter's size gate (`kalman.KalmanParams.size_gate_probability`), the
+        track's size and growth rate start again at the measured size, not
+        growing (`kalman.restart_size`): the object really changed size (its
+        silhouette took in a neighbour, or a part was lost), and a change
+        that is not a growth is not looming.
     """
 
     gate_probability: float = param(0.999, gt=0, lt=1)
@@ -112,6 +122,8 @@ class TrackParams:
     max_tracks: int = param(64, integer=True, ge=1)
     looming_border_px: float = param(24.0, ge=0, finite=True)
     looming_at_border: bool = param(False, choices=(True, False))
+    looming_min_size_updates: int = param(0, integer=True, ge=0)
+    size_restart_after: int = param(3, integer=True, ge=1)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -162,6 +174,9 @@ class Track:
     updated_by: int = 0
     #: The least `Measurement.border_gap` of the track's silhouettes so far, px.
     border_gap: float = math.inf
+    #: Sizes taken in since the size (re)started, and sizes refused in a row.
+    size_updates: int = 1
+    size_rejections: int = 0
 
     @property
     def confirmed(self) -> bool:
@@ -203,6 +218,7 @@ class FusionTracker:
         self.kalman_params = kalman_params
         self.frame_interval = frame_interval
         self.gate = float(chi2.ppf(params.gate_probability, df=2))
+        self.size_gate = float(chi2.ppf(kalman_params.size_gate_probability, df=1))
         self.tracks: list[Track] = []
         self.n_confirmed = 0
 
@@ -226,7 +242,7 @@ class FusionTracker:
         for ti, mi in assigned:
             track, m = self.tracks[ti], measurements[mi]
             used.add(mi)
-            kalman.update(track.kf, m.x, m.y, m.size, kp)
+            self._update(track, m)
             track.misses = 0
             track.box = m.box
             track.updated_by = m.sources
@@ -267,6 +283,20 @@ class FusionTracker:
         rows, cols = linear_sum_assignment(cost)
         return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _FORBIDDEN]
 
+    def _update(self, track: Track, m: Measurement) -> None:
+        """The filter's update, its size gated (`TrackParams.size_restart_after`)."""
+        kp = self.kalman_params
+        use_size = kalman.size_innovation(track.kf, m.size, kp) <= self.size_gate
+        if use_size:
+            track.size_rejections = 0
+            track.size_updates += 1
+        else:
+            track.size_rejections += 1
+            if track.size_rejections >= self.params.size_restart_after:
+                kalman.restart_size(track.kf, m.size, kp)
+                track.size_rejections, track.size_updates = 0, 1
+        kalman.update(track.kf, m.x, m.y, m.size, kp, use_size=use_size)
+
     def _confirm(self, track: Track) -> None:
         if track.confirmed:
             return
@@ -284,6 +314,8 @@ class FusionTracker:
         grow = kalman.significant_looming(track.kf, p.looming_sigmas)
         if not p.looming_at_border and track.border_gap <= p.looming_border_px:
             grow = 0.0  # a border-cut silhouette's size is not the object's
+        if track.size_updates < p.looming_min_size_updates:
+            grow = 0.0
         assert track.id is not None and track.source is not None
         return Report(
             box=track.box,

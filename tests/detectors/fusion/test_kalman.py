@@ -144,3 +144,45 @@ def test_warp_refuses_a_homography_that_is_not_finite():
         kalman.warp(kf, np.full((3, 3), np.nan))
     with pytest.raises(ValueError, match="to infinity"):
         kalman.warp(kf, np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0.0]]))
+
+
+def test_size_innovation_of_a_new_filter_by_hand():
+    # A new filter at 8 px has P_ww = R_ww(8 px) = (1 px / 8^2)^2; a measurement
+    # of 16 px (noise max(1, 0.08 * 16) = 1.28 px, R_ww = (1.28 / 16^2)^2):
+    # innovation 1/16 - 1/8 = -1/16, so (1/16)^2 / ((1/64)^2 + (1.28/256)^2) = 14.5.
+    params = KalmanParams()
+    kf = kalman.new_filter(0.0, 0.0, 8.0, params)
+    assert kalman.size_innovation(kf, 8.0, params) == 0.0
+    expected = (1 / 16) ** 2 / ((1 / 64) ** 2 + (1.28 / 256) ** 2)
+    assert kalman.size_innovation(kf, 16.0, params) == pytest.approx(expected, rel=1e-12)
+    assert expected == pytest.approx(14.5, abs=0.05)
+
+
+def test_a_position_only_update_leaves_the_size_and_growth_alone():
+    params = KalmanParams()
+    kf = kalman.new_filter(10.0, 20.0, 8.0, params)
+    kalman.predict(kf, 1.0 / FPS, params)
+    before = kf.x[[kalman.W, DW]].copy()
+    kalman.update(kf, 13.0, 20.0, 16.0, params, use_size=False)
+    np.testing.assert_array_equal(kf.x[[kalman.W, DW]], before)
+    assert 10.0 < kf.x[kalman.X] < 13.0  # the position did move towards the measurement
+
+
+def test_restart_size_starts_a_new_size_not_growing():
+    params = KalmanParams()
+    sizes = 24.0 / (6.0 - np.arange(30) / FPS)  # growing
+    kf = _run(sizes, params)
+    assert kalman.looming(kf) > 0.1
+    position = kf.x[:4].copy()
+    kalman.restart_size(kf, 40.0, params)
+    assert kalman.size(kf) == pytest.approx(40.0)
+    assert kalman.looming(kf) == 0.0 and kalman.significant_looming(kf, 2.0) == 0.0
+    np.testing.assert_array_equal(kf.x[:4], position)
+    assert np.all(kf.P[:4, 4:] == 0.0)
+    assert kf.P[DW, DW] == pytest.approx((params.initial_looming_sigma / 40.0) ** 2)
+
+
+@pytest.mark.parametrize("value", [0.0, -0.1, 1.5])
+def test_bad_size_gate_names_the_field(value):
+    with pytest.raises(ValueError, match="size_gate_probability"):
+        KalmanParams(size_gate_probability=value)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from detectors.fusion import kalman
 from detectors.fusion.kalman import KalmanParams
 from detectors.fusion.sources import DIFF, TBD, confirmed_by, source_name, track_id
 from detectors.fusion.tracks import FusionTracker, Measurement, TrackParams
@@ -164,3 +165,69 @@ def test_the_registered_prediction_keeps_one_track_through_camera_jitter():
     unregistered = _jittered_track_ids(register=False)
     assert len(set(unregistered) - {None}) >= 10
     assert unregistered.count(None) >= 10
+
+
+def _peak_looming(sizes, track_params, kalman_params):
+    tracker = FusionTracker(track_params, kalman_params, 1.0 / FPS)
+    peak = 0.0
+    for k, s in enumerate(sizes):
+        for r in tracker.step(k / FPS, [_m(50.0, 50.0, size=s, sources=TBD)]):
+            peak = max(peak, r.looming_score)
+    return peak, tracker
+
+
+def test_a_one_frame_size_jump_is_looming_without_the_size_gate_and_not_with_it():
+    # The silhouette of a steady 4 px object is 16 px for one frame (frame 30),
+    # as one that takes in a neighbour is: without the gate the filter is sure
+    # of a growth rate of several per second; with it, that size is refused
+    # and nothing looms.
+    sizes = [16.0 if k == 30 else 4.0 for k in range(45)]
+    params = TrackParams(tbd_hits=1)
+    ungated, _ = _peak_looming(sizes, params, KalmanParams(size_gate_probability=1.0))
+    gated, tracker = _peak_looming(sizes, params, KalmanParams(size_gate_probability=0.999))
+    assert ungated > 20.0 * 2.0
+    assert gated == 0.0
+    assert tracker.tracks[0].size_updates == 44
+
+
+def test_a_lasting_size_change_restarts_the_size_without_looming():
+    # 8 px, then 16 px from frame 30 on: refused 3 times, then the size starts
+    # again at 16 px, not growing.
+    sizes = [8.0 if k < 30 else 16.0 for k in range(60)]
+    params = TrackParams(tbd_hits=1, size_restart_after=3)
+    peak, tracker = _peak_looming(sizes, params, KalmanParams(size_gate_probability=0.999))
+    assert peak == 0.0
+    (track,) = tracker.tracks
+    assert kalman.size(track.kf) == pytest.approx(16.0, rel=0.02)
+
+
+def test_the_size_gate_keeps_a_collision_course():
+    # The growing target of `test_score_rises_with_growth_and_not_without`
+    # (2 s to contact at the end): no size is refused, and it looms as before.
+    params = TrackParams(tbd_hits=1)
+    sizes = [24.0 / (6.0 - k / FPS) for k in range(60)]
+    ungated, _ = _peak_looming(sizes, params, KalmanParams(size_gate_probability=1.0))
+    gated, tracker = _peak_looming(sizes, params, KalmanParams(size_gate_probability=0.999))
+    assert gated == pytest.approx(ungated, rel=1e-12)
+    assert tracker.tracks[0].size_updates == 60
+
+
+def test_no_looming_before_the_least_number_of_sizes():
+    sizes = [24.0 / (6.0 - k / FPS) for k in range(60)]
+    tracker = FusionTracker(
+        TrackParams(tbd_hits=1, looming_min_size_updates=61), KalmanParams(), 1.0 / FPS
+    )
+    for k, s in enumerate(sizes):
+        reports = tracker.step(k / FPS, [_m(50.0, 50.0, size=s, sources=TBD)])
+    assert reports[0].looming_score == 0.0
+    assert reports[0].looming == pytest.approx(0.5, rel=0.1)  # the estimate is kept
+    reports = tracker.step(60 / FPS, [_m(50.0, 50.0, size=24.0 / (6.0 - 4.0), sources=TBD)])
+    assert reports[0].looming_score > 20.0 * 0.25
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("looming_min_size_updates", -1), ("size_restart_after", 0)]
+)
+def test_bad_size_rule_params_name_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        TrackParams(**{field: value})
