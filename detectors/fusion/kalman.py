@@ -81,7 +81,17 @@ class KalmanParams:
         A size measurement whose innovation lies outside this probability
         region of its predicted distribution (chi-square, 1 degree of freedom)
         is not taken in: the update uses the position only (`update`). In
-        (0, 1]; 1 takes in every size (the filter before the gate).
+        (0, 1]; 1 takes in every size (the filter before the gate). 0.999.
+    size_update : str
+        How a size measurement corrects the inverse size: "size" (the default:
+        an extended Kalman step on ``s = 1 / w``, linearised at the predicted
+        ``w``, its noise in px) or "inverse" (a linear step on the measured
+        ``1 / s``, its noise ``sigma_s / s^2`` at the measured size: the filter
+        before). The "inverse" step let a track run off to an infinite size:
+        a silhouette at the 1 px floor has ``sigma_w = 1``, so once one
+        outlier size had set the filter growing, the 1 px measurements that
+        followed could not stop it (a false track scored 4,922 on seed 1's
+        intruder-free footage; ``README.md``).
     """
 
     position_sigma: float = param(1.0, gt=0, finite=True)
@@ -91,7 +101,8 @@ class KalmanParams:
     inverse_size_acceleration: float = param(0.05, gt=0, finite=True)
     initial_velocity_sigma: float = param(150.0, gt=0, finite=True)
     initial_looming_sigma: float = param(0.5, gt=0, finite=True)
-    size_gate_probability: float = param(1.0, gt=0, le=1)
+    size_gate_probability: float = param(0.999, gt=0, le=1)
+    size_update: str = param("size", choices=("size", "inverse"))
 
     def __post_init__(self) -> None:
         validate(self)
@@ -199,26 +210,59 @@ def warp(kf: KalmanFilter, homography: np.ndarray) -> None:
     kf.P = t @ kf.P @ t.T
 
 
+def _size_row(kf: KalmanFilter, size: float, params: KalmanParams) -> tuple[float, float, float]:
+    """The size row of the measurement: ``(z, h, r)`` with the innovation
+    ``z - h`` and the row ``h`` of the (linearised) measurement matrix at `W`,
+    and the noise variance ``r``, for `KalmanParams.size_update`."""
+    sigma = max(params.size_sigma, params.size_sigma_fraction * size)
+    if params.size_update == "inverse":
+        return 1.0 / size - float(kf.x[W]), 1.0, (sigma / size**2) ** 2
+    w = float(kf.x[W])
+    # s = h(w) = 1 / w, linearised at the prediction: dh/dw = -1 / w^2.
+    return size - 1.0 / w, -1.0 / w**2, sigma**2
+
+
 def size_innovation(kf: KalmanFilter, size: float, params: KalmanParams) -> float:
-    """Squared normalised innovation of a size measurement (px) against the
-    predicted inverse size of ``kf``: ``(1/s - w)^2 / (P_ww + R_ww)``, chi-square
-    with 1 degree of freedom for a measurement the model explains."""
+    """Squared normalised innovation of a size measurement (px), chi-square with
+    1 degree of freedom for a measurement the model explains: ``(1/s - w)^2 /
+    (P_ww + R)`` for the "inverse" update, ``(s - 1/w)^2 / (P_ww / w^4 +
+    sigma_s^2)`` for the "size" one (`KalmanParams.size_update`). Infinite for a
+    filter whose inverse size is not positive (its size has run off to
+    infinity)."""
     size = _check_size(size)
-    r = measurement_noise(size, params)[2, 2]
-    return (1.0 / size - float(kf.x[W])) ** 2 / (float(kf.P[W, W]) + r)
+    if params.size_update == "size" and not float(kf.x[W]) > 0:
+        return math.inf
+    innovation, h, r = _size_row(kf, size, params)
+    return innovation**2 / (h * h * float(kf.P[W, W]) + r)
 
 
 def update(
     kf: KalmanFilter, x: float, y: float, size: float, params: KalmanParams, use_size: bool = True
 ) -> None:
     """Correct ``kf`` with the measurement ``(x, y, size)``; the position only
-    when ``use_size`` is False (a size outside the gate, `size_innovation`)."""
+    when ``use_size`` is False (a size outside the gate, `size_innovation`).
+
+    The "size" update is an extended Kalman step (`KalmanParams.size_update`):
+    filterpy's linear update is given the pseudo-measurement ``h_w w + (s -
+    1/w)`` for the row ``h_w = -1/w^2``, so that its innovation is ``s - 1/w``.
+    """
     size = _check_size(size)
-    r = measurement_noise(size, params)
-    if use_size:
-        kf.update(np.array([x, y, 1.0 / size]), R=r)
-    else:
-        kf.update(np.array([x, y]), R=r[:2, :2], H=kf.H[:2])
+    position_r = params.position_sigma**2
+    if not use_size:
+        kf.update(np.array([x, y]), R=position_r * np.eye(2), H=kf.H[:2])
+        return
+    if params.size_update == "size" and not float(kf.x[W]) > 0:
+        restart_size(kf, size, params)
+        kf.update(np.array([x, y]), R=position_r * np.eye(2), H=kf.H[:2])
+        return
+    if params.size_update == "inverse":
+        kf.update(np.array([x, y, 1.0 / size]), R=measurement_noise(size, params))
+        return
+    innovation, h, r = _size_row(kf, size, params)
+    rows = kf.H.copy()
+    rows[2, W] = h
+    z = np.array([x, y, h * float(kf.x[W]) + innovation])
+    kf.update(z, R=np.diag([position_r, position_r, r]), H=rows)
 
 
 def restart_size(kf: KalmanFilter, size: float, params: KalmanParams) -> None:

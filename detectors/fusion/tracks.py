@@ -77,9 +77,11 @@ class TrackParams:
         Weight of the past in the moving average of the evidence, in [0, 1)
         (0.8, about five frames).
     looming_gain : float
-        Score per unit of significant growth rate, seconds (20: a target 12.5 s
-        from contact, growth rate 0.08/s, gains 1.6, about the evidence of a
-        TBD report at twice its threshold).
+        Score per unit of significant growth rate, seconds (10: a target 12.5 s
+        from contact, growth rate 0.08/s, gains 0.8 at most; chosen on seed 1's
+        DAA collision courses with 5, 10, 12, 15 and 20: at 20 and 15 slowly
+        growing terrain clutter outscored the intruders, at 5 the looming came
+        too late; ``README.md``).
     looming_sigmas : float
         Only the growth rate above this many standard deviations of its
         estimate counts (2).
@@ -102,7 +104,9 @@ class TrackParams:
         the border rule, the ablation).
     looming_min_size_updates : int
         A track scores looming only once this many of its measurements' sizes
-        have been taken in since its size (re)started (0: from the first).
+        have been taken in since its size (re)started (8, about half a second at
+        15 fps; 0: from the first). A young track's growth rate rests on a few
+        sizes of a few pixels; 8 and 15 gave the same operating point on seed 1.
     size_restart_after : int
         After this many measurements in a row whose size fell outside the
         filter's size gate (`kalman.KalmanParams.size_gate_probability`), the
@@ -117,12 +121,12 @@ class TrackParams:
     tbd_hits: int = param(2, integer=True, ge=1)
     diff_hits: int = param(4, integer=True, ge=1)
     evidence_memory: float = param(0.8, ge=0, lt=1)
-    looming_gain: float = param(20.0, ge=0, finite=True)
+    looming_gain: float = param(10.0, ge=0, finite=True)
     looming_sigmas: float = param(2.0, ge=0, finite=True)
     max_tracks: int = param(64, integer=True, ge=1)
     looming_border_px: float = param(24.0, ge=0, finite=True)
     looming_at_border: bool = param(False, choices=(True, False))
-    looming_min_size_updates: int = param(0, integer=True, ge=0)
+    looming_min_size_updates: int = param(8, integer=True, ge=0)
     size_restart_after: int = param(3, integer=True, ge=1)
 
     def __post_init__(self) -> None:

@@ -97,7 +97,7 @@ def test_a_disk_entering_from_the_border_scores_no_looming():
     sequence = disk_sequence(lambda t: (-12.0 + 6.0 * t, 75.0), lambda t: 30.0, n_frames=45)
     scores = {}
     for at_border in (True, False):
-        params = FusionParams(tracking=TrackParams(looming_at_border=at_border))
+        params = FusionParams(tracking=TrackParams(looming_at_border=at_border, looming_gain=20.0))
         reports = [r for _, rs in _run(FusionDetector(params), sequence) for r in rs]
         assert reports and reports[-1].looming > 0.3
         scores[at_border] = [r.looming_score for r in reports]

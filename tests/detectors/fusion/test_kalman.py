@@ -21,8 +21,9 @@ def _run(sizes, params=None, xs=None):
     return kf
 
 
+@pytest.mark.parametrize(("update", "exact_rel"), [("inverse", 1e-3), ("size", 2e-3)])
 @pytest.mark.parametrize(("contact_s", "span_px"), [(6.0, 24.0), (10.0, 60.0), (15.0, 30.0)])
-def test_collision_course_growth_rate_and_time_to_contact(contact_s, span_px):
+def test_collision_course_growth_rate_and_time_to_contact(contact_s, span_px, update, exact_rel):
     # A collision course at constant closing speed: s = f b / (v (T - t)) =
     # span / (T - t) px, so at t the growth rate is ds/dt = span / (T - t)^2 and
     # the time to contact T - t. Observed until 2 s before contact, sizes
@@ -31,10 +32,12 @@ def test_collision_course_growth_rate_and_time_to_contact(contact_s, span_px):
     t = np.arange(0.0, contact_s - 2.0 + 1e-9, 1.0 / FPS)
     truth = span_px / (contact_s - t)
     measured = truth + rng.normal(0.0, np.maximum(0.3, 0.04 * truth))
-    exact, noisy = _run(truth), _run(measured)
-    # The inverse size falls linearly on this course: the model is exact.
-    assert kalman.growth_rate(exact) == pytest.approx(span_px / 4.0, rel=1e-3)
-    assert kalman.time_to_contact(exact) == pytest.approx(2.0, rel=1e-3)
+    params = KalmanParams(size_update=update)
+    exact, noisy = _run(truth, params), _run(measured, params)
+    # The inverse size falls linearly on this course: the model is exact (the
+    # "size" update only through its linearisation at the prediction).
+    assert kalman.growth_rate(exact) == pytest.approx(span_px / 4.0, rel=exact_rel)
+    assert kalman.time_to_contact(exact) == pytest.approx(2.0, rel=exact_rel)
     assert kalman.growth_rate(noisy) == pytest.approx(span_px / 4.0, rel=0.15)
     assert kalman.time_to_contact(noisy) == pytest.approx(2.0, rel=0.15)
     assert kalman.looming(noisy) == pytest.approx(0.5, rel=0.15)
@@ -148,9 +151,16 @@ def test_warp_refuses_a_homography_that_is_not_finite():
 
 def test_size_innovation_of_a_new_filter_by_hand():
     # A new filter at 8 px has P_ww = R_ww(8 px) = (1 px / 8^2)^2; a measurement
-    # of 16 px (noise max(1, 0.08 * 16) = 1.28 px, R_ww = (1.28 / 16^2)^2):
-    # innovation 1/16 - 1/8 = -1/16, so (1/16)^2 / ((1/64)^2 + (1.28/256)^2) = 14.5.
-    params = KalmanParams()
+    # of 16 px has the noise max(1, 0.08 * 16) = 1.28 px.
+    # "size": innovation 16 - 8 = 8 px, h = -1 / w^2 = -64, so
+    # 8^2 / (64^2 (1/64)^2 + 1.28^2) = 64 / 2.6384 = 24.26.
+    params = KalmanParams(size_update="size")
+    kf = kalman.new_filter(0.0, 0.0, 8.0, params)
+    assert kalman.size_innovation(kf, 8.0, params) == 0.0
+    assert kalman.size_innovation(kf, 16.0, params) == pytest.approx(64 / 2.6384, rel=1e-12)
+    # "inverse": innovation 1/16 - 1/8 = -1/16 in 1/px, R_ww = (1.28 / 16^2)^2,
+    # so (1/16)^2 / ((1/64)^2 + (1.28/256)^2) = 14.5.
+    params = KalmanParams(size_update="inverse")
     kf = kalman.new_filter(0.0, 0.0, 8.0, params)
     assert kalman.size_innovation(kf, 8.0, params) == 0.0
     expected = (1 / 16) ** 2 / ((1 / 64) ** 2 + (1.28 / 256) ** 2)
@@ -186,3 +196,18 @@ def test_restart_size_starts_a_new_size_not_growing():
 def test_bad_size_gate_names_the_field(value):
     with pytest.raises(ValueError, match="size_gate_probability"):
         KalmanParams(size_gate_probability=value)
+
+
+def test_a_filter_whose_size_ran_off_to_infinity_is_restarted_by_a_size_update():
+    params = KalmanParams(size_update="size")
+    kf = kalman.new_filter(0.0, 0.0, 8.0, params)
+    kf.x[kalman.W] = -0.01  # beyond an infinite size
+    assert kalman.size_innovation(kf, 8.0, params) == math.inf
+    kalman.update(kf, 0.0, 0.0, 6.0, params)
+    assert kalman.size(kf) == pytest.approx(6.0) and kalman.looming(kf) == 0.0
+
+
+@pytest.mark.parametrize("value", ["sizes", ""])
+def test_bad_size_update_names_the_choices(value):
+    with pytest.raises(ValueError, match=r"size_update.*size.*inverse"):
+        KalmanParams(size_update=value)

@@ -95,7 +95,7 @@ def test_no_looming_for_a_track_that_touched_the_border(gap, at_border, scores):
         t = k / FPS
         m = _m(50.0, 50.0, size=24.0 / (6.0 - t), sources=TBD, border_gap=gap if k == 10 else 50.0)
         reports = tracker.step(t, [m])
-    assert (reports[0].looming_score > 20.0 * 0.25) is scores
+    assert (reports[0].looming_score > params.looming_gain * 0.25) is scores
     assert reports[0].looming == pytest.approx(0.5, rel=0.1)  # the estimate is kept
 
 
@@ -183,9 +183,12 @@ def test_a_one_frame_size_jump_is_looming_without_the_size_gate_and_not_with_it(
     # and nothing looms.
     sizes = [16.0 if k == 30 else 4.0 for k in range(45)]
     params = TrackParams(tbd_hits=1)
-    ungated, _ = _peak_looming(sizes, params, KalmanParams(size_gate_probability=1.0))
-    gated, tracker = _peak_looming(sizes, params, KalmanParams(size_gate_probability=0.999))
-    assert ungated > 20.0 * 2.0
+    before = {"size_update": "inverse", "size_gate_probability": 1.0}
+    ungated, _ = _peak_looming(sizes, params, KalmanParams(**before))
+    gated, tracker = _peak_looming(
+        sizes, params, KalmanParams(**(before | {"size_gate_probability": 0.999}))
+    )
+    assert ungated > params.looming_gain * 2.0
     assert gated == 0.0
     assert tracker.tracks[0].size_updates == 44
 
@@ -222,7 +225,7 @@ def test_no_looming_before_the_least_number_of_sizes():
     assert reports[0].looming_score == 0.0
     assert reports[0].looming == pytest.approx(0.5, rel=0.1)  # the estimate is kept
     reports = tracker.step(60 / FPS, [_m(50.0, 50.0, size=24.0 / (6.0 - 4.0), sources=TBD)])
-    assert reports[0].looming_score > 20.0 * 0.25
+    assert reports[0].looming_score > tracker.params.looming_gain * 0.25
 
 
 @pytest.mark.parametrize(
@@ -231,3 +234,23 @@ def test_no_looming_before_the_least_number_of_sizes():
 def test_bad_size_rule_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         TrackParams(**{field: value})
+
+
+@pytest.mark.parametrize("update", ["inverse", "size"])
+def test_one_outlier_from_the_one_pixel_floor_does_not_run_the_size_off(update):
+    # A 1 px silhouette (the floor) measured 6 px on one frame, then 1 px again
+    # (seed 1's worst false track, mountains-clear-none-01): the "inverse" update
+    # gives 1 px measurements sigma_w = 1, so they cannot stop the growth the
+    # outlier set off, and the size runs off to infinity (a looming score
+    # above 50); the "size" update measures in px, where 1 px against a
+    # prediction of several is a large innovation. No size gate, no least number
+    # of sizes: the update alone.
+    sizes = [6.0 if k == 30 else 1.0 for k in range(45)]
+    params = TrackParams(tbd_hits=1, looming_min_size_updates=0)
+    peak, tracker = _peak_looming(
+        sizes, params, KalmanParams(size_update=update, size_gate_probability=1.0)
+    )
+    if update == "inverse":
+        assert peak > 50.0 and kalman.size(tracker.tracks[0].kf) == float("inf")
+    else:
+        assert peak == 0.0 and kalman.size(tracker.tracks[0].kf) < 1.5
