@@ -77,9 +77,11 @@ class TrackParams:
         Weight of the past in the moving average of the evidence, in [0, 1)
         (0.8, about five frames).
     looming_gain : float
-        Score per unit of significant growth rate, seconds (20: a target 12.5 s
-        from contact, growth rate 0.08/s, gains 1.6, about the evidence of a
-        TBD report at twice its threshold).
+        Score per unit of significant growth rate, seconds (10: a target 12.5 s
+        from contact, growth rate 0.08/s, gains 0.8 at most; chosen on seed 1's
+        DAA collision courses with 5, 10, 12, 15 and 20: at 20 and 15 slowly
+        growing terrain clutter outscored the intruders, at 5 the looming came
+        too late; ``README.md``).
     looming_sigmas : float
         Only the growth rate above this many standard deviations of its
         estimate counts (2).
@@ -100,6 +102,18 @@ class TrackParams:
     looming_at_border : bool
         Score looming on border tracks too (False; True is the detector before
         the border rule, the ablation).
+    looming_min_size_updates : int
+        A track scores looming only once this many of its measurements' sizes
+        have been taken in since its size (re)started (8, about half a second at
+        15 fps; 0: from the first). A young track's growth rate rests on a few
+        sizes of a few pixels; 8 and 15 gave the same operating point on seed 1.
+    size_restart_after : int
+        After this many measurements in a row whose size fell outside the
+        filter's size gate (`kalman.KalmanParams.size_gate_probability`), the
+        track's size and growth rate start again at the measured size, not
+        growing (`kalman.restart_size`): the object really changed size (its
+        silhouette took in a neighbour, or a part was lost), and a change
+        that is not a growth is not looming.
     """
 
     gate_probability: float = param(0.999, gt=0, lt=1)
@@ -107,11 +121,13 @@ class TrackParams:
     tbd_hits: int = param(2, integer=True, ge=1)
     diff_hits: int = param(4, integer=True, ge=1)
     evidence_memory: float = param(0.8, ge=0, lt=1)
-    looming_gain: float = param(20.0, ge=0, finite=True)
+    looming_gain: float = param(10.0, ge=0, finite=True)
     looming_sigmas: float = param(2.0, ge=0, finite=True)
     max_tracks: int = param(64, integer=True, ge=1)
     looming_border_px: float = param(24.0, ge=0, finite=True)
     looming_at_border: bool = param(False, choices=(True, False))
+    looming_min_size_updates: int = param(8, integer=True, ge=0)
+    size_restart_after: int = param(3, integer=True, ge=1)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -162,6 +178,9 @@ class Track:
     updated_by: int = 0
     #: The least `Measurement.border_gap` of the track's silhouettes so far, px.
     border_gap: float = math.inf
+    #: Sizes taken in since the size (re)started, and sizes refused in a row.
+    size_updates: int = 1
+    size_rejections: int = 0
 
     @property
     def confirmed(self) -> bool:
@@ -203,6 +222,7 @@ class FusionTracker:
         self.kalman_params = kalman_params
         self.frame_interval = frame_interval
         self.gate = float(chi2.ppf(params.gate_probability, df=2))
+        self.size_gate = float(chi2.ppf(kalman_params.size_gate_probability, df=1))
         self.tracks: list[Track] = []
         self.n_confirmed = 0
 
@@ -226,7 +246,7 @@ class FusionTracker:
         for ti, mi in assigned:
             track, m = self.tracks[ti], measurements[mi]
             used.add(mi)
-            kalman.update(track.kf, m.x, m.y, m.size, kp)
+            self._update(track, m)
             track.misses = 0
             track.box = m.box
             track.updated_by = m.sources
@@ -267,6 +287,20 @@ class FusionTracker:
         rows, cols = linear_sum_assignment(cost)
         return [(int(r), int(c)) for r, c in zip(rows, cols) if cost[r, c] < _FORBIDDEN]
 
+    def _update(self, track: Track, m: Measurement) -> None:
+        """The filter's update, its size gated (`TrackParams.size_restart_after`)."""
+        kp = self.kalman_params
+        use_size = kalman.size_innovation(track.kf, m.size, kp) <= self.size_gate
+        if use_size:
+            track.size_rejections = 0
+            track.size_updates += 1
+        else:
+            track.size_rejections += 1
+            if track.size_rejections >= self.params.size_restart_after:
+                kalman.restart_size(track.kf, m.size, kp)
+                track.size_rejections, track.size_updates = 0, 1
+        kalman.update(track.kf, m.x, m.y, m.size, kp, use_size=use_size)
+
     def _confirm(self, track: Track) -> None:
         if track.confirmed:
             return
@@ -284,6 +318,8 @@ class FusionTracker:
         grow = kalman.significant_looming(track.kf, p.looming_sigmas)
         if not p.looming_at_border and track.border_gap <= p.looming_border_px:
             grow = 0.0  # a border-cut silhouette's size is not the object's
+        if track.size_updates < p.looming_min_size_updates:
+            grow = 0.0
         assert track.id is not None and track.source is not None
         return Report(
             box=track.box,
