@@ -81,7 +81,7 @@ class KalmanParams:
         A size measurement whose innovation lies outside this probability
         region of its predicted distribution (chi-square, 1 degree of freedom)
         is not taken in: the update uses the position only (`update`). In
-        (0, 1]; 1 takes in every size (the filter before the gate). 0.999.
+        (0, 1] (0.999; 1 takes in every size, the filter before the gate).
     size_update : str
         How a size measurement corrects the inverse size: "size" (the default:
         an extended Kalman step on ``s = 1 / w``, linearised at the predicted
@@ -211,9 +211,9 @@ def warp(kf: KalmanFilter, homography: np.ndarray) -> None:
 
 
 def _size_row(kf: KalmanFilter, size: float, params: KalmanParams) -> tuple[float, float, float]:
-    """The size row of the measurement: ``(z, h, r)`` with the innovation
-    ``z - h`` and the row ``h`` of the (linearised) measurement matrix at `W`,
-    and the noise variance ``r``, for `KalmanParams.size_update`."""
+    """The size row of the measurement for `KalmanParams.size_update`:
+    ``(innovation, h_w, r)``, the innovation, the entry at `W` of the
+    (linearised) measurement matrix and the noise variance."""
     sigma = max(params.size_sigma, params.size_sigma_fraction * size)
     if params.size_update == "inverse":
         return 1.0 / size - float(kf.x[W]), 1.0, (sigma / size**2) ** 2
@@ -248,15 +248,14 @@ def update(
     """
     size = _check_size(size)
     position_r = params.position_sigma**2
+    if use_size and params.size_update == "inverse":
+        kf.update(np.array([x, y, 1.0 / size]), R=measurement_noise(size, params))
+        return
+    if use_size and not float(kf.x[W]) > 0:
+        restart_size(kf, size, params)  # the size ran off to infinity: start it again
+        use_size = False
     if not use_size:
         kf.update(np.array([x, y]), R=position_r * np.eye(2), H=kf.H[:2])
-        return
-    if params.size_update == "size" and not float(kf.x[W]) > 0:
-        restart_size(kf, size, params)
-        kf.update(np.array([x, y]), R=position_r * np.eye(2), H=kf.H[:2])
-        return
-    if params.size_update == "inverse":
-        kf.update(np.array([x, y, 1.0 / size]), R=measurement_noise(size, params))
         return
     innovation, h, r = _size_row(kf, size, params)
     rows = kf.H.copy()
