@@ -137,6 +137,13 @@ def _check_size(size: float) -> float:
     return size
 
 
+def _size_prior(size: float, params: KalmanParams) -> tuple[float, float]:
+    """Prior variances of the inverse size and its rate for a size (re)started at
+    ``size`` px, not growing: the measurement's ``R_ww`` and
+    ``(initial_looming_sigma / size)^2``."""
+    return measurement_noise(size, params)[2, 2], (params.initial_looming_sigma / size) ** 2
+
+
 def new_filter(x: float, y: float, size: float, params: KalmanParams) -> KalmanFilter:
     """A filter started at the measurement ``(x, y, size)`` at rest, not growing."""
     size = _check_size(size)
@@ -152,8 +159,7 @@ def new_filter(x: float, y: float, size: float, params: KalmanParams) -> KalmanF
             r[1, 1],
             params.initial_velocity_sigma**2,
             params.initial_velocity_sigma**2,
-            r[2, 2],
-            (params.initial_looming_sigma / size) ** 2,
+            *_size_prior(size, params),
         ]
     )
     return kf
@@ -269,12 +275,10 @@ def restart_size(kf: KalmanFilter, size: float, params: KalmanParams) -> None:
     growing, with a new track's prior (`new_filter`); the position and velocity
     and their covariance are kept, their correlation with the size dropped."""
     size = _check_size(size)
-    r = measurement_noise(size, params)
     kf.x[W], kf.x[DW] = 1.0 / size, 0.0
     kf.P[[W, DW], :] = 0.0
     kf.P[:, [W, DW]] = 0.0
-    kf.P[W, W] = r[2, 2]
-    kf.P[DW, DW] = (params.initial_looming_sigma / size) ** 2
+    kf.P[W, W], kf.P[DW, DW] = _size_prior(size, params)
 
 
 def innovation_distance(
