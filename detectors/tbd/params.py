@@ -493,6 +493,14 @@ class CmoHmmParams(TbdParams):
     """
 
 
+#: `cmo-viterbi`'s CMO element length, px (`cmo-hmm` keeps `CmoParams`'s 5): 7 since
+#: 2026-12-18, chosen on the validation clips and simulator seed 1, where it raised
+#: the pooled airplane F 47.8 -> 52.3 % and seed 1's paper-grid F 58.0 -> 65.0 %;
+#: for `cmo-hmm` the seed-1 collision courses spoke against it (``README.md``,
+#: "Defaults chosen on the validation clips and seed 1").
+VITERBI_CMO_LENGTH = 7
+
+
 @dataclass(frozen=True)
 class CmoViterbiParams(TbdParams):
     """Parameters of `CmoViterbiDetector`: those of `TbdParams`, with the bank's
@@ -500,9 +508,11 @@ class CmoViterbiParams(TbdParams):
 
     The default threshold (``decision.threshold`` 18) is tuned like
     `CmoHmmParams`'s, on the same plateau; the same 23 % of seed 1's intruder-free
-    frames exceed it (30.1 gives none).
+    frames exceed it (30.1 gives none). The CMO element is 7 px
+    (`VITERBI_CMO_LENGTH`), not `CmoParams`'s 5.
     """
 
+    cmo: CmoParams = field(default_factory=lambda: CmoParams(length=VITERBI_CMO_LENGTH))
     bank: ViterbiBankParams = field(default_factory=ViterbiBankParams)
 
     renamed_fields: ClassVar[MappingProxyType[str, str]] = RENAMED_VITERBI

@@ -22,6 +22,7 @@ from detectors.tbd.calibration import (
 from detectors.tbd.measurement import cmo_response
 from detectors.tbd.params import (
     RENAMED,
+    VITERBI_CMO_LENGTH,
     BankParams,
     BoxParams,
     CmoHmmParams,
@@ -38,7 +39,8 @@ DETECTORS = (CmoHmmDetector, CmoViterbiDetector)
 #: The defaults of the former flat parameter class, by its field names (written out
 #: here, not derived: the nesting must not have changed one of them), except
 #: ``stationary``, on by default since the stage keeps a translating camera's
-#: near-still intruder (detectors/tbd/README.md, section 9).
+#: near-still intruder (detectors/tbd/README.md, section 9), and cmo-viterbi's
+#: ``cmo_length``, 7 since 2026-12-18 (`VITERBI_CMO_LENGTH`).
 PREVIOUS_DEFAULTS = SimpleNamespace(
     cmo="lines", cmo_length=5, measurement="gaussian", epsilon=1.0 / 255.0, snr=2.0,
     z_max=20.0, z_norm=6.0, n_filters=4, patch_radius=2, patch_floor=0.05,
@@ -88,9 +90,18 @@ def test_registered_under_their_names_and_conform():
         check_detector(cls)
 
 
+#: Frames of 60 with a detection away from the target, by CMO element length and
+#: target size (measured: 1 and 2 at 5 px, 2 and 5 at 7 px for cmo-viterbi): a 7 px
+#: element (cmo-viterbi's default) sums more noise around a 1 px target.
+OFF_TARGET_BOUND = {(5, 2): 2, (5, 1): 2, (7, 2): 2, (7, 1): 5}
+
+
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
+@pytest.mark.parametrize("length", [5, 7], ids=["5px-element", "7px-element"])
 @pytest.mark.parametrize(("size", "contrast"), [(2, 10.0), (1, 16.0)], ids=["2px", "1px"])
-def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls, size, contrast):
+def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(
+    cls, length, size, contrast
+):
     """The point of track-before-detect, on a 160x120 sky with noise of 4 levels RMS.
 
     A ``size`` px target of ``contrast`` levels (2.5 sigma for 2 px; 4 sigma for
@@ -99,7 +110,9 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
     CMO response at its maximum over 40 target-free frames (a false alarm rate of
     about 1/40 per frame, far more lenient than the track-before-detect
     threshold's 1e-3) and still misses the target on almost every frame; the
-    filters find it as soon as their warm-up (15 frames) allows and keep it.
+    filters find it as soon as their warm-up (15 frames) allows and keep it, with
+    either CMO element of the two detectors' defaults (5 px `cmo-hmm`, 7 px
+    `cmo-viterbi`).
     """
     single, first, on_target, off_target = [], [], [], 0
     for seed in (1, 2, 3):
@@ -112,7 +125,7 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
         # The CMO box: its centre is the filter's estimate. The default silhouette
         # box of a 2.5 sigma target takes in noise pixels next to it on some frames
         # (4 to 5 of these 60), which moves its centre off by more than 4 px.
-        detections = run_detector(_sky(cls, box__kind="cmo"), sequence)
+        detections = run_detector(_sky(cls, box__kind="cmo", cmo__length=length), sequence)
         hits = _on_target(detections, centres)
         first.append(int(np.argmax(hits)) if hits.any() else None)
         on_target += list(hits[20:])
@@ -120,7 +133,7 @@ def test_dim_slow_target_found_by_tbd_and_missed_by_a_single_frame_threshold(cls
     assert np.mean(single) <= 0.1
     assert all(f is not None and f <= 20 for f in first), first
     assert np.mean(on_target) >= 0.85
-    assert off_target <= 2  # of 60 frames
+    assert off_target <= OFF_TARGET_BOUND[length, size]  # of 60 frames
 
 
 @pytest.mark.parametrize("cls", DETECTORS, ids=["hmm", "viterbi"])
@@ -162,7 +175,10 @@ def test_a_long_horizontal_line_is_suppressed_by_the_1d_cmo_but_not_by_the_squar
 def test_registration_follows_a_target_moved_by_a_panning_camera(cls):
     """The camera pans so the scene slides 3 px/frame left, more than the 2 px the
     patches allow: without registration the filters lose the target, with it the
-    target's residual motion is its own 0.5 px/frame and it is found."""
+    target's residual motion is its own 0.5 px/frame and it is found. With the 5 px
+    CMO element: the 7 px one (`cmo-viterbi`'s default) also passes the cloud
+    texture's smaller bumps, and the registered Viterbi filter is on target in
+    72 % of these frames instead of 100 % (measured)."""
     rng = np.random.default_rng(5)
     # A smooth cloud-like background: corners to register on, little CMO response.
     texture = cv2.GaussianBlur(rng.normal(0.0, 1.0, (120, 360)).astype(np.float32), (0, 0), 6.0)
@@ -170,9 +186,9 @@ def test_registration_follows_a_target_moved_by_a_panning_camera(cls):
     sequence, centres = dim_target(
         background=texture, pan=(-3.0, 0.0), start=(120.0, 40.0), contrast=10.0
     )
-    plain = _sky(cls)
+    plain = _sky(cls, cmo__length=5)
     assert not _on_target(run_detector(plain, sequence), centres)[15:].any()
-    registered = _sky(cls, registration__enabled=True)
+    registered = _sky(cls, registration__enabled=True, cmo__length=5)
     on_target = _on_target(run_detector(registered, sequence), centres)
     assert registered.n_registered == sequence.n_frames - 1
     assert on_target[15:].mean() >= 0.8
@@ -341,6 +357,8 @@ def test_a_former_flat_parameter_name_is_refused_naming_its_new_dotted_name(name
     table: ``cmo = "square"``, ``stationary = true``), is refused with its new name;
     the new name holds a field of the same default."""
     default = getattr(PREVIOUS_DEFAULTS, old) if old != "method" else "grouped"
+    if (name, old) == ("cmo-viterbi", "cmo_length"):
+        default = VITERBI_CMO_LENGTH
     with pytest.raises(ParamError, match=rf"parameter '{old}' is now '{re.escape(new)}'"):
         create(name, **{old: default})
     value = registry.get(name).Params()
