@@ -183,13 +183,16 @@ class DecisionParams:
         A target is declared when the largest statistic exceeds it. The default (18)
         is tuned on the simulator's grid of seed 1: the pooled F-score has a plateau
         from 16 to 20 and 18 is its top for both detectors. It trades false alarms
-        for range: on seed 1's intruder-free sequences (748 frames after the
-        warm-up) the statistic exceeds it on 23 % of the frames. For a stated false
+        for range: on seed 1's intruder-free sequences of the corrected
+        (Unity-like) grid (748 frames after the warm-up) the statistic exceeds it
+        on every frame (2026-12-18; 23 % on the grid before). For a stated false
         alarm rate calibrate on target-free footage
         (`calibration.false_alarm_threshold`; ``python -m experiments bench
-        tbd-calib-sim``): 30.5 (HMM) and 30.1 (Viterbi) give none on those frames,
-        at a lower recall; on featureless noisy sky far lower thresholds give the
-        same false alarm rate (`calibration.NOISE_THRESHOLDS`). See ``README.md``.
+        tbd-calib-sim``): 32.08 (HMM) and 31.53 (Viterbi) give none on those
+        frames, at a lower recall, or choose the operating point from the stored
+        scores (`metrics.operating_point`, the DAA experiment); on featureless
+        noisy sky far lower thresholds give the same false alarm rate
+        (`calibration.NOISE_THRESHOLDS`). See ``README.md``.
     warmup : int
         No target is declared on the first ``warmup`` frames after `reset`, >= 0
         (15, 1.5 times the statistic's memory ``1 / (1 - beta)``): the statistic
@@ -488,16 +491,17 @@ class CmoHmmParams(TbdParams):
     """Parameters of `CmoHmmDetector` (all of `TbdParams`).
 
     The default threshold (``decision.threshold`` 18) is tuned on the simulator's
-    grid of seed 1 (`DecisionParams`); 30.5 gives no false alarm on seed 1's
-    intruder-free frames, at a lower recall. See ``README.md``.
+    grid of seed 1 (`DecisionParams`); above 32.08 no frame of seed 1's
+    intruder-free footage raises a false alarm, at a lower recall. See
+    ``README.md``.
     """
 
 
 #: `cmo-viterbi`'s CMO element length, px (`cmo-hmm` keeps `CmoParams`'s 5): 7 since
 #: 2026-12-18, chosen on the validation clips and simulator seed 1, where it raised
 #: the pooled airplane F 47.8 -> 52.3 % and seed 1's paper-grid F 58.0 -> 65.0 %;
-#: for `cmo-hmm` the seed-1 collision courses spoke against it (``README.md``,
-#: "Defaults chosen on the validation clips and seed 1").
+#: for `cmo-hmm` the seed-1 collision courses spoke against it (top-level
+#: ``README.md``, "What the TBD failures share, and `cmo-viterbi`'s new default").
 VITERBI_CMO_LENGTH = 7
 
 
@@ -507,8 +511,8 @@ class CmoViterbiParams(TbdParams):
     max-product implementation (``bank.method``, `ViterbiBankParams`).
 
     The default threshold (``decision.threshold`` 18) is tuned like
-    `CmoHmmParams`'s, on the same plateau; the same 23 % of seed 1's intruder-free
-    frames exceed it (30.1 gives none). The CMO element is 7 px
+    `CmoHmmParams`'s, on the same plateau; every frame of seed 1's intruder-free
+    footage exceeds it (above 31.53 none does). The CMO element is 7 px
     (`VITERBI_CMO_LENGTH`), not `CmoParams`'s 5.
     """
 
