@@ -32,8 +32,9 @@ from datasets.model import Camera, Frame, Sequence
 #: Thresholds of the default parameters (but the threshold) for a false alarm
 #: rate of 1e-3 per frame on featureless noisy sky: the pooled 1 - 1e-3
 #: quantiles of ``python -m experiments bench tbd-calib`` (noise of 2, 4 and 8
-#: gray levels, 640x480 and 1280x720: 0.425 and 0.391), rounded up. The detectors' own defaults
-#: are calibrated on the simulator's cluttered footage and are far higher.
+#: gray levels, 640x480 and 1280x720: 0.425 and 0.391; 0.343 for cmo-viterbi with
+#: its 7 px element, the default since 2026-12-18), rounded up. The detectors' own
+#: defaults are calibrated on the simulator's cluttered footage and are far higher.
 NOISE_THRESHOLDS: dict[str, float] = {"cmo-hmm": 0.5, "cmo-viterbi": 0.4}
 
 
