@@ -367,6 +367,19 @@ def test_a_former_flat_parameter_name_is_refused_naming_its_new_dotted_name(name
     assert value == default
 
 
+def test_each_detector_has_its_own_cmo_element_and_a_partial_override_keeps_it():
+    """`cmo-viterbi`'s element is 7 px, `cmo-hmm`'s (and `fusion`'s TBD source's) 5 px;
+    overriding another field of the ``cmo`` table leaves the detector's length."""
+    from detectors.fusion import FusionParams
+
+    assert CmoViterbiParams().cmo.length == VITERBI_CMO_LENGTH == 7
+    assert CmoHmmParams().cmo.length == 5 == FusionParams().tbd.cmo.length
+    square = create("cmo-viterbi", cmo={"element": "square"}).params.cmo
+    assert (square.element, square.length) == ("square", VITERBI_CMO_LENGTH)
+    assert create("cmo-hmm", cmo={"element": "square"}).params.cmo.length == 5
+    assert create("cmo-viterbi", cmo={"length": 5}).params.cmo.length == 5
+
+
 def test_the_former_registration_table_names_its_new_place():
     with pytest.raises(ParamError, match=r"'max_corners' is now 'homography\.max_corners'"):
         create("cmo-hmm", registration={"max_corners": 50})
