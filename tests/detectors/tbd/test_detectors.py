@@ -9,6 +9,7 @@ import pytest
 
 from datasets.memory import InMemorySequence
 from datasets.model import Camera, Frame
+from detectors.fusion import FusionParams
 from detectors.registry import create, registry
 from detectors.stationary import StationaryParams
 from detectors.tbd import CmoHmmDetector, CmoViterbiDetector
@@ -370,8 +371,6 @@ def test_a_former_flat_parameter_name_is_refused_naming_its_new_dotted_name(name
 def test_each_detector_has_its_own_cmo_element_and_a_partial_override_keeps_it():
     """`cmo-viterbi`'s element is 7 px, `cmo-hmm`'s (and `fusion`'s TBD source's) 5 px;
     overriding another field of the ``cmo`` table leaves the detector's length."""
-    from detectors.fusion import FusionParams
-
     assert CmoViterbiParams().cmo.length == VITERBI_CMO_LENGTH == 7
     assert CmoHmmParams().cmo.length == 5 == FusionParams().tbd.cmo.length
     square = create("cmo-viterbi", cmo={"element": "square"}).params.cmo
