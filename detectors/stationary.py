@@ -49,6 +49,26 @@ frames earlier:
    translate: everything fixed then moves with the ground homography, and step 4
    decides.
 
+6. optionally (``parallax_test``, off by default), with navigation data:
+   *attached* also when the candidate's own displacement is the parallax of a
+   fixed point, whatever its surroundings. The attitudes at the two frames give
+   where a direction fixed in the world, seen at the candidate now, was seen
+   in the earlier frame (``K R_e^T R_c K^-1 p``, the rotation's part of the
+   motion); what the candidate moved beyond that is translation, which for a
+   fixed point points towards the earlier frame's focus of expansion (the
+   image of the ownship's velocity, ``K R_e^T v``). So a candidate whose
+   remainder is at least ``min_parallax_px`` long and within
+   ``parallax_angle_deg`` of the line to the FOE moves as the fixed world
+   does (Longuet-Higgins and Prazdny 1980: the translational flow of a static
+   point is radial from the FOE at any depth), and one on a collision course,
+   at a constant bearing, has no remainder and is kept. Unlike step 4 it needs
+   no texture around the candidate (a glint on a smooth sea, a ridge against
+   the sky); unlike it, it also attaches an intruder whose track is parallel
+   to the ownship's and not a collision course (the reference paper's
+   ``recall ceiling``: its image moves radially from the FOE too), which is
+   why it is an option. The camera is taken to look along the nose (the
+   simulator's default mounting).
+
 Limits (physics, not the method): with a still camera, a hovering object in front
 of a textured background is indistinguishable from a fixed one and is attached; a
 translating camera without navigation data is treated as a still or panning one,
@@ -70,6 +90,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from datasets.model import Camera, Ownship
+from detectors.ofownship.egomotion import world_from_camera
 from detectors.registration import Registration, RegistrationParams, estimate_homography
 from plumbing.params import param, validate
 
@@ -138,6 +159,13 @@ class StationaryParams:
     registration : RegistrationParams
         Corner tracking and RANSAC of the ground homography (the defaults of
         `detectors.registration`).
+    parallax_test : bool
+        Step 6: with navigation data, also attach a candidate whose displacement,
+        the camera's rotation removed, is the parallax of a fixed point (default
+        False: it also attaches an intruder on a track parallel to the ownship's).
+    parallax_angle_deg : float
+        Step 6: largest angle between that remainder and the line to the focus of
+        expansion, degrees (20).
     """
 
     baseline: int = param(10, integer=True, ge=1)
@@ -155,6 +183,8 @@ class StationaryParams:
     min_parallax_px: float = param(2.0, ge=0, finite=True)
     ground_distance: float = param(0.2, ge=0, lt=1)
     registration: RegistrationParams = field(default_factory=RegistrationParams)
+    parallax_test: bool = False
+    parallax_angle_deg: float = param(20.0, gt=0, lt=90)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -184,7 +214,11 @@ class Attachment:
         (NaN where the ring was not tracked).
     ambiguous : (N,) ndarray of bool
         The camera translates and the ground at the candidate has less parallax
-        than ``min_parallax_px``: left unattached whatever the displacements say.
+        than ``min_parallax_px``: left unattached by steps 4-5 whatever the
+        displacements say.
+    parallax : (N,) ndarray of bool
+        Attached by step 6: the candidate moves as a fixed point of the world
+        (all False unless ``parallax_test``).
     """
 
     attached: np.ndarray
@@ -194,6 +228,7 @@ class Attachment:
     ground: np.ndarray
     textured: np.ndarray
     ambiguous: np.ndarray
+    parallax: np.ndarray
 
 
 def rotation_angle(earlier: Ownship, current: Ownship) -> float:
@@ -276,38 +311,90 @@ class StationaryFilter:
         nan2 = np.full((n, 2), np.nan)
         out = Attachment(
             np.zeros(n, bool), np.zeros(n, bool), nan2.copy(), nan2.copy(), nan2.copy(),
-            np.full(n, np.nan), np.zeros(n, bool),
+            np.full(n, np.nan), np.zeros(n, bool), np.zeros(n, bool),
         )  # fmt: skip
         if n == 0 or len(self.history) <= self.params.baseline:
             return out
         current, earlier = self.history[-1], self.history[0]
-        found = estimate_homography(current, earlier, self.params.registration)
-        if found.homography is None:
-            return out  # the ground's motion is unknown: nothing can be called fixed
         centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
-        out.ground[:] = self._ground_motion(found, centres, current.shape)
-        rotation = self._rotation_px(centres)
-        if rotation is not None:
-            parallax = np.hypot(out.ground[:, 0], out.ground[:, 1]) - rotation
-            out.ambiguous[:] = parallax < self.params.min_parallax_px
-        background, textured, fraction = self._ring_motion(current, earlier, boxes)
-        out.background[:] = background
-        out.textured[:] = fraction
+        fixed = self._fixed_point_motion(centres) if self.params.parallax_test else None
+        found = estimate_homography(current, earlier, self.params.registration)
+        if found.homography is None and fixed is None:
+            return out  # the ground's motion is unknown: nothing can be called fixed
+        textured = np.zeros(n, bool)
+        if found.homography is not None:
+            out.ground[:] = self._ground_motion(found, centres, current.shape)
+            rotation = self._rotation_px(centres)
+            if rotation is not None:
+                parallax = np.hypot(out.ground[:, 0], out.ground[:, 1]) - rotation
+                out.ambiguous[:] = parallax < self.params.min_parallax_px
+            background, textured, fraction = self._ring_motion(current, earlier, boxes)
+            out.background[:] = background
+            out.textured[:] = fraction
         tol = self.params.tolerance_px
         for i, box in enumerate(boxes):
-            if not textured[i]:
+            if not (textured[i] or fixed is not None):
                 continue
             d = self._patch_motion(current, earlier, box)
             if d is None:
                 continue
             out.candidate[i] = d
             out.measured[i] = True
-            out.attached[i] = bool(
-                not out.ambiguous[i]
-                and np.hypot(*(d - background[i])) <= tol
-                and np.hypot(*(background[i] - out.ground[i])) <= tol
+            if fixed is not None:
+                out.parallax[i] = self._moves_as_fixed_point(centres[i] + d, fixed, i)
+            out.attached[i] = out.parallax[i] or bool(
+                textured[i]
+                and not out.ambiguous[i]
+                and np.hypot(*(d - out.background[i])) <= tol
+                and np.hypot(*(out.background[i] - out.ground[i])) <= tol
             )
         return out
+
+    def _fixed_point_motion(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Step 6's prediction for ``centres`` ((N, 2) px in the newest frame).
+
+        Returns
+        -------
+        tuple of ((N, 2), (2,) ndarray) or None
+            Where the direction fixed in the world that is seen at each centre
+            now was seen in the earliest frame (the rotation alone; NaN where it
+            was behind the camera), and the earliest frame's focus of expansion,
+            pixels. None without navigation data at either end, when the camera
+            does not translate, or when it does not move forward (no FOE ahead).
+        """
+        earlier, current = self.ownships[0], self.ownships[-1]
+        if earlier is None or current is None:
+            return None
+        velocity = np.asarray(earlier.velocity, float)
+        if float(np.linalg.norm(velocity)) < self.params.min_speed:
+            return None
+        assert self.camera is not None  # push refuses navigation data without it
+        k = self.camera.K
+        r_earlier = world_from_camera(earlier)
+        foe = k @ (r_earlier.T @ velocity)
+        if foe[2] <= 0:
+            return None
+        rays = np.linalg.inv(k) @ np.column_stack([centres, np.ones(len(centres))]).T
+        seen = k @ r_earlier.T @ world_from_camera(current) @ rays
+        ahead = seen[2] > 0
+        before = np.full((len(centres), 2), np.nan)
+        before[ahead] = (seen[:2, ahead] / seen[2, ahead]).T
+        return before, foe[:2] / foe[2]
+
+    def _moves_as_fixed_point(
+        self, found: np.ndarray, fixed: tuple[np.ndarray, np.ndarray], i: int
+    ) -> bool:
+        """Whether candidate ``i``, found at ``found`` (2,) px in the earliest frame,
+        moved as a fixed point: its remainder beyond the rotation at least
+        ``min_parallax_px`` and towards the FOE within ``parallax_angle_deg``."""
+        before, foe = fixed
+        remainder = found - before[i]
+        towards = foe - before[i]
+        length = float(np.hypot(*remainder))
+        if not (length >= self.params.min_parallax_px) or not np.all(np.isfinite(towards)):
+            return False
+        cosine = float(remainder @ towards) / (length * max(float(np.hypot(*towards)), 1e-9))
+        return cosine >= float(np.cos(np.radians(self.params.parallax_angle_deg)))
 
     def _ground_motion(
         self, found: Registration, centres: np.ndarray, shape: tuple[int, ...]

@@ -268,3 +268,80 @@ def test_a_patch_not_found_again_is_undecided():
         frames, lambda k: image_box(120, 120), lambda k: None, min_correlation=-1.0
     )
     assert everything.measured[0]
+
+
+# -- step 6: the parallax of a fixed point, with navigation data and no texture --
+
+F = CAMERA.fx  # 257.3 px; the FOE of `flying` (straight along the nose) is the centre
+
+
+def over_sky(x_at, y_at=lambda k: 116, n: int = 8) -> list[np.ndarray]:
+    """Frames of a smooth sky (no texture for steps 4-5) with a blob at
+    (round(x_at(k)), round(y_at(k))): what a glint on calm sea looks like."""
+    sky = np.tile(np.linspace(150, 190, SIZE).astype(np.uint8)[:, None], (1, SIZE))
+    frames = []
+    for k in range(n):
+        frame = sky.copy()
+        blob(frame, round(x_at(k)), round(y_at(k)))
+        frames.append(frame)
+    return frames
+
+
+def run_parallax(x_at, ownship_at, y_at=lambda k: 116, **params):
+    frames = over_sky(x_at, y_at)
+    box = lambda k: image_box(round(x_at(k)), round(y_at(k)))  # noqa: E731
+    return run_with(frames, box, ownship_at, parallax_test=True, **params)
+
+
+def test_fixed_point_moving_out_from_the_foe_over_smooth_sky_is_attached_by_step_6():
+    # The camera flies along its axis (FOE at the centre, 120, 120); a point to the
+    # right moves out, 1 px per frame: 5 px over the baseline, radial. Steps 4-5
+    # cannot see it (no texture); step 6 attaches it, and only when asked.
+    x_at = lambda k: 150 + k  # noqa: E731
+    out = run_parallax(x_at, flying)
+    assert out.measured[0] and out.parallax[0] and out.attached[0]
+    np.testing.assert_allclose(out.candidate[0], (-5, 0), atol=0.3)
+    off = run_with(over_sky(x_at), lambda k: image_box(x_at(k), 116), flying)
+    assert not off.measured[0] and not off.attached[0]
+    # Without navigation data, or hovering, step 6 has no FOE to test against.
+    for ownship_at in (lambda k: None, lambda k: flying(k, 0.0)):
+        assert not run_parallax(x_at, ownship_at).attached[0]
+
+
+def test_collision_course_and_crossing_targets_are_kept_by_step_6():
+    # Constant bearing: still in the image of a camera flying straight.
+    still = run_parallax(lambda k: 150, flying)
+    assert still.measured[0] and not still.attached[0]
+    # Moving across the line to the FOE (down, 1 px per frame): not a fixed point.
+    across = run_parallax(lambda k: 150, flying, y_at=lambda k: 100 + k)
+    assert across.measured[0] and not across.attached[0]
+    # Moving in towards the FOE as time goes on: no fixed point does that.
+    inward = run_parallax(lambda k: 170 - k, flying)
+    assert inward.measured[0] and not inward.attached[0]
+    # Radial but shorter than min_parallax_px (5 px over the baseline, 6 asked).
+    assert not run_parallax(lambda k: 150 + k, flying, min_parallax_px=6.0).attached[0]
+
+
+def test_step_6_removes_the_camera_rotation_by_the_attitudes():
+    # The ownship yaws left 0.004 rad a frame, still flying along world +x. A
+    # direction fixed in the world at azimuth a (right of the nose at yaw 0) is
+    # seen at x = cx + f tan(a + yaw): it moves right by about 1 px a frame.
+    def turning(k):
+        return flying(k, yaw=0.004 * k)
+
+    def seen(a, k):
+        return CAMERA.cx + F * np.tan(a + 0.004 * k) - 4  # the blob's left edge
+
+    # Constant bearing (a collision course) on the right of the centre: it moves
+    # outwards by the rotation alone, 5.2 px over the baseline, and is kept.
+    bearing = run_parallax(lambda k: seen(0.1, k), turning)
+    assert bearing.measured[0] and not bearing.attached[0]
+    # The same motion without the turn in the navigation data looks like parallax.
+    assert run_parallax(lambda k: seen(0.1, k), flying).attached[0]
+    # A fixed point: its azimuth grows (0.004 rad a frame) as the ownship nears it.
+    assert run_parallax(lambda k: seen(0.1 + 0.004 * k, k), turning).attached[0]
+
+
+def test_step_6_parameter_is_checked():
+    with pytest.raises(ParamError, match=r"StationaryParams\.parallax_angle_deg"):
+        StationaryParams(parallax_angle_deg=90.0)
