@@ -247,6 +247,81 @@ def rotation_angle(earlier: Ownship, current: Ownship) -> float:
     return float((world_from_body(earlier).inv() * world_from_body(current)).magnitude())
 
 
+def rotation_remainder(
+    camera: Camera, earlier: Ownship, current: Ownship, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Step 6's prediction: where ``points`` would have been without translation.
+
+    A direction fixed in the world seen at ``p`` in the current frame was seen at
+    ``K R_e^T R_c K^-1 p`` in the earlier one (``R``: world-from-camera of each
+    frame's attitude, the camera along the nose). A point that is really fixed
+    was seen nearer the earlier frame's focus of expansion ``K R_e^T v`` than
+    that, on the line to it: with the camera's centres ``c`` and ``c + v dt``, its
+    earlier image is ``pi(X_e)`` and the rotation-only one ``pi(X_e - R_e^T v dt)``,
+    collinear with the epipole ``pi(R_e^T v)`` (Longuet-Higgins and Prazdny 1980;
+    exact for a constant velocity over the baseline).
+
+    Parameters
+    ----------
+    camera : Camera
+        Intrinsics (corner-origin pixels).
+    earlier, current : Ownship
+        Navigation data of the two frames; ``earlier.velocity`` gives the FOE.
+    points : (N, 2) ndarray
+        Pixels in the current frame.
+
+    Returns
+    -------
+    tuple of two (N, 2) ndarrays, or None
+        ``offset``: the current pixel minus its rotation-only earlier position,
+        so that a candidate displaced by ``d`` (current to earlier) has the
+        remainder ``d + offset`` beyond the rotation; ``towards``: from the
+        rotation-only position to the FOE. NaN where the direction was behind
+        the earlier camera. None when the camera does not move forward (no FOE
+        ahead of it).
+
+    Examples
+    --------
+    Flying straight along the nose, a fixed point at 100 m, 10 m to the right,
+    seen 1/3 s apart at 50 m/s: its earlier image lies on the line to the FOE
+    (the image centre), the remainder pointing at it.
+
+    >>> cam = Camera.from_fov(640, 480, hfov_deg=50.0, fps=30.0)
+    >>> own = lambda t: Ownship(t, (50.0 * t, 0, 0), (50.0, 0, 0), (0, 0, 0))
+    >>> point = lambda t: cam.cx + cam.fx * 10.0 / (100.0 - 50.0 * t)  # x, right
+    >>> now, before = point(1 / 3), point(0.0)
+    >>> offset, towards = rotation_remainder(cam, own(0.0), own(1 / 3), np.array([[now, 240.0]]))
+    >>> remainder = (before - now) + offset[0, 0]  # d + offset, along x
+    >>> round(float(remainder), 2), bool(np.sign(remainder) == np.sign(towards[0, 0]))
+    (-13.72, True)
+    """
+    velocity = np.asarray(earlier.velocity, float)
+    k = camera.K
+    r_earlier = world_from_camera(earlier)
+    foe = k @ (r_earlier.T @ velocity)
+    if foe[2] <= 0:
+        return None
+    points = np.asarray(points, float).reshape(-1, 2)
+    rays = np.linalg.inv(k) @ np.column_stack([points, np.ones(len(points))]).T
+    seen = k @ r_earlier.T @ world_from_camera(current) @ rays
+    before = np.full((len(points), 2), np.nan)
+    ahead = seen[2] > 0
+    before[ahead] = (seen[:2, ahead] / seen[2, ahead]).T
+    return points - before, foe[:2] / foe[2] - before
+
+
+def _moves_as_fixed_point(
+    remainder: np.ndarray, towards: np.ndarray, params: StationaryParams
+) -> bool:
+    """Step 6's decision: ``remainder`` (2,) px at least ``min_parallax_px`` long
+    and within ``parallax_angle_deg`` of ``towards`` (2,), the line to the FOE."""
+    length = float(np.hypot(*remainder))
+    if not (length >= params.min_parallax_px) or not np.all(np.isfinite(towards)):
+        return False
+    cosine = float(remainder @ towards) / (length * max(float(np.hypot(*towards)), 1e-9))
+    return cosine >= float(np.cos(np.radians(params.parallax_angle_deg)))
+
+
 class StationaryFilter:
     """Keeps the last ``baseline`` gray frames and tests boxes of the newest one.
 
@@ -286,6 +361,13 @@ class StationaryFilter:
         self.history.append(gray)
         self.ownships.append(ownship)
 
+    def _translates(self) -> bool:
+        """Navigation data at both ends of the baseline say the camera moves."""
+        earlier, current = self.ownships[0], self.ownships[-1]
+        if earlier is None or current is None:
+            return False
+        return float(np.linalg.norm(earlier.velocity)) >= self.params.min_speed
+
     def _rotation_px(self, centres: np.ndarray) -> float | np.ndarray | None:
         """Largest image motion the camera's rotation over the baseline gives at
         ``centres`` ((N, 2) px), or None when the camera does not translate (or the
@@ -317,7 +399,14 @@ class StationaryFilter:
             return out
         current, earlier = self.history[-1], self.history[0]
         centres = np.stack([(boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2], 1)
-        fixed = self._fixed_point_motion(centres) if self.params.parallax_test else None
+        fixed = None
+        if self.params.parallax_test and self._translates():
+            assert self.camera is not None  # push refuses navigation data without it
+            earlier_own, current_own = self.ownships[0], self.ownships[-1]
+            assert earlier_own is not None and current_own is not None
+            # The candidate's displacement d is added per box below: the
+            # remainder is (centre + d) - before = d + (centre - before).
+            fixed = rotation_remainder(self.camera, earlier_own, current_own, centres)
         found = estimate_homography(current, earlier, self.params.registration)
         if found.homography is None and fixed is None:
             return out  # the ground's motion is unknown: nothing can be called fixed
@@ -341,7 +430,8 @@ class StationaryFilter:
             out.candidate[i] = d
             out.measured[i] = True
             if fixed is not None:
-                out.parallax[i] = self._moves_as_fixed_point(centres[i] + d, fixed, i)
+                remainder, towards = fixed[0][i] + d, fixed[1][i]
+                out.parallax[i] = _moves_as_fixed_point(remainder, towards, self.params)
             out.attached[i] = out.parallax[i] or bool(
                 textured[i]
                 and not out.ambiguous[i]
@@ -349,52 +439,6 @@ class StationaryFilter:
                 and np.hypot(*(out.background[i] - out.ground[i])) <= tol
             )
         return out
-
-    def _fixed_point_motion(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Step 6's prediction for ``centres`` ((N, 2) px in the newest frame).
-
-        Returns
-        -------
-        tuple of ((N, 2), (2,) ndarray) or None
-            Where the direction fixed in the world that is seen at each centre
-            now was seen in the earliest frame (the rotation alone; NaN where it
-            was behind the camera), and the earliest frame's focus of expansion,
-            pixels. None without navigation data at either end, when the camera
-            does not translate, or when it does not move forward (no FOE ahead).
-        """
-        earlier, current = self.ownships[0], self.ownships[-1]
-        if earlier is None or current is None:
-            return None
-        velocity = np.asarray(earlier.velocity, float)
-        if float(np.linalg.norm(velocity)) < self.params.min_speed:
-            return None
-        assert self.camera is not None  # push refuses navigation data without it
-        k = self.camera.K
-        r_earlier = world_from_camera(earlier)
-        foe = k @ (r_earlier.T @ velocity)
-        if foe[2] <= 0:
-            return None
-        rays = np.linalg.inv(k) @ np.column_stack([centres, np.ones(len(centres))]).T
-        seen = k @ r_earlier.T @ world_from_camera(current) @ rays
-        ahead = seen[2] > 0
-        before = np.full((len(centres), 2), np.nan)
-        before[ahead] = (seen[:2, ahead] / seen[2, ahead]).T
-        return before, foe[:2] / foe[2]
-
-    def _moves_as_fixed_point(
-        self, found: np.ndarray, fixed: tuple[np.ndarray, np.ndarray], i: int
-    ) -> bool:
-        """Whether candidate ``i``, found at ``found`` (2,) px in the earliest frame,
-        moved as a fixed point: its remainder beyond the rotation at least
-        ``min_parallax_px`` and towards the FOE within ``parallax_angle_deg``."""
-        before, foe = fixed
-        remainder = found - before[i]
-        towards = foe - before[i]
-        length = float(np.hypot(*remainder))
-        if not (length >= self.params.min_parallax_px) or not np.all(np.isfinite(towards)):
-            return False
-        cosine = float(remainder @ towards) / (length * max(float(np.hypot(*towards)), 1e-9))
-        return cosine >= float(np.cos(np.radians(self.params.parallax_angle_deg)))
 
     def _ground_motion(
         self, found: Registration, centres: np.ndarray, shape: tuple[int, ...]

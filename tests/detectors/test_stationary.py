@@ -3,9 +3,17 @@
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from datasets.model import Camera, Ownship
-from detectors.stationary import StationaryFilter, StationaryParams, rotation_angle
+from datasets.sim.geometry import body_rotation, camera_rotation, project
+from detectors.stationary import (
+    StationaryFilter,
+    StationaryParams,
+    rotation_angle,
+    rotation_remainder,
+)
 from plumbing.params import ParamError
 
 SIZE = 240
@@ -345,3 +353,59 @@ def test_step_6_removes_the_camera_rotation_by_the_attitudes():
 def test_step_6_parameter_is_checked():
     with pytest.raises(ParamError, match=r"StationaryParams\.parallax_angle_deg"):
         StationaryParams(parallax_angle_deg=90.0)
+
+
+angles = st.floats(-0.3, 0.3)
+turns = st.floats(-0.05, 0.05)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    attitude=st.tuples(angles, angles, st.floats(-3.1, 3.1)),
+    turn=st.tuples(turns, turns, turns),
+    speed=st.floats(20.0, 70.0),
+    sideslip=st.tuples(st.floats(-0.1, 0.1), st.floats(-0.1, 0.1)),
+    bearing=st.tuples(st.floats(-0.35, 0.35), st.floats(-0.25, 0.25)),
+    distance=st.floats(150.0, 3000.0),
+)
+def test_rotation_remainder_of_a_fixed_point_points_at_the_foe(
+    attitude, turn, speed, sideslip, bearing, distance
+):
+    # Any attitude and attitude change over 1/3 s, a velocity within 0.1 rad of the
+    # nose: a fixed point's remainder lies on the line to the FOE, pointing at it
+    # (epipolar geometry, exact), and an intruder on a constant bearing (the same
+    # world direction from the camera at both instants) has none.
+    camera = Camera.from_fov(640, 480, hfov_deg=50.0, fps=30.0)
+    dt = 10 / 30.0
+    r_body = body_rotation(*attitude)
+    velocity = speed * r_body @ np.array([1.0, *sideslip]) / np.hypot(1.0, np.hypot(*sideslip))
+    earlier = Ownship(0.0, (0.0, 0.0, 300.0), velocity, attitude)
+    later = tuple(a + b for a, b in zip(attitude, turn))
+    current = Ownship(dt, earlier.position + velocity * dt, velocity, later)
+    r_e, r_c = camera_rotation(r_body), camera_rotation(body_rotation(*later))
+    los = r_e @ np.array([np.tan(bearing[0]), np.tan(bearing[1]), 1.0])
+    los /= np.linalg.norm(los)
+    fixed = np.asarray(earlier.position) + distance * los
+    (p_e,), (z_e,) = project(fixed[None], r_e, np.asarray(earlier.position), camera.K)
+    (p_c,), (z_c,) = project(fixed[None], r_c, np.asarray(current.position), camera.K)
+    assert z_e > 0 and z_c > 0
+    result = rotation_remainder(camera, earlier, current, p_c[None])
+    assert result is not None
+    offset, towards = result[0][0], result[1][0]
+    remainder = (p_e - p_c) + offset
+    cross = remainder[0] * towards[1] - remainder[1] * towards[0]
+    assert abs(cross) <= 1e-6 * np.hypot(*remainder) * np.hypot(*towards) + 1e-9
+    # Pointing at the FOE: the product is positive, zero only at the FOE itself.
+    assert remainder @ towards > 0 or np.hypot(*towards) < 1e-6
+    # The intruder: seen along `los` at both instants, from wherever the camera is.
+    intruder = np.asarray(current.position) + 0.9 * distance * los
+    (q_c,), _ = project(intruder[None], r_c, np.asarray(current.position), camera.K)
+    (q_e,), _ = project(fixed[None], r_e, np.asarray(earlier.position), camera.K)
+    offset, _ = rotation_remainder(camera, earlier, current, q_c[None])
+    np.testing.assert_allclose((q_e - q_c) + offset[0], 0.0, atol=1e-6)
+
+
+def test_rotation_remainder_needs_a_forward_moving_camera():
+    camera = Camera.from_fov(640, 480, hfov_deg=50.0, fps=30.0)
+    backwards = Ownship(0.0, (0, 0, 300), (-40.0, 0, 0), (0, 0, 0))
+    assert rotation_remainder(camera, backwards, backwards, np.array([[100.0, 100.0]])) is None
