@@ -63,10 +63,12 @@ frames earlier:
    point is radial from the FOE at any depth), and one on a collision course,
    at a constant bearing, has no remainder and is kept. Unlike step 4 it needs
    no texture around the candidate (a glint on a smooth sea, a ridge against
-   the sky); unlike it, it also attaches an intruder whose track is parallel
-   to the ownship's and not a collision course (the reference paper's
-   ``recall ceiling``: its image moves radially from the FOE too), which is
-   why it is an option. The camera is taken to look along the nose (the
+   the sky); unlike it, it also attaches an intruder whose image moves
+   radially from the FOE: one on a track parallel to the ownship's (the
+   reference paper's recall ceiling, `detectors/ofdbscan/README.md`) and,
+   once near, one on a collision course but a little above or below the
+   ownship (measured: ``detectors/tbd/README.md``, "The parallax test"), which
+   is why it is an option. The camera is taken to look along the nose (the
    simulator's default mounting).
 
 Limits (physics, not the method): with a still camera, a hovering object in front
@@ -149,7 +151,8 @@ class StationaryParams:
         (2: above the 1.5 px tolerance, so that "moves with the ground" means the
         ground moved). On simulator seed 1 (quick) the intruder's CMO blobs sit on
         its still body in front of ground that moves 0.26 px (median) over the
-        baseline, while the ownship flies straight.
+        baseline, while the ownship flies straight. Step 6 takes it as the
+        shortest remainder beyond the rotation that it calls parallax.
     ground_distance : float
         Corners of the ground homography nearer to the candidate than this fraction
         of the image diagonal are left out of it, in [0, 1) (0.2: 164 px on the
@@ -162,7 +165,8 @@ class StationaryParams:
     parallax_test : bool
         Step 6: with navigation data, also attach a candidate whose displacement,
         the camera's rotation removed, is the parallax of a fixed point (default
-        False: it also attaches an intruder on a track parallel to the ownship's).
+        False: it also attaches an intruder on a track parallel to the ownship's,
+        and a collision-course one a little above or below it once near).
     parallax_angle_deg : float
         Step 6: largest angle between that remainder and the line to the focus of
         expansion, degrees (20).
