@@ -19,12 +19,16 @@ V = 108 * KT  # the default ownship speed, m/s
 W = math.radians(3.0)  # standard rate
 
 #: Frames of level flights rendered before the per-frame pose existed (commit
-#: c976024): the paper grid and its variants must keep these bytes.
+#: c976024): the paper grid and its variants must keep these bytes. The mountain
+#: rows were re-pinned on 2026-12-18: on a fresh install of requirements.txt
+#: (numpy 2.4.6, opencv 5.1.0, scipy 1.17.1, scikit-image 0.26.0, pillow 13.0.0)
+#: the terrain frames of unchanged code (91d57df) hash differently, the ocean
+#: ones as before; which dependency moved them was not isolated.
 PINNED = [
     ({"profile": "quick"}, ("ocean", "no", "head-on", "lower"), (0, 49), "4807865e1360c350"),
     ({"profile": "quick"}, ("ocean", "yes", "crossing", "same"), (10, 30), "3ecb918c2ef90e75"),
-    ({"profile": "quick"}, ("mountains", "no", "close-in", "higher"), (0, 49), "648f2cdb355ca32f"),
-    ({"profile": "quick"}, ("mountains", "yes", "head-on", "same"), (20,), "46772b21ce4c1e42"),
+    ({"profile": "quick"}, ("mountains", "no", "close-in", "higher"), (0, 49), "82a4ed0c604ee989"),
+    ({"profile": "quick"}, ("mountains", "yes", "head-on", "same"), (20,), "868ad1fb06c0d97b"),
     (
         {"profile": "quick", "camera_profile": "realistic"},
         ("ocean", "yes", "head-on", "lower"),
@@ -39,7 +43,7 @@ PINNED = [
         },
         ("mountains", "no", "head-on", "lower"),
         (5,),
-        "abd72d55298e0cd5",
+        "a4a51e88952ecdda",
     ),
     (
         {
@@ -71,7 +75,7 @@ def test_level_flights_render_the_bytes_they_had_before_manoeuvres(table, args, 
     ("args", "k", "expected"),
     [
         (("ocean", "yes", "head-on", "lower"), 200, "b7627d462319582e"),
-        (("mountains", "no", "crossing", "same"), 100, "eee9a8d8d156f36a"),
+        (("mountains", "no", "crossing", "same"), 100, "049dea100abf9013"),
     ],
 )
 def test_paper_grid_frames_keep_their_bytes(args, k, expected):
