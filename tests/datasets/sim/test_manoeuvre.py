@@ -19,16 +19,27 @@ V = 108 * KT  # the default ownship speed, m/s
 W = math.radians(3.0)  # standard rate
 
 #: Frames of level flights rendered before the per-frame pose existed (commit
-#: c976024): the paper grid and its variants must keep these bytes. The mountain
-#: rows were re-pinned on 2026-12-18: on a fresh install of requirements.txt
-#: (numpy 2.4.6, opencv 5.1.0, scipy 1.17.1, scikit-image 0.26.0, pillow 13.0.0)
-#: the terrain frames of unchanged code (91d57df) hash differently, the ocean
-#: ones as before; which dependency moved them was not isolated.
+#: c976024): the paper grid and its variants must keep these bytes. A mountain
+#: row holds two hashes: on the machine of 2026-12-18 (numpy 2.4.6 dispatching
+#: to X86_V3, no AVX-512) the terrain frames of unchanged code (91d57df) hash to
+#: the second, on the earlier machines to the first; the ocean rows agree. The
+#: terrain is numpy only, whose SIMD sin/exp may differ in the last bit between
+#: CPUs: the likely cause, not isolated.
 PINNED = [
     ({"profile": "quick"}, ("ocean", "no", "head-on", "lower"), (0, 49), "4807865e1360c350"),
     ({"profile": "quick"}, ("ocean", "yes", "crossing", "same"), (10, 30), "3ecb918c2ef90e75"),
-    ({"profile": "quick"}, ("mountains", "no", "close-in", "higher"), (0, 49), "82a4ed0c604ee989"),
-    ({"profile": "quick"}, ("mountains", "yes", "head-on", "same"), (20,), "868ad1fb06c0d97b"),
+    (
+        {"profile": "quick"},
+        ("mountains", "no", "close-in", "higher"),
+        (0, 49),
+        ("648f2cdb355ca32f", "82a4ed0c604ee989"),
+    ),
+    (
+        {"profile": "quick"},
+        ("mountains", "yes", "head-on", "same"),
+        (20,),
+        ("46772b21ce4c1e42", "868ad1fb06c0d97b"),
+    ),
     (
         {"profile": "quick", "camera_profile": "realistic"},
         ("ocean", "yes", "head-on", "lower"),
@@ -43,7 +54,7 @@ PINNED = [
         },
         ("mountains", "no", "head-on", "lower"),
         (5,),
-        "a4a51e88952ecdda",
+        ("abd72d55298e0cd5", "a4a51e88952ecdda"),
     ),
     (
         {
@@ -60,6 +71,11 @@ PINNED = [
 ]
 
 
+def _accepted(expected: str | tuple[str, ...]) -> tuple[str, ...]:
+    """The hashes a pinned row accepts (one, or one per CPU; see PINNED)."""
+    return (expected,) if isinstance(expected, str) else expected
+
+
 @pytest.mark.parametrize(("table", "args", "frames", "expected"), PINNED)
 def test_level_flights_render_the_bytes_they_had_before_manoeuvres(table, args, frames, expected):
     seq = SimSequence(make_params(SimParams, table, "test"), *args)
@@ -68,19 +84,19 @@ def test_level_flights_render_the_bytes_they_had_before_manoeuvres(table, args, 
         frame = seq.render(k)
         h.update(frame.image.tobytes())
         h.update(repr(frame.ownship).encode())
-    assert h.hexdigest()[:16] == expected
+    assert h.hexdigest()[:16] in _accepted(expected)
 
 
 @pytest.mark.parametrize(
     ("args", "k", "expected"),
     [
         (("ocean", "yes", "head-on", "lower"), 200, "b7627d462319582e"),
-        (("mountains", "no", "crossing", "same"), 100, "049dea100abf9013"),
+        (("mountains", "no", "crossing", "same"), 100, ("eee9a8d8d156f36a", "049dea100abf9013")),
     ],
 )
 def test_paper_grid_frames_keep_their_bytes(args, k, expected):
     image = SimSequence(SimParams(), *args).render(k).image
-    assert hashlib.sha256(image.tobytes()).hexdigest()[:16] == expected
+    assert hashlib.sha256(image.tobytes()).hexdigest()[:16] in _accepted(expected)
 
 
 # -- closed-form paths ------------------------------------------------------------
