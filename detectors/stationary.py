@@ -366,22 +366,21 @@ class StationaryFilter:
         self.ownships.append(ownship)
 
     def _translates(self) -> bool:
-        """Navigation data at both ends of the baseline say the camera moves."""
+        """Navigation data at both ends of the baseline say the camera moves
+        (steps 5 and 6: the newest frame's speed at least ``min_speed``)."""
         earlier, current = self.ownships[0], self.ownships[-1]
         if earlier is None or current is None:
             return False
-        return float(np.linalg.norm(earlier.velocity)) >= self.params.min_speed
+        return float(np.linalg.norm(current.velocity)) >= self.params.min_speed
 
     def _rotation_px(self, centres: np.ndarray) -> float | np.ndarray | None:
         """Largest image motion the camera's rotation over the baseline gives at
         ``centres`` ((N, 2) px), or None when the camera does not translate (or the
         navigation data are missing at either end)."""
+        if not self._translates():
+            return None
         earlier, current = self.ownships[0], self.ownships[-1]
-        if earlier is None or current is None:
-            return None
-        if float(np.linalg.norm(current.velocity)) < self.params.min_speed:
-            return None
-        assert self.camera is not None  # push refuses navigation data without it
+        assert earlier is not None and current is not None and self.camera is not None
         cam = self.camera
         angle = rotation_angle(earlier, current)
         # A rotation by a small angle moves a pixel at radius r from the principal
